@@ -1,0 +1,5 @@
+"""Entry point for ``python -m tpslice``."""
+
+from tpslice.cli import main
+
+raise SystemExit(main())

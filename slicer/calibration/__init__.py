@@ -1,0 +1,1 @@
+"""Resistance test coupons and the fit of the conductive filament's resistivity."""

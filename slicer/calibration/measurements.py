@@ -1,0 +1,148 @@
+"""Read a coupon measurements CSV (``kind,length_mm,sample,ohms``).
+
+Lines starting with ``#`` are comments; a comment of ``key=value`` words (as ``tpslice coupon``
+writes) records the material and geometry. Resistances may carry a unit: ``11200``, ``11.2k``,
+``11.2 kΩ``, ``1.1M``. Every bad row is reported with its line number before anything is fitted.
+"""
+
+from __future__ import annotations
+
+import csv
+import difflib
+import io
+import math
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+from tpslice.errors import CalibrationError
+
+KINDS = ("horizontal", "vertical")
+_REQUIRED = ("kind", "length_mm", "ohms")
+_OHMS = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([kKmM]?)\s*"
+                   r"(?:ohms?|Ω)?\s*$")
+_MULTIPLIERS = {"": 1.0, "k": 1e3, "K": 1e3, "M": 1e6, "m": 1e6}
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """One measured coupon.
+
+    Attributes
+    ----------
+    kind
+        ``horizontal`` or ``vertical``.
+    length_mm
+        Trace length between the pads, mm.
+    sample
+        Copy number ("" when the CSV has no sample column).
+    ohms
+        Measured resistance, Ω.
+    line_no
+        1-based line of the CSV.
+    """
+
+    kind: str
+    length_mm: float
+    sample: str
+    ohms: float
+    line_no: int
+
+
+@dataclass(frozen=True)
+class MeasurementFile:
+    """A parsed CSV: its rows and the ``key=value`` metadata of its comments."""
+
+    rows: tuple[Measurement, ...]
+    metadata: dict[str, str]
+
+
+def read_measurements(path: Path) -> MeasurementFile:
+    """Parse and validate a measurements CSV.
+
+    Raises
+    ------
+    CalibrationError
+        Unreadable file, missing columns, unknown kinds, non-numeric, negative or empty
+        values, each naming the CSV line.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8-sig")
+    except OSError as err:
+        raise CalibrationError(f"{path}: cannot read the measurements ({err.strerror})") from None
+    except UnicodeDecodeError:
+        raise CalibrationError(f"{path}: is not UTF-8 text; save the CSV as UTF-8") from None
+    metadata: dict[str, str] = {}
+    data_lines: list[tuple[int, str]] = []
+    for number, line in enumerate(text.splitlines(), 1):
+        if line.lstrip().startswith("#"):
+            metadata.update(re.findall(r"([A-Za-z_]+)=(\S+)", line))
+        elif line.strip():
+            data_lines.append((number, line))
+    if not data_lines:
+        raise CalibrationError(f"{path}: has no header line; the first line must be "
+                               "kind,length_mm,sample,ohms")
+    header_no, header_line = data_lines[0]
+    header = [h.strip().lower() for h in next(csv.reader([header_line]))]
+    missing = [c for c in _REQUIRED if c not in header]
+    if missing:
+        raise CalibrationError(f"{path} line {header_no}: the header lacks column "
+                               f"{missing[0]!r}; it must read kind,length_mm,sample,ohms")
+    problems: list[str] = []
+    rows: list[Measurement] = []
+    reader = csv.reader(io.StringIO("\n".join(line for _, line in data_lines[1:])))
+    for (number, _), cells in zip(data_lines[1:], reader, strict=True):
+        where = f"{path} line {number}"
+        if len(cells) != len(header):
+            problems.append(f"{where}: has {len(cells)} fields, the header has {len(header)}; "
+                            "write kind,length_mm,sample,ohms")
+            continue
+        record = {name: cell.strip() for name, cell in zip(header, cells, strict=True)}
+        row_problems: list[str] = []
+        kind = record["kind"].lower()
+        if kind not in KINDS:
+            close = difflib.get_close_matches(kind, KINDS, n=1, cutoff=0.4)
+            hint = f"did you mean {close[0]!r}?" if close else "use horizontal or vertical"
+            row_problems.append(f"{where}: unknown kind {record['kind']!r}; {hint}")
+        length = _number(record["length_mm"])
+        if length is None:
+            row_problems.append(f"{where}: length_mm {record['length_mm']!r} is not a number; "
+                                "write the trace length in mm")
+        elif length <= 0:
+            row_problems.append(f"{where}: length_mm {record['length_mm']} must be positive")
+        ohms = _ohms(record["ohms"])
+        if record["ohms"] == "":
+            row_problems.append(f"{where}: ohms is empty; fill in the measured resistance "
+                                "or delete the row")
+        elif ohms is None:
+            row_problems.append(f"{where}: ohms {record['ohms']!r} is not a resistance; write "
+                                "a number of ohms such as 11200 or 11.2k")
+        elif ohms <= 0:
+            row_problems.append(f"{where}: ohms {record['ohms']} must be positive; "
+                                "re-measure that coupon")
+        problems += row_problems
+        if not row_problems:
+            assert length is not None and ohms is not None
+            rows.append(Measurement(kind, length, record.get("sample", ""), ohms, number))
+    if problems:
+        raise CalibrationError(*problems)
+    if not rows:
+        raise CalibrationError(f"{path}: has no measurement rows; fill in the ohms column")
+    return MeasurementFile(tuple(rows), metadata)
+
+
+def _number(text: str) -> float | None:
+    try:
+        value = float(text)
+    except ValueError:
+        return None
+    return value if math.isfinite(value) else None
+
+
+def _ohms(text: str) -> float | None:
+    match = _OHMS.match(text)
+    if not match:
+        return None
+    value = float(match.group(1)) * _MULTIPLIERS[match.group(2)]
+    return value if math.isfinite(value) else None

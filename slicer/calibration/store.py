@@ -1,0 +1,45 @@
+"""Store fitted resistivities in the user's copy of a material profile."""
+
+from __future__ import annotations
+
+import datetime as dt
+from collections.abc import Mapping
+from pathlib import Path
+
+from tpslice.calibration.fit import KindFit
+from tpslice.profiles import Profile
+from tpslice.profiles.store import set_values, user_file
+
+_GEOMETRY_KEYS = ("trace_width_mm", "trace_height_mm", "via_size_mm")
+
+
+def store_calibration(material: Profile, fits: Mapping[str, KindFit],
+                      metadata: Mapping[str, str], source: Path,
+                      today: dt.date | None = None) -> Path:
+    """Write ρ_xy and/or ρ_z, their contact resistances, the geometry and the date.
+
+    The geometry is the one the CSV's comments record (as ``tpslice coupon`` writes them),
+    else the material's current trace geometry.
+
+    Returns
+    -------
+    Path
+        The user profile file written.
+    """
+    updates: dict[str, object] = {}
+    if "horizontal" in fits:
+        updates["resistivity.xy_ohm_per_mm"] = fits["horizontal"].ohm_per_mm
+        updates["calibration.xy_contact_ohm"] = fits["horizontal"].contact_ohm
+    if "vertical" in fits:
+        updates["resistivity.z_ohm_per_mm"] = fits["vertical"].ohm_per_mm
+        updates["calibration.z_contact_ohm"] = fits["vertical"].contact_ohm
+    current = {"trace_width_mm": material["trace.width_mm"],
+               "via_size_mm": material["trace.via_size_mm"],
+               "trace_height_mm": material["calibration.trace_height_mm"]}
+    for key in _GEOMETRY_KEYS:
+        text = metadata.get(key)
+        updates[f"calibration.{key}"] = float(text) if text else current[key]
+    updates["calibration.date"] = (today or dt.date.today()).isoformat()
+    updates["calibration.source"] = f"tpslice calibrate {Path(source).name}"
+    set_values(material.name, updates)
+    return user_file(material.name)[0]

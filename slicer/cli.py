@@ -1,0 +1,395 @@
+"""The ``tpslice`` command line: parse arguments, run a command, print, exit.
+
+The only module that prints results or exits. User errors (`TpsliceError`) become one line
+each on stderr and exit status 2; results go to stdout (``--json`` where a result is data);
+progress goes to stderr.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any, NoReturn
+
+from tpslice import __version__
+from tpslice.errors import InputError, TpsliceError
+from tpslice.progress import Progress
+
+COMMANDS = ("slice", "profile", "coupon", "calibrate")
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors and exit status 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message}; see '{self.prog} --help'\n")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run tpslice with ``argv`` (default: the process's arguments); return the exit status."""
+    args_list = list(sys.argv[1:] if argv is None else argv)
+    args_list = _with_default_command(args_list)
+    parser = _build_parser()
+    args = parser.parse_args(args_list)
+    if not getattr(args, "handler", None):
+        parser.print_help()
+        return 2
+    progress = Progress(0 if args.quiet else 2 if args.verbose else 1)
+    try:
+        return int(args.handler(args, progress) or 0)
+    except TpsliceError as err:
+        for problem in err.problems:
+            print(f"tpslice: error: {problem}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("tpslice: interrupted; no output was written", file=sys.stderr)
+        return 130
+
+
+def _with_default_command(argv: list[str]) -> list[str]:
+    """``tpslice MODEL POINTS …`` means ``tpslice slice MODEL POINTS …``."""
+    first = next((i for i, a in enumerate(argv) if not a.startswith("-")), None)
+    if first is None or argv[first] in COMMANDS:
+        return argv
+    if Path(argv[first]).is_file():
+        return [*argv[:first], "slice", *argv[first:]]
+    return argv
+
+
+def _common() -> argparse.ArgumentParser:
+    common = argparse.ArgumentParser(add_help=False)
+    group = common.add_mutually_exclusive_group()
+    group.add_argument("-q", "--quiet", action="store_true", help="print no progress")
+    group.add_argument("-v", "--verbose", action="store_true", help="time every step")
+    return common
+
+
+def _build_parser() -> argparse.ArgumentParser:
+    common = _common()
+    parser = _Parser(
+        prog="tpslice", parents=[common],
+        description="G-code for 3D-printed objects with capacitive touchpoints "
+                    "(Snapmaker J1S, conductive PLA on T1).",
+        epilog="Run 'tpslice MODEL POINTS -o OUT.gcode' to slice (MODEL is an existing file), "
+               "or one of the commands above.")
+    parser.add_argument("--version", action="version", version=f"tpslice {__version__}")
+    commands = parser.add_subparsers(title="commands", metavar="COMMAND", parser_class=_Parser)
+
+    slice_ = commands.add_parser("slice", parents=[common], help="slice MODEL with POINTS "
+                                 "(also: tpslice MODEL POINTS -o OUT)")
+    slice_.add_argument("model", type=Path, help="closed 3D model (STL), mm")
+    slice_.add_argument("points", type=Path, help="points.json with touchpoints and wiring")
+    slice_.add_argument("-o", "--output", type=Path, required=True, help="G-code to write")
+    slice_.set_defaults(handler=_slice)
+
+    _add_profile_commands(commands, common)
+
+    coupon = commands.add_parser(
+        "coupon", parents=[common], help="print resistance test coupons",
+        description="Write a J1S G-code of resistance test coupons (traces of the exact "
+                    "geometry designs use, with probe pads) and a CSV to fill in.")
+    coupon.add_argument("-o", "--output", type=Path, default=Path("coupons.gcode"),
+                        help="G-code to write (default: coupons.gcode)")
+    coupon.add_argument("--csv", type=Path, help="measurement template to write "
+                        "(default: the output with .csv)")
+    coupon.add_argument("--horizontal", type=_lengths, default=(40.0, 80.0, 120.0, 160.0),
+                        help="horizontal trace lengths, mm (default 40,80,120,160; "
+                             "'none' for no horizontal coupons)")
+    coupon.add_argument("--vertical", type=_lengths, default=(10.0, 20.0, 30.0, 40.0),
+                        help="via column heights, mm (default 10,20,30,40; rounded to whole "
+                             "layers; 'none' for no vertical coupons)")
+    coupon.add_argument("--samples", type=int, default=3, help="copies of each (default 3)")
+    _add_profile_options(coupon)
+    coupon.add_argument("--json", action="store_true", help="print the result as JSON")
+    coupon.set_defaults(handler=_coupon)
+
+    calibrate = commands.add_parser(
+        "calibrate", parents=[common], help="fit ohm/mm from measured coupons",
+        description="Fit R = rho*L + R_contact per kind (horizontal, vertical) by least "
+                    "squares and optionally store rho in your copy of the material profile.")
+    calibrate.add_argument("measurements", type=Path,
+                           help="CSV with columns kind,length_mm,sample,ohms")
+    calibrate.add_argument("--material", default="protopasta-cdp",
+                           help="conductive material profile (default protopasta-cdp)")
+    calibrate.add_argument("--write", action="store_true",
+                           help="store the fitted resistivities in your copy of the profile")
+    calibrate.add_argument("--json", action="store_true", help="print the fit as JSON")
+    calibrate.set_defaults(handler=_calibrate)
+    return parser
+
+
+def _add_profile_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--printer", default="snapmaker-j1s", help="printer profile")
+    parser.add_argument("--body-material", default="pla", help="T0 material profile")
+    parser.add_argument("--trace-material", default="protopasta-cdp",
+                        help="T1 conductive material profile")
+
+
+def _add_profile_commands(commands: Any, common: argparse.ArgumentParser) -> None:
+    profile = commands.add_parser("profile", parents=[common], help="printer and material "
+                                  "profiles", description="List, show, change and check "
+                                  "profiles. Your changes live in your config directory; the "
+                                  "built-in files are never changed.")
+    actions = profile.add_subparsers(title="actions", metavar="ACTION", parser_class=_Parser)
+    listing = actions.add_parser("list", parents=[common], help="every profile")
+    listing.add_argument("--json", action="store_true", help="print as JSON")
+    listing.set_defaults(handler=_profile_list)
+    show = actions.add_parser("show", parents=[common],
+                              help="resolved values and where each comes from")
+    show.add_argument("name")
+    show.add_argument("--json", action="store_true", help="print as JSON")
+    show.set_defaults(handler=_profile_show)
+    set_ = actions.add_parser("set", parents=[common], help="set one key in your copy")
+    set_.add_argument("name")
+    set_.add_argument("key", help="dotted key, e.g. retraction.length_mm")
+    set_.add_argument("value")
+    set_.set_defaults(handler=_profile_set)
+    edit = actions.add_parser("edit", parents=[common], help="edit your copy in $EDITOR")
+    edit.add_argument("name")
+    edit.set_defaults(handler=_profile_edit)
+    validate = actions.add_parser("validate", parents=[common], help="check a profile file")
+    validate.add_argument("file", type=Path)
+    validate.set_defaults(handler=_profile_validate)
+    reset = actions.add_parser("reset", parents=[common], help="drop your copy")
+    reset.add_argument("name")
+    reset.set_defaults(handler=_profile_reset)
+    profile.set_defaults(handler=lambda args, progress: _usage(profile))
+
+
+def _usage(parser: argparse.ArgumentParser) -> int:
+    parser.print_help(sys.stderr)
+    return 2
+
+
+def _lengths(text: str) -> tuple[float, ...]:
+    if text.strip().lower() in ("", "none"):
+        return ()
+    values = []
+    for part in text.split(","):
+        try:
+            value = float(part)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"{part.strip()!r} is not a length in mm; write e.g. 40,80,120") from None
+        if not math.isfinite(value) or value <= 0:
+            raise argparse.ArgumentTypeError(f"{part.strip()} mm must be a positive length")
+        values.append(value)
+    return tuple(values)
+
+
+def _print_json(data: Any) -> None:
+    print(json.dumps(data, indent=2, ensure_ascii=False))
+
+
+# -- slice ------------------------------------------------------------------------------------
+def _slice(args: argparse.Namespace, progress: Progress) -> int:
+    for label, path in (("model", args.model), ("points", args.points)):
+        if not path.is_file():
+            raise InputError(f"{path}: the {label} file does not exist; check the path")
+    raise InputError("slicing a model is not implemented yet in this version of tpslice "
+                     "(the circuit-template, electrical and planning stages come next); "
+                     "'tpslice coupon' works today")
+
+
+# -- profile ----------------------------------------------------------------------------------
+def _profile_list(args: argparse.Namespace, progress: Progress) -> int:
+    from tpslice.profiles.loader import profile_catalogue
+
+    rows = []
+    for entry in profile_catalogue():
+        where = ("built-in + your changes" if entry.builtin_path and entry.user_path
+                 else "built-in" if entry.builtin_path else "yours")
+        rows.append({"name": entry.name, "kind": entry.kind, "source": where,
+                     "user_file": str(entry.user_path) if entry.user_path else None})
+    if args.json:
+        _print_json(rows)
+        return 0
+    width = max(len(r["name"]) for r in rows)
+    for row in rows:
+        print(f"{row['name']:<{width}}  {row['kind']:<8}  {row['source']}")
+    return 0
+
+
+def _profile_show(args: argparse.Namespace, progress: Progress) -> int:
+    from tpslice.profiles import load_profile
+    from tpslice.profiles.schema import SCHEMAS
+
+    profile = load_profile(args.name)
+    schema = SCHEMAS[profile.kind]
+    conductive = profile.kind == "material" and profile["electrical.conductive"]
+    keys = [k for k in schema.values() if conductive or not k.conductive_only]
+    if args.json:
+        _print_json({"name": profile.name, "kind": profile.kind, "values": {
+            k.name: {"value": profile[k.name], "unit": k.unit, "source": profile.sources[k.name],
+                     "help": k.help} for k in keys}})
+        return 0
+    print(f"{profile.name} ({profile.kind} profile)")
+    for key in keys:
+        value = profile[key.name]
+        shown = json.dumps(value, ensure_ascii=False) if isinstance(value, str) else (
+            str(value).lower() if isinstance(value, bool) else f"{value:g}")
+        if len(shown) > 60:
+            shown = shown[:57] + "…\""
+        unit = f" {key.unit}" if key.unit else ""
+        print(f"  {key.name} = {shown}{unit}")
+        print(f"      {key.help} [{_source_text(profile.sources[key.name])}]")
+    return 0
+
+
+def _source_text(source: str) -> str:
+    return "schema default" if source == "default" else source
+
+
+def _profile_set(args: argparse.Namespace, progress: Progress) -> int:
+    from tpslice.profiles.store import set_value
+
+    path, value = set_value(args.name, args.key, args.value)
+    print(f"{args.name}: {args.key} = {value!r} (saved in {path})")
+    return 0
+
+
+def _profile_edit(args: argparse.Namespace, progress: Progress) -> int:
+    from tpslice.profiles.store import edit
+
+    editor = os.environ.get("VISUAL") or os.environ.get("EDITOR")
+    if not editor:
+        raise InputError("no editor: set $EDITOR (e.g. EDITOR=nano) or use "
+                         "'tpslice profile set NAME KEY VALUE'")
+    path = edit(args.name, editor)
+    print(f"{args.name}: saved {path}")
+    return 0
+
+
+def _profile_validate(args: argparse.Namespace, progress: Progress) -> int:
+    from tpslice.profiles import load_profile_file
+
+    profile = load_profile_file(args.file)
+    own = sum(1 for s in profile.sources.values() if s == str(args.file))
+    print(f"{args.file}: valid {profile.kind} profile ({own} keys set)")
+    return 0
+
+
+def _profile_reset(args: argparse.Namespace, progress: Progress) -> int:
+    from tpslice.profiles.store import reset
+
+    removed = reset(args.name)
+    print(f"{args.name}: removed your changes ({removed})" if removed
+          else f"{args.name}: you had no changes; it is the built-in profile")
+    return 0
+
+
+# -- coupon -----------------------------------------------------------------------------------
+def _coupon(args: argparse.Namespace, progress: Progress) -> int:
+    from tpslice.calibration.coupons import CouponRequest, measurement_template, plan_coupons
+    from tpslice.gcode.writer import render_gcode
+    from tpslice.io.atomic import write_files_atomically
+
+    printer, body, trace = _profiles(args)
+    csv_path = args.csv or args.output.with_suffix(".csv")
+    if csv_path.resolve() == args.output.resolve():
+        raise InputError(f"--csv {csv_path} is the G-code output too; give another path")
+    request = CouponRequest(args.horizontal, args.vertical, args.samples)
+    with progress.step("planning coupons"):
+        coupons = plan_coupons(request, printer, body, trace)
+    with progress.step("writing G-code"):
+        rendered = render_gcode(coupons.plan, printer, {0: body, 1: trace})
+        write_files_atomically({args.output: rendered.text,
+                                csv_path: measurement_template(coupons, trace.name)})
+    summary = {
+        "gcode": str(args.output), "csv": str(csv_path),
+        "layers": len(coupons.plan.layers), "tool_changes": rendered.tool_changes,
+        "estimated_time_s": round(rendered.estimated_time_s),
+        "filament_mm": {f"T{t}": mm for t, mm in rendered.filament_mm.items()},
+        "geometry": coupons.geometry,
+        "coupons": [{"label": c.label, "kind": c.kind, "length_mm": c.length_mm,
+                     "sample": c.sample, "pads_mm": [list(map(_round3, p)) for p in c.pads_mm]}
+                    for c in coupons.coupons],
+    }
+    if args.json:
+        _print_json(summary)
+        return 0
+    g = coupons.geometry
+    print(f"wrote {args.output}: {len(coupons.coupons)} coupons, {summary['layers']} layers, "
+          f"{rendered.tool_changes} tool changes, about {_duration(rendered.estimated_time_s)}")
+    print(f"traces {g['trace_width_mm']:g} mm wide × {g['trace_height_mm']:g} mm tall in "
+          f"{trace.name}; vias {g['via_size_mm']:g} × {g['trace_width_mm']:g} mm")
+    for c in coupons.coupons:
+        print(f"  {c.label:<8} {c.kind:<10} {c.length_mm:g} mm")
+    print(f"after printing, measure each coupon pad to pad, fill in {csv_path} and run "
+          f"'tpslice calibrate {csv_path} --material {trace.name} --write'")
+    return 0
+
+
+def _round3(value: float) -> float:
+    return round(value, 3)
+
+
+def _duration(seconds: float) -> str:
+    minutes = round(seconds / 60)
+    return f"{minutes // 60} h {minutes % 60:02d} min" if minutes >= 60 else f"{minutes} min"
+
+
+def _profiles(args: argparse.Namespace) -> tuple[Any, Any, Any]:
+    from tpslice.profiles import load_profile
+
+    problems: list[str] = []
+    loaded = []
+    for option, name, kind in (("--printer", args.printer, "printer"),
+                               ("--body-material", args.body_material, "material"),
+                               ("--trace-material", args.trace_material, "material")):
+        try:
+            loaded.append(load_profile(name, kind))
+        except TpsliceError as err:
+            problems += [f"{option}: {p}" for p in err.problems]
+    if problems:
+        raise InputError(*problems)
+    return tuple(loaded)
+
+
+# -- calibrate --------------------------------------------------------------------------------
+def _calibrate(args: argparse.Namespace, progress: Progress) -> int:
+    from tpslice.calibration.fit import fit_measurements
+    from tpslice.calibration.measurements import read_measurements
+    from tpslice.calibration.store import store_calibration
+    from tpslice.profiles import load_profile
+
+    material = load_profile(args.material, "material")
+    if not material["electrical.conductive"]:
+        raise InputError(f"--material {args.material} is not conductive; calibrate the "
+                         "conductive material (e.g. protopasta-cdp)")
+    measurements = read_measurements(args.measurements)
+    fits = fit_measurements(measurements.rows, str(args.measurements))
+    written = None
+    if args.write:
+        written = store_calibration(material, fits, measurements.metadata, args.measurements)
+    if args.json:
+        _print_json({kind: {"ohm_per_mm": fit.ohm_per_mm, "contact_ohm": fit.contact_ohm,
+                            "r2": fit.r2, "outlier_lines": list(fit.outliers),
+                            "rows": [{"line": r.line_no, "length_mm": r.length_mm,
+                                      "sample": r.sample, "ohms": r.ohms,
+                                      "residual_ohm": float(res)}
+                                     for r, res in zip(fit.rows, fit.residual_ohm, strict=True)]}
+                     for kind, fit in fits.items()})
+        return 0
+    for fit in fits.values():
+        print(f"{fit.kind}: {fit.ohm_per_mm:.4g} Ω/mm, contact {fit.contact_ohm:.4g} Ω, "
+              f"R² {fit.r2:.4f} ({len(fit.rows)} rows)")
+        print("  line  length_mm  sample        ohms      fitted   residual")
+        for row, predicted, residual in zip(fit.rows, fit.predicted_ohm, fit.residual_ohm,
+                                            strict=True):
+            flag = "  outlier" if row.line_no in fit.outliers else ""
+            print(f"  {row.line_no:>4}  {row.length_mm:>9g}  {row.sample:>6}  {row.ohms:>10.5g}"
+                  f"  {predicted:>10.5g}  {residual:>+9.3g}{flag}")
+        if fit.outliers:
+            lines = ", ".join(str(n) for n in fit.outliers)
+            print(f"  outliers on line(s) {lines}: re-measure them or remove them and fit again")
+    if written:
+        print(f"stored in your copy of {material.name}: {written}")
+    elif not args.write:
+        print(f"run again with --write to store these in your copy of {material.name}")
+    return 0

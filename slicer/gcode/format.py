@@ -1,0 +1,51 @@
+"""Number formatting for G-code words: XYZ with 3 decimals, E with 5, feed rates whole.
+
+Fixed formats make the same plan give byte-identical files.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def _fixed(value: float, decimals: int) -> str:
+    return _fixed_many(np.array([value]), decimals)[0]
+
+
+def coord(value_mm: float) -> str:
+    """An X, Y or Z value, mm."""
+    return _fixed(value_mm, 3)
+
+
+def extrusion(value_mm: float) -> str:
+    """An E value (filament length), mm."""
+    return _fixed(value_mm, 5)
+
+
+def feedrate(value_mm_min: float) -> str:
+    """An F value, mm/min, rounded to a whole number."""
+    return str(round(value_mm_min))
+
+
+def number(value: float | int) -> str:
+    """A template value such as a temperature: no trailing zeros (``210``, ``0.5``)."""
+    if isinstance(value, float) and value.is_integer():
+        return str(int(value))
+    return f"{value:g}"
+
+
+def _fixed_many(values: np.ndarray, decimals: int) -> list[str]:
+    # Values that print as zero are written as +0, so no "-0.000" appears.
+    tiny = 0.5 * 10.0**-decimals
+    return [f"{0.0 if -tiny < v < tiny else v:.{decimals}f}"
+            for v in np.asarray(values, dtype=float).ravel().tolist()]
+
+
+def coords(values_mm: np.ndarray) -> list[str]:
+    """`coord` for an array of values."""
+    return _fixed_many(values_mm, 3)
+
+
+def extrusions(values_mm: np.ndarray) -> list[str]:
+    """`extrusion` for an array of values."""
+    return _fixed_many(values_mm, 5)

@@ -1,0 +1,316 @@
+"""Read G-code back into per-tool extrusion segments (for tests and ``tpslice verify``).
+
+Takes G-code text (ours or another slicer's); returns every extruding move as a segment with
+its tool, layer, feature, bead height and width (from E, the height and the length over the
+filament's cross-section), and the temperature the tool was last waited for; plus the header,
+the tool selects, temperature commands and pure E moves. Lines are tokenised with pygcode.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field
+
+import numpy as np
+from pygcode.exceptions import GCodeWordStrError
+from pygcode.words import text2words
+from tpslice.errors import InputError
+from tpslice.gcode.j1s import HEADER_END, HEADER_START
+from tpslice.units import filament_area_mm2
+
+
+@dataclass(frozen=True)
+class Extrusions:
+    """Extruding moves, one row each (all arrays have the same length k).
+
+    Attributes
+    ----------
+    start_mm, end_mm
+        (k, 2) XY of each segment's ends, mm.
+    z_mm
+        (k,) nozzle height, mm.
+    e_mm
+        (k,) filament pushed, mm.
+    tool
+        (k,) active tool.
+    layer
+        (k,) index from the last ``;LAYER:`` comment, −1 before any.
+    feature
+        (k,) text of the last ``;TYPE:`` comment ("" before any).
+    height_mm
+        (k,) bead height: the last ``;HEIGHT:`` comment, else this layer's z minus the
+        previous layer's.
+    width_mm
+        (k,) bead width implied by E: e·A_filament / (height·length).
+    wait_temp_c
+        (k,) temperature last waited for (M109) on this tool since it was selected; NaN if none.
+    line_no
+        (k,) 1-based line number.
+    """
+
+    start_mm: np.ndarray
+    end_mm: np.ndarray
+    z_mm: np.ndarray
+    e_mm: np.ndarray
+    tool: np.ndarray
+    layer: np.ndarray
+    feature: np.ndarray
+    height_mm: np.ndarray
+    width_mm: np.ndarray
+    wait_temp_c: np.ndarray
+    line_no: np.ndarray
+
+    @property
+    def length_mm(self) -> np.ndarray:
+        """(k,) segment lengths, mm."""
+        return np.hypot(*(self.end_mm - self.start_mm).T)
+
+    def select(self, mask: np.ndarray) -> Extrusions:
+        """The rows where ``mask`` is true."""
+        return Extrusions(*(getattr(self, f)[mask] for f in self.__dataclass_fields__))
+
+    def __len__(self) -> int:
+        return len(self.e_mm)
+
+
+@dataclass(frozen=True)
+class Event:
+    """A command other than a move: ``T``, ``M104``, ``M109``, or a pure E move."""
+
+    line_no: int
+    code: str
+    tool: int | None
+    value: float | None
+
+
+@dataclass(frozen=True)
+class ParsedGcode:
+    """A G-code file read back.
+
+    Attributes
+    ----------
+    extrusions
+        Every extruding XY move.
+    header
+        Key → value of the ``;Header Start`` … ``;Header End`` block.
+    commands
+        (line number, command text with the comment cut) for every non-empty command.
+    events
+        Tool selects (``T``), heater commands (``M104``/``M109``, value °C) and pure E moves
+        (``E``, value mm, negative for retraction), in file order.
+    line_count
+        Lines in the file.
+    """
+
+    extrusions: Extrusions
+    header: dict[str, str]
+    commands: list[tuple[int, str]]
+    events: list[Event] = field(default_factory=list)
+    line_count: int = 0
+
+
+def read_gcode(text: str, filament_diameter_mm: float = 1.75,
+               source: str = "G-code") -> ParsedGcode:
+    """Parse G-code text.
+
+    Parameters
+    ----------
+    text
+        The file's contents.
+    filament_diameter_mm
+        For turning E into bead width.
+    source
+        Name used in error messages (the file's path).
+
+    Raises
+    ------
+    InputError
+        A line pygcode cannot parse, naming the line.
+    """
+    state = _State(filament_area_mm2(filament_diameter_mm))
+    lines = text.splitlines()
+    for number, raw in enumerate(lines, 1):
+        command, _, comment = raw.partition(";")
+        if comment or raw.lstrip().startswith(";"):
+            state.comment(raw.strip() if not command.strip() else ";" + comment, number)
+        command = command.strip()
+        if not command:
+            continue
+        state.commands.append((number, command))
+        try:
+            words = _words(command)
+        except GCodeWordStrError as err:
+            raise InputError(f"{source}: line {number} is not valid G-code ({command!r}: "
+                             f"{err}); fix or remove that line") from None
+        state.command(words, number)
+    return ParsedGcode(state.extrusions(), state.header, state.commands, state.events,
+                       len(lines))
+
+
+class _State:
+    def __init__(self, filament_area: float):
+        self.area = filament_area
+        self.pos = [0.0, 0.0, 0.0]
+        self.absolute_xyz = True
+        self.absolute_e = False
+        self.e_position = 0.0
+        self.tool = 0
+        self.layer = -1
+        self.feature = ""
+        self.layer_z: list[float] = []
+        self.explicit_height: float | None = None
+        self.waited: dict[int, float] = {}
+        self.header: dict[str, str] = {}
+        self.in_header = False
+        self.commands: list[tuple[int, str]] = []
+        self.events: list[Event] = []
+        self.rows: list[tuple] = []
+
+    def comment(self, text: str, number: int) -> None:
+        if text == HEADER_START:
+            self.in_header = True
+            return
+        if text == HEADER_END:
+            self.in_header = False
+            return
+        body = text[1:] if text.startswith(";") else text
+        if self.in_header:
+            key, sep, value = body.partition(":")
+            if sep:
+                self.header[key] = value
+            return
+        key, sep, value = body.partition(":")
+        if not sep:
+            return
+        key, value = key.strip(), value.strip()
+        if key == "LAYER":
+            self.layer = _int_or(value, self.layer + 1)
+            self.explicit_height = None
+        elif key == "Z":
+            z = _float_or(value, math.nan)
+            if math.isfinite(z):
+                self.layer_z.append(z)
+        elif key == "HEIGHT":
+            self.explicit_height = _float_or(value, None)
+        elif key == "TYPE":
+            self.feature = value
+
+    def command(self, words: list[tuple[str, float]], number: int) -> None:
+        values: dict[str, float] = {}
+        codes: list[str] = []
+        for letter, value in words:
+            if letter in "GM":
+                codes.append(f"{letter}{_code_number(value)}")
+            values.setdefault(letter, value)
+        if not codes and "T" in values:
+            # A T word is a tool select on its own line, a parameter after G or M.
+            codes.append(f"T{_code_number(values['T'])}")
+        for code in codes:
+            if code in ("G0", "G1"):
+                self.move(values, number)
+            elif code == "G90":
+                self.absolute_xyz = True
+            elif code == "G91":
+                self.absolute_xyz = False
+            elif code == "M82":
+                self.absolute_e = True
+            elif code == "M83":
+                self.absolute_e = False
+            elif code == "G92":
+                if "E" in values:
+                    self.e_position = values["E"]
+                for i, axis in enumerate("XYZ"):
+                    if axis in values:
+                        self.pos[i] = values[axis]
+            elif code.startswith("T"):
+                self.tool = int(code[1:])
+                self.waited.pop(self.tool, None)
+                self.events.append(Event(number, "T", self.tool, None))
+            elif code in ("M104", "M109"):
+                tool = int(values["T"]) if "T" in values else self.tool
+                temp = values.get("S", values.get("R"))
+                self.events.append(Event(number, code, tool, temp))
+                if temp is None:
+                    continue
+                if code == "M109":
+                    self.waited[tool] = temp
+                elif tool in self.waited and temp < self.waited[tool]:
+                    # Lowering the target cools the nozzle: it is no longer at its old heat.
+                    self.waited[tool] = temp
+
+    def move(self, values: dict[str, float], number: int) -> None:
+        start = list(self.pos)
+        for i, axis in enumerate("XYZ"):
+            if axis in values:
+                self.pos[i] = values[axis] if self.absolute_xyz else self.pos[i] + values[axis]
+        if "E" not in values:
+            return
+        if self.absolute_e:
+            delta = values["E"] - self.e_position
+            self.e_position = values["E"]
+        else:
+            delta = values["E"]
+        moved = math.hypot(self.pos[0] - start[0], self.pos[1] - start[1])
+        if moved < 1e-9 or delta <= 0:
+            self.events.append(Event(number, "E", self.tool, delta))
+            return
+        height = self.explicit_height
+        if height is None:
+            previous = self.layer_z[-2] if len(self.layer_z) >= 2 else 0.0
+            current = self.layer_z[-1] if self.layer_z else self.pos[2]
+            height = current - previous
+        width = delta * self.area / (height * moved) if height > 0 else math.nan
+        self.rows.append((start[0], start[1], self.pos[0], self.pos[1], self.pos[2], delta,
+                          self.tool, self.layer, self.feature, height, width,
+                          self.waited.get(self.tool, math.nan), number))
+
+    def extrusions(self) -> Extrusions:
+        if not self.rows:
+            empty = np.zeros(0)
+            return Extrusions(np.zeros((0, 2)), np.zeros((0, 2)), empty, empty,
+                              np.zeros(0, int), np.zeros(0, int), np.zeros(0, object),
+                              empty, empty, empty, np.zeros(0, int))
+        columns = list(zip(*self.rows, strict=True))
+        number = np.array
+        return Extrusions(
+            start_mm=number(columns[0:2], float).T, end_mm=number(columns[2:4], float).T,
+            z_mm=number(columns[4], float), e_mm=number(columns[5], float),
+            tool=number(columns[6], int), layer=number(columns[7], int),
+            feature=number(columns[8], object), height_mm=number(columns[9], float),
+            width_mm=number(columns[10], float), wait_temp_c=number(columns[11], float),
+            line_no=number(columns[12], int))
+
+
+_BARE_LETTER = re.compile(r"([A-Za-z])(?=\s|$)")
+
+
+def _words(command: str) -> list[tuple[str, float]]:
+    """(letter, value) pairs of a command, tokenised by pygcode.
+
+    Marlin allows a bare axis letter (``G28 X``); pygcode does not, so a bare letter is read
+    as having the value 0 (the value of such a flag is never used).
+    """
+    try:
+        words = list(text2words(command))
+    except GCodeWordStrError:
+        words = list(text2words(_BARE_LETTER.sub(r"\g<1>0", command)))
+    return [(w.letter.upper(), float(w.value)) for w in words]
+
+
+def _code_number(value: float) -> str:
+    return str(int(value)) if float(value).is_integer() else f"{value:g}"
+
+
+def _int_or(text: str, fallback: int) -> int:
+    try:
+        return int(text)
+    except ValueError:
+        return fallback
+
+
+def _float_or(text: str, fallback: float | None) -> float | None:
+    try:
+        return float(text)
+    except ValueError:
+        return fallback

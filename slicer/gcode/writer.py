@@ -1,0 +1,294 @@
+"""Turn a `PrintPlan` into Snapmaker J1S G-code text.
+
+Takes the plan, the printer profile and one material profile per extruder; returns the file's
+text with the figures the report needs. It decides no geometry and no flow: E is the planned
+bead volume (width × height × length) over the filament's cross-section. It adds the start
+code, a purge line per tool, the tool-change sequence (retract, standby the old tool, switch,
+park, wait for heat), travel with retraction and z-hop, a wipe after each prime, and the end
+code, and it checks that no command reaches the printer's command length.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+from tpslice.gcode import format as fmt
+from tpslice.gcode.j1s import END_MARKER, HeaderFacts, header_lines, template_context
+from tpslice.gcode.thumbnail import render_thumbnail
+from tpslice.model.toolpath import Feature, Layer, PrintPlan, Toolpath
+from tpslice.profiles import Profile
+from tpslice.units import feedrate_mm_min, filament_area_mm2
+
+_WIPE_MM = 2.0
+
+
+@dataclass(frozen=True)
+class RenderedGcode:
+    """A G-code file and what it costs.
+
+    Attributes
+    ----------
+    text
+        The whole file, ``\\n`` line ends, ending in a newline.
+    estimated_time_s
+        Print-time estimate (moves at their feed rates, plus heating and tool changes).
+    tool_changes
+        Switches between tools after the start code.
+    filament_mm
+        Extruder → filament length pushed, mm (purge and prime included).
+    """
+
+    text: str
+    estimated_time_s: float
+    tool_changes: int
+    filament_mm: dict[int, float]
+
+
+def render_gcode(plan: PrintPlan, printer: Profile,
+                 materials: Mapping[int, Profile]) -> RenderedGcode:
+    """Write the plan as G-code.
+
+    Parameters
+    ----------
+    plan
+        Layers of ordered toolpaths and the purge lines.
+    printer
+        Printer profile (templates, retraction, speeds, header facts).
+    materials
+        Extruder index → material profile, for every extruder of the printer.
+
+    Returns
+    -------
+    RenderedGcode
+    """
+    writer = _Writer(plan, printer, materials)
+    writer.start()
+    for layer in plan.layers:
+        writer.layer(layer)
+    writer.end()
+    return writer.finish()
+
+
+class _Writer:
+    def __init__(self, plan: PrintPlan, printer: Profile, materials: Mapping[int, Profile]):
+        self.plan = plan
+        self.printer = printer
+        self.materials = materials
+        self.used = plan.extruders_used
+        self.context = template_context(printer, materials, self.used)
+        self.area_mm2 = filament_area_mm2(printer["extruder.filament_diameter_mm"])
+        self.lines: list[str] = []
+        self.xy: np.ndarray | None = None
+        self.z: float | None = None
+        self.tool: int | None = None
+        self.retracted_mm = dict.fromkeys(range(printer["extruder.count"]), 0.0)
+        self.feature: Feature | None = None
+        self.feed: float | None = None
+        self.time_s = float(printer["estimate.heatup_s"])
+        self.tool_changes = 0
+        self.filament_mm = dict.fromkeys(self.used, 0.0)
+        self.segments: list[np.ndarray] = []
+        self.segment_tools: list[np.ndarray] = []
+        self.z_range = [np.inf, -np.inf]
+
+    # -- text ---------------------------------------------------------------------------------
+    def emit(self, command: str, comment: str | None = None) -> None:
+        self.lines.append(f"{command} ; {comment}" if comment else command)
+
+    def template(self, key: str, **values: object) -> None:
+        text = self.printer[key].format_map({**self.context, **values})
+        for line in text.splitlines():
+            if line.strip():
+                self.lines.append(line.rstrip())
+
+    # -- motion -------------------------------------------------------------------------------
+    def _move(self, letter: str, words: str, speed_mm_s: float, distance_mm: float) -> None:
+        feed = feedrate_mm_min(speed_mm_s)
+        feed_word = "" if self.feed == feed else f" F{fmt.feedrate(feed)}"
+        self.feed = feed
+        self.emit(f"{letter}{words}{feed_word}")
+        self.time_s += distance_mm / speed_mm_s
+
+    def _move_z(self, z_mm: float) -> None:
+        if self.z is not None and abs(z_mm - self.z) < 1e-9:
+            return
+        distance = abs(z_mm - self.z) if self.z is not None else z_mm
+        self._move("G0", f" Z{fmt.coord(z_mm)}", self.printer["speed.z_mm_s"], distance)
+        self.z = z_mm
+
+    def _retract(self, length_mm: float) -> None:
+        assert self.tool is not None
+        amount = length_mm - self.retracted_mm[self.tool]
+        if amount > 1e-9:
+            self._move("G1", f" E{fmt.extrusion(-amount)}",
+                       self.printer["retraction.speed_mm_s"], amount)
+            self.retracted_mm[self.tool] = length_mm
+
+    def _unretract(self) -> None:
+        assert self.tool is not None
+        amount = self.retracted_mm[self.tool]
+        if amount > 1e-9:
+            self._move("G1", f" E{fmt.extrusion(amount)}",
+                       self.printer["retraction.speed_mm_s"], amount)
+            self.retracted_mm[self.tool] = 0.0
+
+    def _travel(self, xy: np.ndarray, z_mm: float) -> None:
+        distance = np.inf if self.xy is None else float(np.linalg.norm(xy - self.xy))
+        if distance < 1e-9:
+            self._move_z(z_mm)
+            return
+        long_travel = distance >= self.printer["retraction.min_travel_mm"]
+        if long_travel:
+            self._retract(self.printer["retraction.length_mm"])
+        hop = self.printer["retraction.z_hop_mm"] if long_travel else 0.0
+        lift_to = max(z_mm, self.z if self.z is not None else z_mm) + hop
+        self._move_z(lift_to)
+        travel = distance if np.isfinite(distance) else 0.0
+        self._move("G0", f" X{fmt.coord(xy[0])} Y{fmt.coord(xy[1])}",
+                   self.printer["speed.travel_mm_s"], travel)
+        self.xy = xy
+        self._move_z(z_mm)
+
+    def extrude(self, path: Toolpath) -> None:
+        if path.extruder != self.tool:
+            raise ValueError(f"toolpath for T{path.extruder} while T{self.tool} is active")
+        points = path.points_mm
+        self._travel(points[0], path.z_mm)
+        self._unretract()
+        if path.feature != self.feature:
+            self.lines.append(f";TYPE:{path.feature.value}")
+            self.feature = path.feature
+        lengths = np.hypot(*np.diff(points, axis=0).T)
+        keep = lengths >= 1e-6
+        targets, lengths = points[1:][keep], lengths[keep]
+        e_values = lengths * (path.width_mm * path.height_mm / self.area_mm2)
+        feed = feedrate_mm_min(path.speed_mm_s)
+        words = [f" X{x} Y{y} E{e}" for x, y, e in zip(
+            fmt.coords(targets[:, 0]), fmt.coords(targets[:, 1]), fmt.extrusions(e_values),
+            strict=True)]
+        if words:
+            if self.feed != feed:
+                words[0] += f" F{fmt.feedrate(feed)}"
+                self.feed = feed
+            self.lines += ["G1" + w for w in words]
+        self.time_s += float(lengths.sum()) / path.speed_mm_s
+        self.filament_mm[path.extruder] += float(e_values.sum())
+        self.xy = points[-1]
+        self.segments.append(np.hstack([points[:-1], points[1:]]))
+        self.segment_tools.append(np.full(len(points) - 1, path.extruder))
+        self.z_range = [min(self.z_range[0], path.z_mm), max(self.z_range[1], path.z_mm)]
+        if path.feature is Feature.PRIME_TOWER:
+            self._wipe(points)
+
+    def _wipe(self, points: np.ndarray) -> None:
+        """Retract while moving back along the end of the prime, off the nozzle's ooze."""
+        back = points[::-1]
+        steps = np.linalg.norm(np.diff(back, axis=0), axis=1)
+        reach = np.cumsum(steps)
+        index = int(np.searchsorted(reach, _WIPE_MM))
+        if index >= len(steps):
+            target, travelled = back[-1], float(reach[-1])
+        else:
+            before = reach[index] - steps[index]
+            t = (_WIPE_MM - before) / steps[index]
+            target, travelled = back[index] + t * (back[index + 1] - back[index]), _WIPE_MM
+        length = self.printer["retraction.length_mm"]
+        assert self.tool is not None
+        self._move("G1", f" X{fmt.coord(target[0])} Y{fmt.coord(target[1])}"
+                         f" E{fmt.extrusion(-length)}", self.printer["speed.travel_mm_s"],
+                   travelled)
+        self.retracted_mm[self.tool] = length
+        self.xy = target
+
+    # -- tools --------------------------------------------------------------------------------
+    def _temp(self, tool: int) -> str:
+        return fmt.number(self.materials[tool]["temperature.nozzle_c"])
+
+    def switch_to(self, tool: int) -> None:
+        assert self.tool is not None
+        self._retract(self.printer["retraction.toolchange_length_mm"])
+        self.emit("G92 E0")
+        self.template("gcode.toolchange", old_tool=self.tool, new_tool=tool,
+                      new_temp_c=self._temp(tool))
+        self.emit("G92 E0")
+        self.tool = tool
+        self.tool_changes += 1
+        self.time_s += self.printer["toolchange.duration_s"]
+        self._forget_motion_state()
+
+    def _forget_motion_state(self) -> None:
+        # After a switch the new head starts from its parked position.
+        self.xy = None
+        self.feature = None
+        self.feed = None
+
+    def _tool_start(self, tool: int) -> None:
+        self.template("gcode.tool_start", tool=tool, temp_c=self._temp(tool))
+        self.tool = tool
+        self._forget_motion_state()
+
+    # -- sections -----------------------------------------------------------------------------
+    def start(self) -> None:
+        title = self.plan.title.replace("\n", " ")
+        self.lines += [f";{title}" if title else ";tpslice", ";generated by tpslice"]
+        self.template("gcode.start")
+        purges = self.plan.purge_lines
+        for index, purge in enumerate(purges):
+            self._tool_start(purge.extruder)
+            self.extrude(purge)
+            self._retract(self.printer["retraction.toolchange_length_mm"])
+            self.emit("G92 E0")
+            if index < len(purges) - 1:
+                self.emit(f"M104 T{purge.extruder} "
+                          f"S{fmt.number(self.printer['temperature.standby_c'])}",
+                          "standby until its first switch")
+        if not purges and self.plan.layers and self.plan.layers[0].toolpaths:
+            self._tool_start(self.plan.layers[0].toolpaths[0].extruder)
+
+    def layer(self, layer: Layer) -> None:
+        self.lines += [f";LAYER:{layer.index}", f";Z:{fmt.coord(layer.z_mm)}",
+                       f";HEIGHT:{fmt.coord(layer.height_mm)}"]
+        self.emit("G92 E0")
+        if layer.index == 1:
+            for tool in self.used:
+                percent = self.materials[tool]["fan.percent"]
+                self.emit(f"M106 P{tool} S{round(255 * percent / 100)}")
+        for path in layer.toolpaths:
+            if path.extruder != self.tool:
+                self.switch_to(path.extruder)
+            self.extrude(path)
+
+    def end(self) -> None:
+        if self.tool is not None:
+            self._retract(self.printer["retraction.length_mm"])
+        self.lines.append(END_MARKER)
+        self.template("gcode.end")
+
+    def finish(self) -> RenderedGcode:
+        limit = self.printer["gcode.max_command_chars"]
+        for number, line in enumerate(self.lines, 1):
+            command = line.split(";", 1)[0].rstrip()
+            if len(command) >= limit:
+                raise ValueError(f"G-code line {number} has {len(command)} characters "
+                                 f"(limit {limit}): {command[:40]}…")
+        segments = np.vstack(self.segments) if self.segments else np.zeros((0, 4))
+        tools = np.concatenate(self.segment_tools) if self.segment_tools else np.zeros(0)
+        if len(segments):
+            xy = segments.reshape(-1, 2)
+            low = (*xy.min(axis=0), self.z_range[0])
+            high = (*xy.max(axis=0), self.z_range[1])
+        else:
+            low = high = (0.0, 0.0, 0.0)
+        thumbnail = render_thumbnail(segments, tools, self.printer["thumbnail.width_px"],
+                                     self.printer["thumbnail.height_px"])
+        facts = HeaderFacts(self.time_s, 0, tuple(map(float, low)), tuple(map(float, high)),
+                            thumbnail)
+        header_length = len(header_lines(self.printer, self.materials, facts, len(self.used)))
+        facts = HeaderFacts(self.time_s, header_length + len(self.lines), facts.work_min_mm,
+                            facts.work_max_mm, thumbnail)
+        header = header_lines(self.printer, self.materials, facts, len(self.used))
+        text = "\n".join([*header, *self.lines]) + "\n"
+        return RenderedGcode(text, self.time_s, self.tool_changes,
+                             {tool: round(mm, 3) for tool, mm in self.filament_mm.items()})

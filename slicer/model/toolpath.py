@@ -1,0 +1,151 @@
+"""Toolpaths, layers and print plans: what the planners produce and the G-code writer consumes.
+
+A toolpath is frozen data: an (n, 2) polyline in printer mm at one height, with the feature it
+prints, the extruder that prints it, and its bead width, height and speed. Flow is decided here
+(width × height); the writer only converts that volume to E.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import StrEnum
+
+import numpy as np
+
+
+class Feature(StrEnum):
+    """What a toolpath prints; the value is the ``;TYPE:`` comment G-code viewers colour by."""
+
+    WALL_OUTER = "WALL-OUTER"
+    WALL_INNER = "WALL-INNER"
+    FILL = "FILL"
+    SKIN = "SKIN"
+    TRACE = "TRACE"
+    VIA = "VIA"
+    CONDUCTOR = "CONDUCTOR"
+    TOUCHPOINT = "TOUCHPOINT"
+    PRIME_TOWER = "PRIME-TOWER"
+    # Purge lines at the start of the print (Cura's name for lines outside the part).
+    SKIRT = "SKIRT"
+
+
+@dataclass(frozen=True, eq=False)
+class Toolpath:
+    """One continuous extrusion.
+
+    Attributes
+    ----------
+    points_mm
+        (n, 2) float array, n ≥ 2, XY in printer mm; read-only.
+    z_mm
+        Height of the nozzle while printing it (top of the bead), mm.
+    feature
+        What it prints.
+    extruder
+        Tool index (0 = body, 1 = conductive).
+    width_mm, height_mm
+        Bead cross-section; the extruded volume is width × height × length.
+    speed_mm_s
+        Print speed.
+    closed
+        True when the path is a loop; the last point then repeats the first.
+    """
+
+    points_mm: np.ndarray
+    z_mm: float
+    feature: Feature
+    extruder: int
+    width_mm: float
+    height_mm: float
+    speed_mm_s: float
+    closed: bool = False
+
+    def __post_init__(self) -> None:
+        points = np.array(self.points_mm, dtype=float)
+        if points.ndim != 2 or points.shape[1] != 2 or len(points) < 2:
+            raise ValueError(f"a toolpath needs an (n ≥ 2, 2) array, got shape {points.shape}")
+        if not np.isfinite(points).all():
+            raise ValueError("a toolpath has non-finite coordinates")
+        if min(self.width_mm, self.height_mm, self.speed_mm_s) <= 0:
+            raise ValueError("toolpath width, height and speed must be positive")
+        points.flags.writeable = False
+        object.__setattr__(self, "points_mm", points)
+
+    @property
+    def length_mm(self) -> float:
+        """Length of the polyline, mm."""
+        return float(np.linalg.norm(np.diff(self.points_mm, axis=0), axis=1).sum())
+
+    @property
+    def volume_mm3(self) -> float:
+        """Extruded volume, mm³."""
+        return self.width_mm * self.height_mm * self.length_mm
+
+    def reversed(self) -> Toolpath:
+        """The same path travelled the other way."""
+        return _replace_points(self, self.points_mm[::-1])
+
+    def starting_at(self, index: int) -> Toolpath:
+        """A closed loop re-threaded to start at vertex ``index``."""
+        if not self.closed:
+            raise ValueError("only a closed toolpath can start at another vertex")
+        ring = self.points_mm[:-1]
+        rotated = np.roll(ring, -index, axis=0)
+        return _replace_points(self, np.vstack([rotated, rotated[:1]]))
+
+
+def _replace_points(path: Toolpath, points: np.ndarray) -> Toolpath:
+    return Toolpath(points, path.z_mm, path.feature, path.extruder, path.width_mm,
+                    path.height_mm, path.speed_mm_s, path.closed)
+
+
+@dataclass(frozen=True)
+class Layer:
+    """One layer, its toolpaths in print order.
+
+    Attributes
+    ----------
+    index
+        0 for the first layer.
+    z_mm
+        Top of the layer, mm.
+    height_mm
+        Layer thickness, mm.
+    toolpaths
+        In the order they are printed; a change of extruder between two of them is a tool change.
+    """
+
+    index: int
+    z_mm: float
+    height_mm: float
+    toolpaths: tuple[Toolpath, ...]
+
+
+@dataclass(frozen=True)
+class PrintPlan:
+    """Everything the writer needs besides the profiles.
+
+    Attributes
+    ----------
+    layers
+        Bottom to top.
+    purge_lines
+        One per used extruder, printed at the start in this order; the last one's extruder
+        prints first.
+    materials
+        Material profile name per extruder, for the header.
+    title
+        A short description written as a comment (no newlines).
+    """
+
+    layers: tuple[Layer, ...]
+    purge_lines: tuple[Toolpath, ...]
+    materials: dict[int, str] = field(default_factory=dict)
+    title: str = ""
+
+    @property
+    def extruders_used(self) -> tuple[int, ...]:
+        """Sorted extruder indices that extrude anything."""
+        used = {p.extruder for layer in self.layers for p in layer.toolpaths}
+        used |= {p.extruder for p in self.purge_lines}
+        return tuple(sorted(used))

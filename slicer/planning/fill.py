@@ -1,0 +1,176 @@
+"""Perimeters and rectilinear fill of planar regions (shapely polygons, printer mm).
+
+Pure geometry: regions in, polylines out. Widths are bead widths; fill lines are spaced so that
+neighbouring beads touch (100 %) unless a larger spacing is asked for.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import shapely
+import shapely.prepared
+from shapely import affinity
+from shapely.geometry import MultiLineString
+from shapely.geometry.base import BaseGeometry
+
+
+def polygons_of(region: BaseGeometry) -> list[shapely.Polygon]:
+    """The polygons of a (multi)polygon or geometry collection, largest first."""
+    parts = [g for g in shapely.get_parts(region)
+             if isinstance(g, shapely.Polygon) and not g.is_empty]
+    return sorted(parts, key=lambda p: -p.area)
+
+
+def perimeter_loops(region: BaseGeometry, count: int,
+                    width_mm: float) -> tuple[list[list[np.ndarray]], BaseGeometry]:
+    """Concentric loops inside a region, outermost first.
+
+    Parameters
+    ----------
+    region
+        Polygon or MultiPolygon to print.
+    count
+        Number of perimeters.
+    width_mm
+        Bead width; loop k runs (k + ½)·width inside the region's edge.
+
+    Returns
+    -------
+    loops, remainder
+        ``loops[k]`` is the list of closed (n, 2) rings of perimeter k (each ring repeats its
+        first point at the end); ``remainder`` is the region left inside the last perimeter's
+        beads, for fill.
+    """
+    loops: list[list[np.ndarray]] = []
+    for k in range(count):
+        offset = region.buffer(-(k + 0.5) * width_mm, join_style="mitre")
+        rings = [np.asarray(ring.coords)
+                 for polygon in polygons_of(offset)
+                 for ring in (polygon.exterior, *polygon.interiors)]
+        if not rings:
+            break
+        loops.append(rings)
+    remainder = region.buffer(-len(loops) * width_mm, join_style="mitre")
+    return loops, remainder
+
+
+def rectilinear_lines(region: BaseGeometry, spacing_mm: float,
+                      angle_deg: float) -> list[np.ndarray]:
+    """Parallel lines clipped to a region.
+
+    Parameters
+    ----------
+    region
+        Where the bead centrelines may run (already inset by half a bead where needed).
+    spacing_mm
+        Distance between neighbouring lines.
+    angle_deg
+        Direction of the lines, counter-clockwise from +X.
+
+    Returns
+    -------
+    list of (n, 2) arrays
+        One polyline per clipped line piece, ordered across the region, alternating in
+        direction so that consecutive lines join up without long travel.
+    """
+    if region.is_empty:
+        return []
+    rotated = affinity.rotate(region, -angle_deg, origin=(0, 0))
+    xmin, ymin, xmax, ymax = rotated.bounds
+    count = int(np.floor((ymax - ymin) / spacing_mm + 1e-9))
+    if count < 1:
+        ys = np.array([(ymin + ymax) / 2])
+    else:
+        first = ymin + ((ymax - ymin) - (count - 1) * spacing_mm) / 2
+        ys = first + spacing_mm * np.arange(count)
+    starts = np.column_stack([np.full_like(ys, xmin - 1), ys])
+    ends = np.column_stack([np.full_like(ys, xmax + 1), ys])
+    rays = MultiLineString(list(shapely.linestrings(np.stack([starts, ends], axis=1))))
+    clipped = affinity.rotate(rotated.intersection(rays), angle_deg, origin=(0, 0))
+    pieces = [np.asarray(g.coords) for g in shapely.get_parts(clipped)
+              if isinstance(g, shapely.LineString) and g.length > 1e-6]
+    direction = np.array([np.cos(np.radians(angle_deg)), np.sin(np.radians(angle_deg))])
+    pieces.sort(key=lambda p: (_scanline(p, angle_deg, ys[0], spacing_mm),
+                               float(min(p[0] @ direction, p[-1] @ direction))))
+    ordered = []
+    for index, piece in enumerate(pieces):
+        forward = (piece[-1] - piece[0]) @ direction > 0
+        ordered.append(piece if forward == (index % 2 == 0) else piece[::-1])
+    return ordered
+
+
+def _scanline(piece: np.ndarray, angle_deg: float, first_y: float, spacing_mm: float) -> int:
+    """Index of the scan line a clipped piece lies on."""
+    normal = np.array([-np.sin(np.radians(angle_deg)), np.cos(np.radians(angle_deg))])
+    return round((float(piece[0] @ normal) - first_y) / spacing_mm)
+
+
+def join_zigzag(lines: list[np.ndarray], region: BaseGeometry, spacing_mm: float,
+                angle_deg: float) -> list[np.ndarray]:
+    """Join fill lines of neighbouring scan lines into zigzags where the link stays inside.
+
+    Parameters
+    ----------
+    lines
+        Fill lines as `rectilinear_lines` returns them for ``spacing_mm`` and ``angle_deg``.
+    region
+        Where bead centrelines may run; a link leaving it is not made.
+    spacing_mm, angle_deg
+        The scan lines the fill lines lie on.
+
+    Returns
+    -------
+    list of (n, 2) arrays
+        Fewer, longer polylines covering the same lines; around a hole the lines on each side
+        form their own zigzag.
+    """
+    if not lines:
+        return []
+    allowed = shapely.prepared.prep(region.buffer(1e-6))
+    max_link = 2.5 * spacing_mm
+    first_y = min(_raw_offset(line, angle_deg) for line in lines)
+    chains: list[list[np.ndarray]] = []
+    chain_line: list[int] = []
+    active: list[int] = []  # chains that end on the previous or the current scan line
+    for line in lines:
+        k = round((_raw_offset(line, angle_deg) - first_y) / spacing_mm)
+        active = [c for c in active if chain_line[c] >= k - 1]
+        best, best_gap, best_piece = -1, max_link, line
+        for c in active:
+            if chain_line[c] != k - 1:
+                continue
+            tail = chains[c][-1][-1]
+            for piece in (line, line[::-1]):
+                gap = float(np.hypot(*(piece[0] - tail)))
+                if gap <= best_gap and allowed.covers(shapely.LineString([tail, piece[0]])):
+                    best, best_gap, best_piece = c, gap, piece
+        if best < 0:
+            active.append(len(chains))
+            chains.append([line])
+            chain_line.append(k)
+        else:
+            chains[best].append(best_piece)
+            chain_line[best] = k
+    return [np.vstack(chain) for chain in chains]
+
+
+def _raw_offset(line: np.ndarray, angle_deg: float) -> float:
+    normal = np.array([-np.sin(np.radians(angle_deg)), np.cos(np.radians(angle_deg))])
+    return float(line[0] @ normal)
+
+
+def solid_fill(region: BaseGeometry, walls: int, width_mm: float,
+               angle_deg: float) -> tuple[list[list[np.ndarray]], list[np.ndarray]]:
+    """Perimeters plus 100 % rectilinear lines: a solid region.
+
+    Returns
+    -------
+    loops, lines
+        ``loops[k]``: closed rings of perimeter k (outermost first); ``lines``: fill lines
+        whose beads touch each other and the innermost perimeter's beads, joined into
+        zigzags where the join stays inside.
+    """
+    loops, remainder = perimeter_loops(region, walls, width_mm)
+    inner = remainder.buffer(-width_mm / 2, join_style="mitre")
+    lines = rectilinear_lines(inner, width_mm, angle_deg)
+    return loops, join_zigzag(lines, inner, width_mm, angle_deg)

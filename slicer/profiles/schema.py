@@ -1,0 +1,253 @@
+"""The profile schema: every key once, with its type, unit, default, allowed range and help text.
+
+Profiles are TOML files whose tables group keys (``[retraction]`` holding ``length_mm`` is the key
+``retraction.length_mm``). Two kinds exist, ``printer`` and ``material``; each has its own schema
+below. The files under ``printers/`` and ``materials/`` only hold values; what a key means is
+said here.
+"""
+
+from __future__ import annotations
+
+import string
+from dataclasses import dataclass
+from typing import Any, Literal
+
+ProfileKind = Literal["printer", "material"]
+KINDS: tuple[ProfileKind, ...] = ("printer", "material")
+
+#: Keys outside the schema that any profile file may hold.
+META_KEYS = ("kind", "inherits")
+
+
+@dataclass(frozen=True)
+class Key:
+    """One profile key.
+
+    Attributes
+    ----------
+    name
+        Dotted name, e.g. ``retraction.length_mm``; the unit is in the name where there is one.
+    type
+        ``float``, ``int``, ``bool`` or ``str``.
+    default
+        Value when no profile file sets it.
+    help
+        One or two sentences for ``tpslice profile show``.
+    minimum, maximum
+        Inclusive range for numbers.
+    choices
+        Allowed values for strings with a fixed vocabulary.
+    placeholders
+        For G-code templates: the ``{names}`` that ``str.format_map`` fills in.
+    conductive_only
+        Only meaningful for conductive materials (hidden for the others).
+    """
+
+    name: str
+    type: type
+    default: Any
+    help: str
+    minimum: float | None = None
+    maximum: float | None = None
+    choices: tuple[str, ...] | None = None
+    placeholders: tuple[str, ...] | None = None
+    conductive_only: bool = False
+
+    @property
+    def unit(self) -> str:
+        """The unit its name ends in (``mm``, ``mm_s``, ``c``, …), or ``""``."""
+        for suffix, unit in _UNIT_SUFFIXES:
+            if self.name.endswith(suffix):
+                return unit
+        return ""
+
+    def problems(self, value: Any) -> list[str]:
+        """What is wrong with ``value`` for this key (empty when it is valid)."""
+        if self.type is float:
+            ok = isinstance(value, int | float) and not isinstance(value, bool)
+        else:
+            ok = isinstance(value, self.type) and not (
+                self.type is int and isinstance(value, bool))
+        if not ok:
+            return [f"must be {_TYPE_WORDS[self.type]}, not {value!r}"]
+        found: list[str] = []
+        if self.type in (int, float):
+            if value != value:  # NaN
+                return ["must be a number, not nan"]
+            low = -float("inf") if self.minimum is None else self.minimum
+            high = float("inf") if self.maximum is None else self.maximum
+            if not low <= value <= high:
+                found.append(f"{value!r} is out of range: allowed {_range_text(self)}")
+        if self.choices is not None and value not in self.choices:
+            found.append(f"{value!r} is not one of {', '.join(self.choices)}")
+        if self.placeholders is not None:
+            found.extend(_template_problems(value, self.placeholders))
+        return found
+
+
+_UNIT_SUFFIXES = (
+    ("_ohm_per_mm", "Ω/mm"), ("_mm_s", "mm/s"), ("_mm", "mm"), ("_c", "°C"), ("_s", "s"),
+    ("_px", "px"), ("_ohm", "Ω"), ("_percent", "%"),
+)
+_TYPE_WORDS = {float: "a number", int: "a whole number", bool: "true or false", str: "a string"}
+
+
+def _range_text(key: Key) -> str:
+    unit = f" {key.unit}" if key.unit else ""
+    if key.minimum is not None and key.maximum is not None:
+        return f"{key.minimum:g} to {key.maximum:g}{unit}"
+    if key.minimum is not None:
+        return f"at least {key.minimum:g}{unit}"
+    return f"at most {key.maximum:g}{unit}"
+
+
+def _template_problems(template: str, allowed: tuple[str, ...]) -> list[str]:
+    try:
+        fields = [f for _, f, _, _ in string.Formatter().parse(template) if f is not None]
+    except ValueError as err:
+        return [f"is not a valid template ({err}); write literal braces as {{{{ and }}}}"]
+    unknown = sorted({f for f in fields if f not in allowed})
+    if unknown:
+        return [f"uses unknown placeholder {{{unknown[0]}}}; allowed: "
+                + ", ".join("{" + a + "}" for a in allowed)]
+    return []
+
+
+_TEMPERATURES = ("bed_temp_c", "t0_temp_c", "t1_temp_c", "standby_temp_c")
+_WAIT = ("park_command", "wait_tolerance_c", "wait_settle_s")
+
+PRINTER_KEYS: tuple[Key, ...] = (
+    Key("name", str, "Unnamed printer", "Display name."),
+    Key("header.printer", str, "Snapmaker J1",
+        "Printer name written in the touchscreen header (;Printer:)."),
+    Key("bed.min_x_mm", float, 12.0, "Lowest X both heads can reach.", -1000, 1000),
+    Key("bed.max_x_mm", float, 312.0, "Highest X both heads can reach.", -1000, 1000),
+    Key("bed.min_y_mm", float, 0.0, "Lowest printable Y.", -1000, 1000),
+    Key("bed.max_y_mm", float, 200.0, "Highest printable Y.", -1000, 1000),
+    Key("bed.max_z_mm", float, 200.0, "Highest printable Z.", 1, 1000),
+    Key("extruder.count", int, 2, "Number of tools (T0 body, T1 conductive).", 1, 2),
+    Key("extruder.nozzle_diameter_mm", float, 0.4, "Nozzle bore of every tool.", 0.1, 1.5),
+    Key("extruder.filament_diameter_mm", float, 1.75, "Filament diameter, for E.", 1.0, 3.0),
+    Key("temperature.standby_c", float, 150.0,
+        "Idle-tool temperature: below flow, quick to reheat.", 0, 300),
+    Key("temperature.wait_tolerance_c", float, 3.0,
+        "M109 C: wait until the nozzle is within this of its target.", 0.5, 20),
+    Key("temperature.wait_settle_s", float, 1.0,
+        "M109 W: and stays there this long.", 0, 60),
+    Key("retraction.length_mm", float, 0.8, "Retraction before travel.", 0, 2),
+    Key("retraction.speed_mm_s", float, 25.0, "Retraction and unretraction speed.", 1, 100),
+    Key("retraction.toolchange_length_mm", float, 2.0,
+        "Retraction before a tool change (the screen warns above 2 mm).", 0, 2),
+    Key("retraction.min_travel_mm", float, 1.5,
+        "Travel shorter than this does not retract.", 0, 100),
+    Key("retraction.z_hop_mm", float, 0.4,
+        "Lift during retracted travel, so the nozzle does not drag over traces.", 0, 5),
+    Key("layer.height_mm", float, 0.24, "Layer height, first layer included.", 0.05, 0.4),
+    Key("body.wall_count", int, 2, "Perimeters around every body region.", 0, 10),
+    Key("speed.travel_mm_s", float, 150.0, "Travel speed.", 1, 500),
+    Key("speed.z_mm_s", float, 10.0, "Z move speed.", 0.5, 50),
+    Key("speed.first_layer_mm_s", float, 20.0, "Speed cap on the first layer.", 1, 300),
+    Key("speed.wall_mm_s", float, 40.0, "Perimeter speed.", 1, 300),
+    Key("speed.infill_mm_s", float, 60.0, "Infill and solid fill speed.", 1, 300),
+    Key("toolchange.park_command", str, "M2000 S200 V250 A6000",
+        "Sent after T<n> to park the idle head (J1S: works in prints started from the "
+        "touchscreen, not when streamed over USB)."),
+    Key("toolchange.duration_s", float, 30.0,
+        "Time a tool change takes (park, reheat, prime), for the print-time estimate.", 0, 600),
+    Key("prime_tower.size_mm", float, 12.0,
+        "Side of the square prime tower each tool primes on after a switch.", 5, 50),
+    Key("purge.length_mm", float, 80.0, "Purge line per tool at the start.", 0, 280),
+    Key("purge.y_mm", float, 2.0, "Y of the purge lines (front edge).", -1000, 1000),
+    Key("estimate.heatup_s", float, 240.0,
+        "Time for homing and heating at the start, for the print-time estimate.", 0, 3600),
+    Key("thumbnail.width_px", int, 300, "Touchscreen thumbnail width.", 16, 1024),
+    Key("thumbnail.height_px", int, 300, "Touchscreen thumbnail height.", 16, 1024),
+    Key("gcode.max_command_chars", int, 96,
+        "Every command must be shorter than this once its comment is cut (J1S: 96).", 20, 1000),
+    Key("gcode.start", str, "G28\nG90\nM83\n", "Start code: homing and heating.",
+        placeholders=_TEMPERATURES),
+    Key("gcode.tool_start", str, "T{tool}\nM109 T{tool} S{temp_c}\n",
+        "Run for each used tool before its purge line.",
+        placeholders=("tool", "temp_c", *_WAIT)),
+    Key("gcode.toolchange", str, "T{new_tool}\nM109 T{new_tool} S{new_temp_c}\n",
+        "Tool change, after the retraction: standby the old tool, switch, park, wait for heat.",
+        placeholders=("old_tool", "new_tool", "new_temp_c", "standby_temp_c", *_WAIT)),
+    Key("gcode.end", str, "M104 T0 S0\nM140 S0\nM84\n",
+        "End code, written after ';--- End G-code Begin ---'.", placeholders=_TEMPERATURES),
+)
+
+MATERIAL_KEYS: tuple[Key, ...] = (
+    Key("name", str, "Unnamed material", "Display name."),
+    Key("type", str, "PLA", "Material name written in the touchscreen header."),
+    Key("electrical.conductive", bool, False,
+        "Conductive filament: printed with T1 as traces and conductive solids."),
+    Key("temperature.nozzle_c", float, 210.0, "Nozzle print temperature.", 150, 300),
+    Key("temperature.bed_c", float, 60.0, "Bed temperature.", 0, 120),
+    Key("fan.percent", float, 100.0, "Part-cooling fan from the second layer on.", 0, 100),
+    Key("speed.max_mm_s", float, 60.0, "Highest print speed this material takes.", 1, 300),
+    Key("line.width_mm", float, 0.45, "Bead width of solid regions in this material.", 0.2, 1.5),
+    Key("trace.width_mm", float, 0.8, "Width of a resistor trace bead.", 0.3, 2.0,
+        conductive_only=True),
+    Key("trace.layers", int, 3, "Trace height in whole layers.", 1, 10, conductive_only=True),
+    Key("trace.speed_mm_s", float, 15.0, "Trace and via print speed.", 1, 100,
+        conductive_only=True),
+    Key("trace.via_size_mm", float, 1.2,
+        "Length of a via's footprint (its width is the trace width).", 0.5, 5,
+        conductive_only=True),
+    Key("resistivity.xy_ohm_per_mm", float, 256.0,
+        "Resistance per mm along a horizontal trace of the calibrated geometry.", 1e-3, 1e8,
+        conductive_only=True),
+    Key("resistivity.z_ohm_per_mm", float, 1013.0,
+        "Resistance per mm up a via column of the calibrated geometry.", 1e-3, 1e8,
+        conductive_only=True),
+    Key("calibration.source", str, "",
+        "Where the resistivities come from.", conductive_only=True),
+    Key("calibration.date", str, "", "When they were measured (ISO date).",
+        conductive_only=True),
+    Key("calibration.trace_width_mm", float, 0.8,
+        "Trace width the resistivities were measured at.", 0.1, 5, conductive_only=True),
+    Key("calibration.trace_height_mm", float, 0.72,
+        "Trace height the resistivities were measured at.", 0.05, 5, conductive_only=True),
+    Key("calibration.via_size_mm", float, 1.2,
+        "Via footprint length the vertical resistivity was measured at.", 0.1, 5,
+        conductive_only=True),
+    Key("calibration.xy_contact_ohm", float, 0.0,
+        "Fitted contact resistance of the horizontal coupons.", -1e9, 1e9,
+        conductive_only=True),
+    Key("calibration.z_contact_ohm", float, 0.0,
+        "Fitted contact resistance of the vertical coupons.", -1e9, 1e9,
+        conductive_only=True),
+)
+
+SCHEMAS: dict[ProfileKind, dict[str, Key]] = {
+    "printer": {k.name: k for k in PRINTER_KEYS},
+    "material": {k.name: k for k in MATERIAL_KEYS},
+}
+
+
+def parse_value(key: Key, text: str) -> Any:
+    """Turn the text a user typed (``tpslice profile set``) into the key's type.
+
+    Raises
+    ------
+    ValueError
+        With a message saying what the key takes.
+    """
+    if key.type is bool:
+        lowered = text.strip().lower()
+        if lowered in ("true", "yes", "on", "1"):
+            return True
+        if lowered in ("false", "no", "off", "0"):
+            return False
+        raise ValueError(f"must be true or false, not {text!r}")
+    if key.type in (int, float):
+        try:
+            number = float(text)
+        except ValueError:
+            raise ValueError(f"must be {_TYPE_WORDS[key.type]}, not {text!r}") from None
+        if key.type is int:
+            if not number.is_integer():
+                raise ValueError(f"must be a whole number, not {text!r}")
+            return int(number)
+        return number
+    return text.replace("\\n", "\n")
