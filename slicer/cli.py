@@ -61,18 +61,21 @@ def _with_default_command(argv: list[str]) -> list[str]:
     return argv
 
 
-def _common() -> argparse.ArgumentParser:
+def _common(default: Any) -> argparse.ArgumentParser:
     common = argparse.ArgumentParser(add_help=False)
     group = common.add_mutually_exclusive_group()
-    group.add_argument("-q", "--quiet", action="store_true", help="print no progress")
-    group.add_argument("-v", "--verbose", action="store_true", help="time every step")
+    group.add_argument("-q", "--quiet", action="store_true", default=default,
+                       help="print no progress")
+    group.add_argument("-v", "--verbose", action="store_true", default=default,
+                       help="time every step")
     return common
 
 
 def _build_parser() -> argparse.ArgumentParser:
-    common = _common()
+    # Subcommands take -q/-v too; their default must not overwrite the top level's value.
+    common = _common(argparse.SUPPRESS)
     parser = _Parser(
-        prog="tpslice", parents=[common],
+        prog="tpslice", parents=[_common(False)],
         description="G-code for 3D-printed objects with capacitive touchpoints "
                     "(Snapmaker J1S, conductive PLA on T1).",
         epilog="Run 'tpslice MODEL POINTS -o OUT.gcode' to slice (MODEL is an existing file), "

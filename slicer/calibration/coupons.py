@@ -15,6 +15,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 from shapely.geometry import box
+
 from tpslice.errors import InputError
 from tpslice.model.toolpath import Feature, PrintPlan, Toolpath
 from tpslice.planning.fill import solid_fill

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy import stats
+
 from tpslice.calibration.measurements import KINDS, Measurement
 from tpslice.errors import CalibrationError
 

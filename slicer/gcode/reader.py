@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from pygcode.exceptions import GCodeWordStrError
 from pygcode.words import text2words
+
 from tpslice.errors import InputError
 from tpslice.gcode.j1s import HEADER_END, HEADER_START
 from tpslice.units import filament_area_mm2

@@ -14,6 +14,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
+
 from tpslice.gcode import format as fmt
 from tpslice.gcode.j1s import END_MARKER, HeaderFacts, header_lines, template_context
 from tpslice.gcode.thumbnail import render_thumbnail

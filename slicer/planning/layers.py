@@ -10,6 +10,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 
 import numpy as np
+
 from tpslice.model.toolpath import Feature, Layer, Toolpath
 from tpslice.planning.ordering import order_by_travel, tool_sequence
 from tpslice.planning.prime_tower import PrimeTower, tower_toolpaths

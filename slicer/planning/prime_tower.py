@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from shapely.geometry import box
+
 from tpslice.model.toolpath import Feature, Toolpath
 from tpslice.planning.fill import solid_fill
 

@@ -19,6 +19,7 @@ from types import MappingProxyType
 from typing import Any
 
 import platformdirs
+
 from tpslice.errors import ProfileError
 from tpslice.profiles.schema import KINDS, META_KEYS, SCHEMAS, ProfileKind
 

@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 import tomli_w
+
 from tpslice.errors import ProfileError
 from tpslice.io.atomic import write_file_atomically
 from tpslice.profiles.loader import (

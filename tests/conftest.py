@@ -1,0 +1,51 @@
+"""Shared fixtures: an isolated config directory and coupon files made once per session."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from tpslice.cli import main
+from tpslice.gcode.reader import ParsedGcode, read_gcode
+
+SMALL_COUPONS = ["--horizontal", "20,30", "--vertical", "2,3", "--samples", "2"]
+
+
+@pytest.fixture(autouse=True)
+def isolated_config(tmp_path_factory: pytest.TempPathFactory, monkeypatch: pytest.MonkeyPatch
+                    ) -> Path:
+    """Every test gets its own empty user config directory."""
+    config = tmp_path_factory.mktemp("config")
+    monkeypatch.setenv("TPSLICE_CONFIG_DIR", str(config))
+    return config
+
+
+def run_cli(*args: str) -> int:
+    """Run the CLI in-process and return its exit status."""
+    try:
+        return main(list(args))
+    except SystemExit as exit_:  # argparse exits for --help and usage errors
+        return int(exit_.code or 0)
+
+
+@pytest.fixture(scope="session")
+def default_coupons(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, ParsedGcode]:
+    """The default coupon file (4 horizontal and 4 vertical lengths, 3 samples), parsed."""
+    folder = tmp_path_factory.mktemp("coupons")
+    out = folder / "coupons.gcode"
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv("TPSLICE_CONFIG_DIR", str(folder / "config"))
+        assert run_cli("-q", "coupon", "-o", str(out)) == 0
+    return out, read_gcode(out.read_text())
+
+
+@pytest.fixture(scope="session")
+def small_coupons(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, ParsedGcode]:
+    """A quick coupon file: two lengths of each kind, two samples."""
+    folder = tmp_path_factory.mktemp("small")
+    out = folder / "small.gcode"
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv("TPSLICE_CONFIG_DIR", str(folder / "config"))
+        assert run_cli("-q", "coupon", "-o", str(out), *SMALL_COUPONS) == 0
+    return out, read_gcode(out.read_text())
