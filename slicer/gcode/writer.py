@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from tpslice.errors import ProfileError
 from tpslice.gcode import format as fmt
 from tpslice.gcode.j1s import END_MARKER, HeaderFacts, header_lines, template_context
 from tpslice.gcode.thumbnail import render_thumbnail
@@ -272,8 +273,10 @@ class _Writer:
         for number, line in enumerate(self.lines, 1):
             command = line.split(";", 1)[0].rstrip()
             if len(command) >= limit:
-                raise ValueError(f"G-code line {number} has {len(command)} characters "
-                                 f"(limit {limit}): {command[:40]}…")
+                raise ProfileError(
+                    f"{self.printer.name}: G-code line {number} would have {len(command)} "
+                    f"characters, the printer takes fewer than {limit} ({command[:40]}…); "
+                    "shorten the printer profile's gcode templates or park command")
         segments = np.vstack(self.segments) if self.segments else np.zeros((0, 4))
         tools = np.concatenate(self.segment_tools) if self.segment_tools else np.zeros(0)
         if len(segments):

@@ -1,0 +1,114 @@
+"""The G-code writer on hand-made plans: E, tool changes, travel, layers, time, limits."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tests.conftest import run_cli
+from tpslice.errors import ProfileError
+from tpslice.gcode.reader import read_gcode
+from tpslice.gcode.writer import render_gcode
+from tpslice.model.toolpath import Feature, Layer, PrintPlan, Toolpath
+from tpslice.profiles import load_profile
+from tpslice.units import filament_area_mm2
+
+
+def _line(x0: float, y0: float, x1: float, y1: float, tool: int = 0, z: float = 0.24,
+          feature: Feature = Feature.FILL, width: float = 0.45, speed: float = 30.0) -> Toolpath:
+    return Toolpath(np.array([[x0, y0], [x1, y1]]), z, feature, tool, width, 0.24, speed)
+
+
+def _render(layers: list[list[Toolpath]], purge: tuple[Toolpath, ...] = ()) -> str:
+    plan = PrintPlan(tuple(Layer(i, 0.24 * (i + 1), 0.24, tuple(p))
+                           for i, p in enumerate(layers)), purge)
+    materials = {0: load_profile("pla"), 1: load_profile("protopasta-cdp")}
+    return render_gcode(plan, load_profile("snapmaker-j1s"), materials).text
+
+
+def test_e_is_bead_volume_over_filament_area() -> None:
+    text = _render([[_line(50, 50, 150, 50, width=0.8)]])
+    (e,) = [float(line.split("E")[1].split()[0]) for line in text.splitlines()
+            if line.startswith("G1 X150.000")]
+    assert e == pytest.approx(0.8 * 0.24 * 100 / filament_area_mm2(1.75), abs=1e-5)
+    parsed = read_gcode(text)
+    assert parsed.extrusions.width_mm[-1] == pytest.approx(0.8, abs=1e-4)
+
+
+def test_relative_e_and_a_reset_at_every_layer() -> None:
+    text = _render([[_line(50, 50, 60, 50)], [_line(50, 50, 60, 50, z=0.48)]])
+    lines = text.splitlines()
+    assert lines.index("M83 ; relative E") < next(
+        i for i, line in enumerate(lines) if line.startswith("G1 X"))
+    for layer in (0, 1):
+        at = lines.index(f";LAYER:{layer}")
+        assert lines[at + 1] == f";Z:{0.24 * (layer + 1):.3f}"
+        assert "G92 E0" in lines[at + 2:at + 4]
+
+
+def test_tool_change_sequence() -> None:
+    purge = (_line(20, 2, 100, 2, tool=1, feature=Feature.SKIRT),
+             _line(20, 4, 100, 4, tool=0, feature=Feature.SKIRT))
+    text = _render([[_line(50, 50, 60, 50, tool=0),
+                     _line(80, 50, 90, 50, tool=1, feature=Feature.PRIME_TOWER),
+                     _line(90, 60, 100, 60, tool=1, feature=Feature.TRACE, width=0.8)]], purge)
+    lines = [line.split(";")[0].strip() for line in text.splitlines()]
+    switch = lines.index("T1", next(i for i, line in enumerate(lines)  # the switch, not purge
+                                    if line.startswith("G1 X60.000 Y50.000 E")))
+    before = [line for line in lines[:switch] if line][-3:]
+    assert before == ["G1 E-2.00000 F1500", "G92 E0", "M104 T0 S150"]
+    assert lines[switch + 1:switch + 4] == ["M2000 S200 V250 A6000", "M109 T1 S220 C3 W1",
+                                            "G92 E0"]
+    after = lines[switch + 4:]
+    first_extrusion = next(i for i, line in enumerate(after) if " E" in line and "X" in line)
+    assert "G1 E2.00000 F1500" in after[:first_extrusion]  # the switch retraction undone
+    # After the prime, a wipe: back along the tower while retracting.
+    assert any(line.startswith("G1 X88.000 Y50.000 E-0.80000") for line in after)
+
+
+def test_long_travel_retracts_and_hops_short_travel_does_not() -> None:
+    text = _render([[_line(50, 50, 60, 50), _line(60, 51, 70, 51), _line(70, 90, 80, 90)]])
+    lines = text.splitlines()
+    short = next(i for i, line in enumerate(lines) if line.startswith("G0 X60.000 Y51.000"))
+    assert lines[short - 1].startswith("G1 X60.000 Y50.000 E")
+    assert lines[short + 1].startswith("G1 X70.000 Y51.000 E")
+    long = next(i for i, line in enumerate(lines) if line.startswith("G0 X70.000 Y90.000"))
+    assert lines[long - 2].startswith("G1 E-0.80000") and lines[long - 1] == "G0 Z0.640 F600"
+    assert lines[long + 1] == "G0 Z0.240 F600"
+    assert lines[long + 2].startswith("G1 E0.80000")
+
+
+def test_feature_comment_at_each_change() -> None:
+    text = _render([[_line(50, 50, 60, 50, feature=Feature.WALL_OUTER),
+                     _line(60, 50, 60, 60, feature=Feature.WALL_OUTER),
+                     _line(60, 60, 70, 60, feature=Feature.SKIN)]])
+    types = [line for line in text.splitlines() if line.startswith(";TYPE:")]
+    assert types == [";TYPE:WALL-OUTER", ";TYPE:SKIN"]
+
+
+def test_estimated_time_counts_moves_heating_and_tool_changes() -> None:
+    one = _render([[_line(50, 50, 150, 50, speed=10.0)]])
+    two = _render([[_line(50, 50, 150, 50, speed=10.0), _line(150, 50, 250, 50, tool=1,
+                                                              speed=10.0)]])
+    t1 = int(read_gcode(one).header["Estimated Print Time"])
+    t2 = int(read_gcode(two).header["Estimated Print Time"])
+    assert 300 + 10 <= t1 <= 300 + 12   # heat-up plus 100 mm at 10 mm/s and a little travel
+    assert t2 - t1 == pytest.approx(35 + 10, abs=2)   # a tool change and 100 mm more
+
+
+def test_purge_lines_come_first_and_the_first_layers_tool_purges_last() -> None:
+    purge = (_line(20, 2, 100, 2, tool=1, feature=Feature.SKIRT),
+             _line(20, 4, 100, 4, tool=0, feature=Feature.SKIRT))
+    text = _render([[_line(50, 50, 60, 50, tool=0)]], purge)
+    lines = [line.split(";")[0].strip() for line in text.splitlines()]
+    purge_t1 = next(i for i, line in enumerate(lines) if line.startswith("G1 X100.000 Y2.000 E"))
+    assert lines.index("T1") < purge_t1
+    assert lines.index("M104 T1 S150") < lines.index("T0")
+    assert lines.count("T0") == 1 and lines.count("T1") == 1
+
+
+def test_a_command_too_long_for_the_j1s_is_a_profile_error() -> None:
+    assert run_cli("profile", "set", "snapmaker-j1s", "toolchange.park_command",
+                   "M2000 S200 V250 A6000 " + "X1 " * 30) == 0
+    with pytest.raises(ProfileError, match="the printer takes fewer than 96"):
+        _render([[_line(50, 50, 60, 50, tool=0), _line(80, 50, 90, 50, tool=1)]])
