@@ -5,12 +5,14 @@ from __future__ import annotations
 import base64
 import io
 import itertools
+import json
 import re
 from collections import Counter
 from pathlib import Path
 
 import numpy as np
 import pytest
+import shapely
 from PIL import Image
 from pygcode.words import text2words
 
@@ -220,3 +222,42 @@ def test_writer_uses_the_printer_profile_for_retraction(tmp_path: Path) -> None:
     pulls = {round(-e.value, 5) for e in parsed.events if e.code == "E" and e.value < 0}
     assert 1.5 in pulls and 0.8 not in pulls
     assert load_profile("snapmaker-j1s")["retraction.length_mm"] == 1.5
+
+
+def _beads(parsed: ParsedGcode, mask: np.ndarray) -> shapely.Geometry:
+    """Footprints of the selected extrusions as one shapely geometry (flat bead ends)."""
+    x = parsed.extrusions.select(mask)
+    lines = shapely.linestrings(np.stack([x.start_mm, x.end_mm], axis=1))
+    return shapely.union_all(shapely.buffer(lines, x.width_mm / 2, cap_style="flat"))
+
+
+def test_pads_are_at_least_6_mm_square_and_the_bottom_pads_stay_uncovered(
+        small_coupons: tuple[Path, ParsedGcode], capsys: pytest.CaptureFixture[str]) -> None:
+    path, parsed = small_coupons
+    assert run_cli("-q", "coupon", "-o", str(path.with_name("again.gcode")), "--json",
+                   *SMALL_COUPONS) == 0
+    coupons = json.loads(capsys.readouterr().out)["coupons"]
+    x = parsed.extrusions
+    conductor = _beads(parsed, (x.feature == "CONDUCTOR") & (x.tool == 1))
+    for coupon in coupons:
+        for pad in coupon["pads_mm"]:
+            rect = shapely.box(*pad)
+            assert pad[2] - pad[0] >= 6 and pad[3] - pad[1] >= 6
+            # The pad is filled solid with conductive beads.
+            assert conductor.intersection(rect).area >= 0.97 * rect.area, coupon["label"]
+        if coupon["kind"] == "vertical":
+            exposed = shapely.box(*coupon["pads_mm"][0])
+            pad_top = max(x.z_mm[(x.feature == "CONDUCTOR") & (x.layer <= 7)])
+            above = _beads(parsed, x.z_mm > pad_top + 1e-6)
+            assert above.intersection(exposed).area == pytest.approx(0.0, abs=1e-9)
+
+
+def test_body_and_conductive_beads_never_overlap(small_coupons: tuple[Path, ParsedGcode]) -> None:
+    _, parsed = small_coupons
+    x = parsed.extrusions
+    not_tower = x.feature != "PRIME-TOWER"
+    for layer in sorted(set(x.layer[x.tool == 1].tolist())):
+        on_layer = (x.layer == layer) & not_tower
+        body = _beads(parsed, on_layer & (x.tool == 0))
+        conductive = _beads(parsed, on_layer & (x.tool == 1))
+        assert body.intersection(conductive).area < 1e-3, layer
