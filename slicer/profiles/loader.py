@@ -23,7 +23,8 @@ import platformdirs
 from tpslice.errors import ProfileError
 from tpslice.profiles.schema import KINDS, META_KEYS, SCHEMAS, ProfileKind
 
-_FOLDERS: dict[ProfileKind, str] = {"printer": "printers", "material": "materials"}
+_FOLDERS: dict[ProfileKind, str] = {"printer": "printers", "material": "materials",
+                                     "board": "boards"}
 DEFAULT_SOURCE = "default"
 
 
@@ -36,7 +37,7 @@ class Profile:
     name
         The profile's name (its file name without ``.toml``).
     kind
-        ``printer`` or ``material``.
+        ``printer``, ``material`` or ``board``.
     values
         Dotted key → value, for every key of the kind's schema.
     sources
@@ -212,10 +213,11 @@ def _kind_of(path: Path, document: dict[str, Any]) -> ProfileKind:
         for candidate, folder in _FOLDERS.items():
             if path.parent.name == folder:
                 return candidate
-        raise ProfileError(f"{path}: cannot tell whether this is a printer or a material "
-                           "profile; add kind = \"printer\" or kind = \"material\"")
+        raise ProfileError(f"{path}: cannot tell whether this is a printer, material or board "
+                           "profile; add kind = \"printer\", kind = \"material\" or "
+                           "kind = \"board\"")
     if kind not in KINDS:
-        raise ProfileError(f"{path}: kind {kind!r} is not 'printer' or 'material'")
+        raise ProfileError(f"{path}: kind {kind!r} is not 'printer', 'material' or 'board'")
     return kind
 
 

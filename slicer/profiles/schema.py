@@ -1,8 +1,9 @@
 """The profile schema: every key once, with its type, unit, default, allowed range and help text.
 
 Profiles are TOML files whose tables group keys (``[retraction]`` holding ``length_mm`` is the key
-``retraction.length_mm``). Two kinds exist, ``printer`` and ``material``; each has its own schema
-below. The files under ``printers/`` and ``materials/`` only hold values; what a key means is
+``retraction.length_mm``). Three kinds exist, ``printer``, ``material`` and ``board`` (the
+microcontroller that senses the object, with the electrical design's parameters); each has its
+own schema below. The files under ``printers/``, ``materials/`` and ``boards/`` only hold values; what a key means is
 said here.
 """
 
@@ -12,8 +13,8 @@ import string
 from dataclasses import dataclass
 from typing import Any, Literal
 
-ProfileKind = Literal["printer", "material"]
-KINDS: tuple[ProfileKind, ...] = ("printer", "material")
+ProfileKind = Literal["printer", "material", "board"]
+KINDS: tuple[ProfileKind, ...] = ("printer", "material", "board")
 
 #: Keys outside the schema that any profile file may hold.
 META_KEYS = ("kind", "inherits")
@@ -86,8 +87,9 @@ class Key:
 
 
 _UNIT_SUFFIXES = (
-    ("_ohm_per_mm", "Ω/mm"), ("_mm_s", "mm/s"), ("_mm", "mm"), ("_c", "°C"), ("_s", "s"),
-    ("_px", "px"), ("_ohm", "Ω"), ("_percent", "%"),
+    ("_ohm_per_mm", "Ω/mm"), ("_mm_s", "mm/s"), ("_mm", "mm"), ("_c", "°C"), ("_us", "µs"),
+    ("_s", "s"), ("_px", "px"), ("_ohm", "Ω"), ("_percent", "%"), ("_pf", "pF"), ("_hz", "Hz"),
+    ("_v", "V"),
 )
 _TYPE_WORDS = {float: "a number", int: "a whole number", bool: "true or false", str: "a string"}
 
@@ -219,9 +221,35 @@ MATERIAL_KEYS: tuple[Key, ...] = (
         conductive_only=True),
 )
 
+BOARD_KEYS: tuple[Key, ...] = (
+    Key("name", str, "Unnamed board", "Display name."),
+    Key("electrical.supply_v", float, 5.0, "Send-pin high level v_in.", 0.5, 24),
+    Key("electrical.threshold_v", float, 2.5,
+        "Receive-pin logic threshold v_th (rising).", 0.1, 24),
+    Key("electrical.input_resistance_ohm", float, 100e6,
+        "Receive pin's input resistance to ground r_{N+1}.", 1e3, 1e15),
+    Key("timing.clock_hz", float, 48e6, "Microcontroller clock, for delays in cycles.",
+        1e5, 1e10),
+    Key("design.finger_capacitance_pf", float, 100.0,
+        "Capacitance a finger adds at a touched touchpoint, c.", 1, 10000),
+    Key("design.min_gap_us", float, 5.0,
+        "Smallest delay difference between two touchpoints the design accepts.", 0.01, 1e6),
+    Key("design.safety_factor", float, 0.9,
+        "Single-wire: keep v_p(0) at most this fraction of v_th (print tolerance).", 0.1, 1.0),
+    Key("design.r1_min_ohm", float, 200e3, "Single-wire search: smallest external resistor.",
+        1e3, 1e9),
+    Key("design.r1_max_ohm", float, 10e6, "Single-wire search: largest external resistor.",
+        1e3, 1e10),
+    Key("design.r1_step_ohm", float, 200e3, "Single-wire search: external resistor step.",
+        1, 1e9),
+    Key("design.r_step_ohm", float, 50e3, "Single-wire search: conduit resistance step.",
+        1, 1e9),
+)
+
 SCHEMAS: dict[ProfileKind, dict[str, Key]] = {
     "printer": {k.name: k for k in PRINTER_KEYS},
     "material": {k.name: k for k in MATERIAL_KEYS},
+    "board": {k.name: k for k in BOARD_KEYS},
 }
 
 
