@@ -145,7 +145,7 @@ def test_validate_accepts_a_good_file_and_resolves_its_base(
 
 def test_validate_needs_to_know_the_kind(tmp_path: Path) -> None:
     loose = _write(tmp_path / "loose.toml", 'name = "x"\n')
-    with pytest.raises(ProfileError, match='add kind = "printer", kind = "material" or kind = "board"'):
+    with pytest.raises(ProfileError, match='kind = "material" or kind = "board"'):
         load_profile_file(loose)
 
 

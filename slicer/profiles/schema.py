@@ -3,8 +3,8 @@
 Profiles are TOML files whose tables group keys (``[retraction]`` holding ``length_mm`` is the key
 ``retraction.length_mm``). Three kinds exist, ``printer``, ``material`` and ``board`` (the
 microcontroller that senses the object, with the electrical design's parameters); each has its
-own schema below. The files under ``printers/``, ``materials/`` and ``boards/`` only hold values; what a key means is
-said here.
+own schema below. The files under ``printers/``, ``materials/`` and ``boards/`` only hold
+values; what a key means is said here.
 """
 
 from __future__ import annotations

@@ -1,0 +1,471 @@
+"""Choose every resistance of a touch object: stage 2 of the pipeline.
+
+Takes the circuit's shape (wiring, touchpoints in series order, and each conduit's kind and the
+most resistance its serpentine can hold) and the board's design parameters; returns an
+`ElectricalDesign`: the external resistor to buy (E24), each conduit's target resistance, and
+per touchpoint the predicted delay, v_p(0) and tolerated capacitance shift. It touches no
+geometry.
+
+Two designs are made and the one that tolerates the larger capacitance shift is used:
+
+- ``paper``: single-wire, the paper's grid search (r_1, one r for every conduit, maximise the
+  minimum gap with v_p(0) ≤ safety·v_th); double-wire, every resistor conduit as long as it can
+  be (at least the resistance that gives the minimum gap) and r_1 that resistance.
+- ``per-conduit``: each conduit's resistance free within its own maximum, maximising the
+  worst-case tolerated capacitance shift under the same gap and v_p(0) constraints
+  (differential evolution, seeded, started from the paper design so it is never worse).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+from scipy.optimize import differential_evolution
+
+from tpslice.electrical.circuit import Constants, Wiring, touch_response
+from tpslice.electrical.e24 import e24_at_least, e24_between, e24_near, format_ohm
+from tpslice.electrical.robustness import shift_tolerance, worst_shift_f
+from tpslice.electrical.search import (
+    SearchLimits,
+    minimum_double_wire_r,
+    minimum_gap_s,
+    minimum_single_wire_r,
+    single_wire_grid,
+)
+from tpslice.errors import TpsliceError
+from tpslice.profiles import Profile
+
+ConduitKind = Literal["conductor", "resistor"]
+
+
+class DesignError(TpsliceError):
+    """No resistances meet the design's constraints."""
+
+
+@dataclass(frozen=True)
+class ConduitRequest:
+    """A conduit between two points, as routing found it.
+
+    Attributes
+    ----------
+    from_name, to_name
+        The points it joins (wiring point or touchpoint names).
+    kind
+        ``conductor`` (solid conductive, from a wiring point) or ``resistor`` (a serpentine).
+    max_ohm
+        Resistor: the most its serpentine can hold, Ω. Conductor: its own resistance, Ω.
+    """
+
+    from_name: str
+    to_name: str
+    kind: ConduitKind
+    max_ohm: float
+
+
+@dataclass(frozen=True)
+class CircuitRequest:
+    """The circuit to design.
+
+    Attributes
+    ----------
+    wiring
+        ``single`` or ``double``.
+    touchpoints
+        Names in series order.
+    conduits
+        Single-wire: the conductor from the wiring point to touchpoint 1, then the N − 1
+        resistors between consecutive touchpoints. Double-wire: the same, then the conductor
+        from touchpoint N to the second wiring point.
+    """
+
+    wiring: Wiring
+    touchpoints: tuple[str, ...]
+    conduits: tuple[ConduitRequest, ...]
+
+    def __post_init__(self) -> None:
+        n = len(self.touchpoints)
+        kinds = [c.kind for c in self.conduits]
+        expected = ["conductor"] + ["resistor"] * (n - 1)
+        if self.wiring == "double":
+            expected.append("conductor")
+        if n < 1 or kinds != expected:
+            raise ValueError(f"{self.wiring}-wire with {n} touchpoints needs conduits "
+                             f"{expected}, got {kinds}")
+
+    @property
+    def resistors(self) -> tuple[ConduitRequest, ...]:
+        """The resistor conduits, in series order."""
+        return tuple(c for c in self.conduits if c.kind == "resistor")
+
+    @property
+    def lead_ohm(self) -> float:
+        """The first conductor's resistance."""
+        return self.conduits[0].max_ohm
+
+    @property
+    def tail_ohm(self) -> float:
+        """Double-wire: the last conductor's resistance (0 for single-wire)."""
+        return self.conduits[-1].max_ohm if self.wiring == "double" else 0.0
+
+
+@dataclass(frozen=True)
+class DesignParams:
+    """The sensing circuit and what the design must keep.
+
+    Attributes
+    ----------
+    constants
+        Supply, threshold, input resistance, finger capacitance.
+    limits
+        Minimum gap, v_p(0) limit, r_1 range and grid steps.
+    clock_hz
+        Microcontroller clock, for delays in cycles.
+    """
+
+    constants: Constants
+    limits: SearchLimits
+    clock_hz: float
+
+    @classmethod
+    def from_board(cls, board: Profile) -> DesignParams:
+        """Read the parameters from a board profile."""
+        constants = Constants(board["electrical.supply_v"], board["electrical.threshold_v"],
+                              board["electrical.input_resistance_ohm"],
+                              board["design.finger_capacitance_pf"] * 1e-12)
+        limits = SearchLimits(board["design.min_gap_us"] * 1e-6,
+                              board["design.safety_factor"] * board["electrical.threshold_v"],
+                              board["design.r1_min_ohm"], board["design.r1_max_ohm"],
+                              board["design.r1_step_ohm"], board["design.r_step_ohm"])
+        return cls(constants, limits, board["timing.clock_hz"])
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """One complete set of resistances and how it performs.
+
+    Attributes
+    ----------
+    method
+        ``paper`` or ``per-conduit``.
+    external_ohm
+        r_1 (E24), Ω.
+    resistor_ohm
+        Target of each resistor conduit in series order, Ω.
+    delays_s, initial_v
+        Per touchpoint (series order).
+    min_gap_s
+        Smallest gap between touchpoint delays (double-wire: also t_1 from "no touch").
+    worst_shift_f
+        Largest capacitance shift every touchpoint tolerates, F.
+    """
+
+    method: str
+    external_ohm: float
+    resistor_ohm: tuple[float, ...]
+    delays_s: tuple[float, ...]
+    initial_v: tuple[float, ...]
+    min_gap_s: float
+    worst_shift_f: float
+
+
+@dataclass(frozen=True)
+class ConduitDesign:
+    """A conduit's design: ``target_ohm`` is what the planner must print."""
+
+    from_name: str
+    to_name: str
+    kind: ConduitKind
+    target_ohm: float
+    min_ohm: float
+    max_ohm: float
+
+
+@dataclass(frozen=True)
+class TouchpointDesign:
+    """Predicted behaviour of one touchpoint.
+
+    Attributes
+    ----------
+    delay_us, delay_cycles
+        Threshold-crossing delay when touched, µs and microcontroller clock cycles.
+    initial_v
+        v_p(0⁺), V.
+    eps_low_pf, eps_high_pf
+        Tolerated capacitance shift (ε range), pF; ``eps_high_pf`` is inf for the largest
+        delay.
+    """
+
+    name: str
+    delay_us: float
+    delay_cycles: float
+    initial_v: float
+    eps_low_pf: float
+    eps_high_pf: float
+
+
+@dataclass(frozen=True)
+class ElectricalDesign:
+    """The chosen design and the alternatives considered.
+
+    Attributes
+    ----------
+    wiring
+        ``single`` or ``double``.
+    external_resistor_ohm
+        The resistor to buy (E24), Ω.
+    conduits
+        Every conduit in series order, with its target resistance.
+    touchpoints
+        Every touchpoint in series order.
+    min_gap_us, min_gap_cycles
+        Smallest delay gap of the chosen design.
+    tolerated_shift_pf
+        Worst-case tolerated capacitance shift, pF.
+    method
+        Which candidate was chosen.
+    candidates
+        Both designs.
+    """
+
+    wiring: Wiring
+    external_resistor_ohm: float
+    conduits: tuple[ConduitDesign, ...]
+    touchpoints: tuple[TouchpointDesign, ...]
+    min_gap_us: float
+    min_gap_cycles: float
+    tolerated_shift_pf: float
+    method: str
+    candidates: tuple[Candidate, ...]
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready summary (infinite shifts become None)."""
+        def finite(x: float) -> float | None:
+            return float(x) if np.isfinite(x) else None
+
+        return {
+            "wiring": self.wiring, "external_resistor_ohm": self.external_resistor_ohm,
+            "method": self.method, "min_gap_us": self.min_gap_us,
+            "min_gap_cycles": self.min_gap_cycles, "tolerated_shift_pf": self.tolerated_shift_pf,
+            "conduits": [{"from": c.from_name, "to": c.to_name, "kind": c.kind,
+                          "target_ohm": c.target_ohm, "min_ohm": c.min_ohm,
+                          "max_ohm": c.max_ohm} for c in self.conduits],
+            "touchpoints": [{"name": t.name, "predicted_delay_us": t.delay_us,
+                             "delay_cycles": t.delay_cycles, "initial_v": t.initial_v,
+                             "tolerated_shift_pf": [finite(t.eps_low_pf),
+                                                    finite(t.eps_high_pf)]}
+                            for t in self.touchpoints],
+            "candidates": [{"method": c.method, "external_resistor_ohm": c.external_ohm,
+                            "resistor_ohm": list(c.resistor_ohm),
+                            "min_gap_us": c.min_gap_s * 1e6,
+                            "tolerated_shift_pf": c.worst_shift_f * 1e12}
+                           for c in self.candidates],
+        }
+
+
+def design_circuit(request: CircuitRequest, params: DesignParams, optimise: bool = True,
+                   seed: int = 0) -> ElectricalDesign:
+    """Choose the external resistor and every conduit's resistance.
+
+    Parameters
+    ----------
+    request
+        Wiring, touchpoints and conduits with their capacities.
+    params
+        Board and design parameters.
+    optimise
+        Also run the per-conduit optimisation (else the paper design only).
+    seed
+        Seed of the optimisation (same seed, same design).
+
+    Raises
+    ------
+    DesignError
+        When no resistances meet the gap and v_p(0) constraints, with the numbers.
+    """
+    paper = _paper_design(request, params)
+    candidates = [paper]
+    if optimise and len(request.touchpoints) > 1:
+        candidates.append(_per_conduit_design(request, params, paper, seed))
+    chosen = max(candidates, key=lambda c: c.worst_shift_f)  # the paper design wins ties
+    return _assemble(request, params, chosen, tuple(candidates))
+
+
+def evaluate(request: CircuitRequest, params: DesignParams, method: str, external_ohm: float,
+             resistor_ohm: tuple[float, ...]) -> Candidate:
+    """Delays, v_p(0), gap and tolerated shift of one set of resistances."""
+    chain = np.array([external_ohm, *resistor_ohm], dtype=float)
+    response = touch_response(request.wiring, chain, params.constants, request.lead_ohm,
+                              request.tail_ohm)
+    gap = float(_gap(request.wiring, response.delay_s))
+    shift = float(worst_shift_f(response.delay_s, params.constants.capacitance_f))
+    return Candidate(method, float(external_ohm), tuple(float(r) for r in resistor_ohm),
+                     tuple(response.delay_s.tolist()), tuple(response.initial_v.tolist()),
+                     gap, shift)
+
+
+def meets_constraints(candidate: Candidate, request: CircuitRequest, params: DesignParams
+                      ) -> bool:
+    """Gap at least the minimum; single-wire: every v_p(0) within the safety limit."""
+    delays = np.array(candidate.delays_s)
+    ok = bool(np.all(np.isfinite(delays) & (delays > 0)))
+    ok &= candidate.min_gap_s >= params.limits.min_gap_s * (1 - 1e-9)
+    if request.wiring == "single":
+        ok &= max(candidate.initial_v) <= params.limits.initial_limit_v * (1 + 1e-12)
+    return ok
+
+
+def _gap(wiring: Wiring, delays_s: np.ndarray) -> np.ndarray:
+    if wiring == "double":
+        # Double-wire delays rise along the chain: t_1 must also stand clear of "no touch".
+        with_baseline = np.concatenate([np.zeros_like(delays_s[..., :1]), delays_s], axis=-1)
+        return minimum_gap_s(with_baseline)
+    return minimum_gap_s(delays_s)
+
+
+def _paper_design(request: CircuitRequest, params: DesignParams) -> Candidate:
+    n = len(request.touchpoints)
+    resistors = request.resistors
+    if request.wiring == "double":
+        needed = minimum_double_wire_r(n, params.constants, params.limits.min_gap_s,
+                                       request.tail_ohm)
+        short = [c for c in resistors if c.max_ohm < needed]
+        if short:
+            raise _too_little(request, short, needed, params)
+        for r1 in e24_at_least(needed):
+            candidate = evaluate(request, params, "paper", r1, tuple(c.max_ohm for c in resistors))
+            if meets_constraints(candidate, request, params):
+                return candidate
+        raise DesignError(f"no standard resistor at or above {format_ohm(needed)} gives every "
+                          f"touchpoint a {params.limits.min_gap_s * 1e6:g} µs gap")
+    r_max = min((c.max_ohm for c in resistors), default=0.0)
+    grid = single_wire_grid(n, r_max, params.constants, params.limits, request.lead_ohm)
+    if grid is None or grid.min_gap_s < params.limits.min_gap_s:
+        raise _single_wire_infeasible(request, params)
+    for r1 in e24_near(grid.r1_ohm):
+        if not params.limits.r1_min_ohm * 0.95 <= r1 <= params.limits.r1_max_ohm * 1.05:
+            continue
+        candidate = evaluate(request, params, "paper", r1, (grid.r_ohm,) * (n - 1))
+        if meets_constraints(candidate, request, params):
+            return candidate
+    raise DesignError(f"the best single-wire design needs r_1 = {format_ohm(grid.r1_ohm)} and "
+                      "no standard E24 resistor near it keeps every constraint; use "
+                      "double-wire or relax the minimum gap")
+
+
+def _per_conduit_design(request: CircuitRequest, params: DesignParams, start: Candidate,
+                        seed: int) -> Candidate:
+    limits = params.limits
+    if request.wiring == "double":
+        r1_choices = np.array(e24_between(start.external_ohm * 0.5, start.external_ohm * 4))
+    else:
+        r1_choices = np.array(e24_between(limits.r1_min_ohm, limits.r1_max_ohm))
+    maxima = np.array([c.max_ohm for c in request.resistors])
+    # Variable 0 indexes the E24 values for r_1 (an integer), so no rounding comes after;
+    # the others are log conduit resistances within each conduit's own capacity.
+    bounds = [(0, len(r1_choices) - 1), *zip(np.log(np.minimum(1e3, maxima)), np.log(maxima),
+                                             strict=True)]
+    start_index = int(np.argmin(np.abs(np.log(r1_choices / start.external_ohm))))
+    x0 = np.concatenate([[start_index], np.clip(np.log(start.resistor_ohm),
+                                                [b[0] for b in bounds[1:]],
+                                                [b[1] for b in bounds[1:]])])
+    c = params.constants.capacitance_f
+
+    def resistances(x: np.ndarray) -> np.ndarray:
+        x = np.atleast_2d(x.T)  # (S, N)
+        index = np.clip(np.rint(x[:, 0]).astype(int), 0, len(r1_choices) - 1)
+        return np.column_stack([r1_choices[index], np.exp(x[:, 1:])])
+
+    def cost(x: np.ndarray) -> np.ndarray:
+        response = touch_response(request.wiring, resistances(x), params.constants,
+                                  request.lead_ohm, request.tail_ohm)
+        delays = response.delay_s
+        shift = worst_shift_f(delays, c) / c
+        gap = _gap(request.wiring, delays)
+        penalty = np.maximum(0.0, 1 - gap / limits.min_gap_s)
+        if request.wiring == "single":
+            over = response.initial_v.max(axis=-1) / limits.initial_limit_v - 1
+            penalty += np.maximum(0.0, over)
+        penalty += ~np.all(np.isfinite(delays) & (delays > 0), axis=-1)
+        return np.where(np.isfinite(shift), -shift, 0.0) + 10.0 * penalty
+
+    integrality = np.zeros(len(bounds), dtype=bool)
+    integrality[0] = True
+    result = differential_evolution(cost, bounds, x0=x0, seed=seed, vectorized=True,
+                                    integrality=integrality, popsize=20, maxiter=200,
+                                    tol=1e-10, polish=False, updating="deferred", init="sobol")
+    chain = resistances(result.x)[0]
+    candidate = evaluate(request, params, "per-conduit", chain[0], tuple(chain[1:]))
+    if not meets_constraints(candidate, request, params) or \
+            candidate.worst_shift_f < start.worst_shift_f:
+        # The search started from the paper design, so it can only fall short of it by a
+        # rounding hair at a constraint's edge: then report that design.
+        return Candidate("per-conduit", start.external_ohm, start.resistor_ohm, start.delays_s,
+                         start.initial_v, start.min_gap_s, start.worst_shift_f)
+    return candidate
+
+
+def _assemble(request: CircuitRequest, params: DesignParams, chosen: Candidate,
+              candidates: tuple[Candidate, ...]) -> ElectricalDesign:
+    n = len(request.touchpoints)
+    needed = (minimum_double_wire_r(n, params.constants, params.limits.min_gap_s,
+                                    request.tail_ohm) if request.wiring == "double" else None)
+    resistor_targets = iter(chosen.resistor_ohm)
+    conduits = []
+    for conduit in request.conduits:
+        if conduit.kind == "conductor":
+            conduits.append(ConduitDesign(conduit.from_name, conduit.to_name, "conductor",
+                                          conduit.max_ohm, 0.0, conduit.max_ohm))
+            continue
+        target = next(resistor_targets)
+        minimum = needed if needed is not None else target
+        conduits.append(ConduitDesign(conduit.from_name, conduit.to_name, "resistor", target,
+                                      min(minimum, target), conduit.max_ohm))
+    delays = np.array(chosen.delays_s)
+    tolerance = shift_tolerance(delays, params.constants.capacitance_f)
+    touchpoints = tuple(
+        TouchpointDesign(name, delays[p] * 1e6, delays[p] * params.clock_hz,
+                         chosen.initial_v[p], tolerance.low_f[p] * 1e12,
+                         tolerance.high_f[p] * 1e12)
+        for p, name in enumerate(request.touchpoints))
+    return ElectricalDesign(request.wiring, chosen.external_ohm, tuple(conduits), touchpoints,
+                            chosen.min_gap_s * 1e6, chosen.min_gap_s * params.clock_hz,
+                            chosen.worst_shift_f * 1e12, chosen.method, candidates)
+
+
+_FIXES = ("longer conduits (touchpoints farther apart, or let routing lengthen them)",
+          "fewer touchpoints", "a larger conduit diameter", "a higher-resistivity filament")
+
+
+def _too_little(request: CircuitRequest, short: list[ConduitRequest], needed: float,
+                params: DesignParams) -> DesignError:
+    problems = [f"conduit {c.from_name} → {c.to_name} can hold at most {format_ohm(c.max_ohm)} "
+                f"but needs {format_ohm(needed)} for a {params.limits.min_gap_s * 1e6:g} µs gap"
+                for c in short]
+    fixes = list(_FIXES)
+    if request.wiring == "single":
+        double = minimum_double_wire_r(len(request.touchpoints), params.constants,
+                                       params.limits.min_gap_s)
+        fixes.append(f"double-wire (needs only {format_ohm(double)} per conduit)")
+    problems.append("to fix: " + ", or ".join(fixes))
+    return DesignError(*problems)
+
+
+def _single_wire_infeasible(request: CircuitRequest, params: DesignParams) -> DesignError:
+    n = len(request.touchpoints)
+    found = minimum_single_wire_r(n, params.constants, params.limits, request.lead_ohm)
+    limits = params.limits
+    if found is None:
+        double = minimum_double_wire_r(n, params.constants, limits.min_gap_s)
+        return DesignError(
+            f"no external resistor from {format_ohm(limits.r1_min_ohm)} to "
+            f"{format_ohm(limits.r1_max_ohm)} gives {n} touchpoints a "
+            f"{limits.min_gap_s * 1e6:g} µs gap with v_p(0) ≤ {limits.initial_limit_v:g} V; "
+            f"use double-wire (needs {format_ohm(double)} per conduit) or fewer touchpoints")
+    needed = found[0]
+    short = [c for c in request.resistors if c.max_ohm < needed]
+    if not short:
+        # The grid's steps are too coarse for this case: name the weakest conduit anyway.
+        short = [min(request.resistors, key=lambda c: c.max_ohm)]
+    return _too_little(request, short, needed, params)

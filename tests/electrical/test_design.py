@@ -1,0 +1,131 @@
+"""The electrical design: the paper's grid search, the per-conduit optimisation, E24, errors."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tpslice.electrical.circuit import touch_response
+from tpslice.electrical.design import (
+    CircuitRequest,
+    ConduitRequest,
+    DesignError,
+    DesignParams,
+    design_circuit,
+)
+from tpslice.electrical.e24 import E24_MANTISSAS
+from tpslice.electrical.search import minimum_gap_s, single_wire_grid
+from tpslice.profiles import load_profile
+
+PARAMS = DesignParams.from_board(load_profile("arduino-uno-r4"))
+
+
+def _request(wiring: str, maxima: list[float], lead_ohm: float = 2e3) -> CircuitRequest:
+    n = len(maxima) + 1
+    names = tuple(f"tp{i}" for i in range(1, n + 1))
+    conduits = [ConduitRequest("wire", "tp1", "conductor", lead_ohm)]
+    conduits += [ConduitRequest(names[i], names[i + 1], "resistor", m)
+                 for i, m in enumerate(maxima)]
+    if wiring == "double":
+        conduits.append(ConduitRequest(names[-1], "wire2", "conductor", lead_ohm))
+    return CircuitRequest(wiring, names, tuple(conduits))  # type: ignore[arg-type]
+
+
+def _is_e24(value: float) -> bool:
+    mantissa = value / 10 ** np.floor(np.log10(value))
+    return any(abs(mantissa - m) < 1e-9 for m in E24_MANTISSAS)
+
+
+def test_grid_search_for_16_touchpoints_is_the_best_feasible_cell() -> None:
+    limits = PARAMS.limits
+    grid = single_wire_grid(16, 2.0e6, PARAMS.constants, limits)
+    assert grid is not None
+    best = np.array([grid.r1_ohm] + [grid.r_ohm] * 15)
+    response = touch_response("single", best, PARAMS.constants)
+    assert np.all(response.initial_v <= 0.9 * 2.5)
+    assert minimum_gap_s(response.delay_s) == pytest.approx(grid.min_gap_s)
+    # Every other cell, evaluated on its own: none is feasible with a larger minimum gap.
+    for r1 in grid.r1_grid_ohm:
+        for r in grid.r_grid_ohm:
+            cell = touch_response("single", np.array([r1] + [r] * 15), PARAMS.constants)
+            if np.all(cell.initial_v <= 0.9 * 2.5):
+                assert minimum_gap_s(cell.delay_s) <= grid.min_gap_s + 1e-15
+    assert grid.r1_grid_ohm[0] == 200e3 and grid.r1_grid_ohm[-1] == pytest.approx(10e6)
+    assert np.diff(grid.r_grid_ohm) == pytest.approx(50e3)
+
+
+@pytest.mark.parametrize("wiring", ["single", "double"])
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_per_conduit_design_is_never_worse_than_equal_resistances(wiring: str,
+                                                                   seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(3, 10))
+    maxima = list(rng.uniform(0.8e6, 3e6, size=n - 1))
+    design = design_circuit(_request(wiring, maxima), PARAMS)
+    paper, per_conduit = design.candidates
+    assert per_conduit.worst_shift_f >= paper.worst_shift_f
+    assert design.tolerated_shift_pf == pytest.approx(
+        max(paper.worst_shift_f, per_conduit.worst_shift_f) * 1e12)
+    for conduit, maximum in zip([c for c in design.conduits if c.kind == "resistor"], maxima,
+                                strict=True):
+        assert conduit.target_ohm <= maximum * (1 + 1e-9)
+
+
+def test_per_conduit_design_is_strictly_better_for_nine_single_wire_touchpoints() -> None:
+    design = design_circuit(_request("single", [1.5e6] * 8), PARAMS)
+    paper, per_conduit = design.candidates
+    assert design.method == "per-conduit"
+    assert per_conduit.worst_shift_f > 2 * paper.worst_shift_f
+    assert per_conduit.min_gap_s >= 5e-6 * (1 - 1e-9)
+    assert max(per_conduit.initial_v) <= 0.9 * 2.5
+
+
+@pytest.mark.parametrize("wiring", ["single", "double"])
+def test_the_chosen_design_keeps_every_constraint(wiring: str) -> None:
+    request = _request(wiring, [2.0e6, 1.2e6, 1.8e6, 2.5e6, 1.1e6])
+    design = design_circuit(request, PARAMS)
+    assert _is_e24(design.external_resistor_ohm)
+    chain = np.array([design.external_resistor_ohm]
+                     + [c.target_ohm for c in design.conduits if c.kind == "resistor"])
+    response = touch_response(wiring, chain, PARAMS.constants, 2e3, 2e3 if wiring == "double"
+                              else 0.0)
+    delays = response.delay_s
+    assert [t.delay_us for t in design.touchpoints] == pytest.approx(delays * 1e6)
+    if wiring == "single":
+        assert np.all(response.initial_v <= 0.9 * 2.5)
+        assert minimum_gap_s(delays) >= 5e-6 * (1 - 1e-9)
+    else:
+        assert np.all(np.diff(np.concatenate([[0], delays])) >= 5e-6 * (1 - 1e-9))
+        for conduit in design.conduits:
+            if conduit.kind == "resistor":
+                assert conduit.min_ohm <= conduit.target_ohm
+    assert design.min_gap_cycles == pytest.approx(design.min_gap_us * 48)
+    assert design.touchpoints[0].delay_cycles == pytest.approx(delays[0] * 48e6)
+
+
+def test_same_seed_same_design() -> None:
+    request = _request("single", [1.5e6, 2.1e6, 1.7e6, 1.9e6])
+    assert design_circuit(request, PARAMS, seed=5) == design_circuit(request, PARAMS, seed=5)
+
+
+def test_a_conduit_too_short_for_its_resistance_is_named() -> None:
+    with pytest.raises(DesignError) as caught:
+        design_circuit(_request("double", [500e3, 30e3, 400e3]), PARAMS)
+    problems = caught.value.problems
+    assert any("conduit tp2 → tp3 can hold at most 30 kΩ but needs 72" in p for p in problems)
+    assert "longer conduits" in problems[-1] and "a higher-resistivity filament" in problems[-1]
+
+
+def test_single_wire_with_weak_conduits_names_them_and_suggests_double_wire() -> None:
+    with pytest.raises(DesignError) as caught:
+        design_circuit(_request("single", [60e3, 2e6, 2e6]), PARAMS)
+    problems = caught.value.problems
+    assert any(p.startswith("conduit tp1 → tp2 can hold at most 60 kΩ but needs 1") for p in
+               problems)
+    assert "double-wire (needs only 72" in problems[-1]
+
+
+def test_too_many_single_wire_touchpoints_for_the_resistor_range() -> None:
+    with pytest.raises(DesignError, match="no external resistor from 200 kΩ to 10 MΩ gives 80 "
+                                          "touchpoints"):
+        design_circuit(_request("single", [50e6] * 79), PARAMS, optimise=False)
