@@ -140,6 +140,11 @@ def _number(text: str) -> float | None:
     return value if math.isfinite(value) else None
 
 
+def parse_ohms(text: str) -> float | None:
+    """A resistance written as ``11200``, ``11.2k``, ``11.2 kΩ`` or ``1.1M``; None if not."""
+    return _ohms(text)
+
+
 def _ohms(text: str) -> float | None:
     match = _OHMS.match(text)
     if not match:

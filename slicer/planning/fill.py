@@ -77,12 +77,10 @@ def rectilinear_lines(region: BaseGeometry, spacing_mm: float,
         return []
     rotated = affinity.rotate(region, -angle_deg, origin=(0, 0))
     xmin, ymin, xmax, ymax = rotated.bounds
-    count = int(np.floor((ymax - ymin) / spacing_mm + 1e-9))
-    if count < 1:
-        ys = np.array([(ymin + ymax) / 2])
-    else:
-        first = ymin + ((ymax - ymin) - (count - 1) * spacing_mm) / 2
-        ys = first + spacing_mm * np.arange(count)
+    # Centrelines may lie on the region's edge: as many lines as fit at the spacing, centred.
+    count = int(np.floor((ymax - ymin) / spacing_mm + 1e-9)) + 1
+    first = ymin + ((ymax - ymin) - (count - 1) * spacing_mm) / 2
+    ys = first + spacing_mm * np.arange(count)
     starts = np.column_stack([np.full_like(ys, xmin - 1), ys])
     ends = np.column_stack([np.full_like(ys, xmax + 1), ys])
     rays = MultiLineString(list(shapely.linestrings(np.stack([starts, ends], axis=1))))

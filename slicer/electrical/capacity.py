@@ -1,0 +1,118 @@
+"""How much resistance a serpentine can hold in a straight conduit (for the analyses).
+
+The horizontal section of a straight tube of radius R tilted θ from horizontal is an ellipse
+(semi-axes R/sin θ and R) cut by the planes of its end faces, or a strip for θ = 0. At each
+serpentine level the trace bead must stay the insulation gap inside the tube at its bottom and
+top, so the level's region is the intersection of the sections of the tube shrunk by the gap
+at those two heights, inset by half the bead width. Each level's serpentine comes from
+`tpslice.planning.serpentine`, the same geometry the planner prints.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import numpy as np
+import shapely
+from shapely import affinity
+from shapely.geometry import Point, Polygon, box
+
+from tpslice.planning.serpentine import TraceGeometry, polyline_length, serpentine
+
+# A tube's sections are symmetric about the tube's plane: the best chords run along, across or
+# diagonally to it.
+_TUBE_DIRECTIONS_DEG = (0.0, 45.0, 90.0, 135.0)
+
+
+def tube_section(radius_mm: float, length_mm: float, angle_deg: float,
+                 z_mm: float) -> Polygon:
+    """Horizontal section at height ``z_mm`` of a tube from the origin along (cos θ, 0, sin θ).
+
+    Returns an empty polygon where the plane misses the tube.
+    """
+    theta = math.radians(angle_deg)
+    s, c = math.sin(theta), math.cos(theta)
+    if s < 1e-9:
+        if abs(z_mm) >= radius_mm:
+            return Polygon()
+        half = math.sqrt(radius_mm**2 - z_mm**2)
+        return box(0.0, -half, length_mm, half)
+    # (x s − z c)² + y² ≤ R²: an ellipse centred at x = z c / s.
+    ellipse = affinity.scale(Point(0, 0).buffer(radius_mm, quad_segs=64), 1 / s, 1.0)
+    ellipse = affinity.translate(ellipse, z_mm * c / s, 0.0)
+    if c < 1e-9:
+        return ellipse if 0 <= z_mm <= length_mm else Polygon()
+    # End faces: 0 ≤ x c + z s ≤ L.
+    x0, x1 = -z_mm * s / c, (length_mm - z_mm * s) / c
+    big = 10 * (radius_mm / s + length_mm)
+    return ellipse.intersection(box(x0, -big, x1, big))
+
+
+def _serpentine_length(region: Polygon, pitch_mm: float) -> float:
+    """Serpentine length of a region; a straight tube's inner levels are translated copies of
+    each other, so regions are compared with their lower-left corner at the origin."""
+    if region.is_empty:
+        return 0.0
+    xmin, ymin, _, _ = region.bounds
+    moved = affinity.translate(region, -xmin, -ymin)
+    return _length_of_shape(shapely.to_wkb(shapely.set_precision(moved, 1e-6)), pitch_mm)
+
+
+@functools.lru_cache(maxsize=4096)
+def _length_of_shape(wkb: bytes, pitch_mm: float) -> float:
+    path = serpentine(shapely.from_wkb(wkb), pitch_mm, _TUBE_DIRECTIONS_DEG)
+    return polyline_length(path) if path is not None else 0.0
+
+
+def straight_conduit_resistance_ohm(length_mm: float, angle_deg: float, diameter_mm: float,
+                                    geometry: TraceGeometry, rho_xy_ohm_per_mm: float,
+                                    rho_z_ohm_per_mm: float) -> float:
+    """Largest serpentine resistance in a straight conduit, Ω.
+
+    Levels lie on the print's layer grid; of the possible level phases the best is used.
+    """
+    inner = diameter_mm / 2 - geometry.insulation_gap_mm
+    if inner <= geometry.width_mm / 2:
+        return 0.0
+    theta = math.radians(angle_deg)
+    z_low = -inner * math.cos(theta)
+    z_high = length_mm * math.sin(theta) + inner * math.cos(theta)
+    h = geometry.layer_height_mm
+    steps = max(1, round(geometry.level_pitch_mm / h))
+    best = 0.0
+    for phase in range(steps):
+        start = math.floor(z_low / h) * h + phase * h
+        levels = np.arange(start, z_high, geometry.level_pitch_mm)
+        trace_mm, used = 0.0, 0
+        for z in levels:
+            region = (tube_section(inner, length_mm, angle_deg, z)
+                      .intersection(tube_section(inner, length_mm, angle_deg,
+                                                 z + geometry.height_mm))
+                      .buffer(-geometry.width_mm / 2))
+            length = _serpentine_length(region, geometry.ray_pitch_mm)
+            if length > 0:
+                trace_mm += length
+                used += 1
+        vias_mm = max(used - 1, 0) * geometry.via_height_mm
+        best = max(best, rho_xy_ohm_per_mm * trace_mm + rho_z_ohm_per_mm * vias_mm)
+    return best
+
+
+@functools.lru_cache(maxsize=256)
+def conduit_length_for_mm(resistance_ohm: float, angle_deg: float, diameter_mm: float,
+                          geometry: TraceGeometry, rho_xy_ohm_per_mm: float,
+                          rho_z_ohm_per_mm: float) -> float:
+    """Shortest straight conduit whose serpentine reaches ``resistance_ohm``, mm.
+
+    The capacity of a straight tube grows linearly with its length past its ends, so it is
+    measured at two lengths and the line through them solved for the resistance.
+    """
+    lengths = (30.0, 60.0)
+    held = [straight_conduit_resistance_ohm(length, angle_deg, diameter_mm, geometry,
+                                            rho_xy_ohm_per_mm, rho_z_ohm_per_mm)
+            for length in lengths]
+    slope = (held[1] - held[0]) / (lengths[1] - lengths[0])
+    if slope <= 0:
+        return math.inf
+    return max(lengths[0] + (resistance_ohm - held[0]) / slope, 0.0)
