@@ -88,6 +88,14 @@ def _build_parser() -> argparse.ArgumentParser:
     slice_.add_argument("model", type=Path, help="closed 3D model (STL), mm")
     slice_.add_argument("points", type=Path, help="points.json with touchpoints and wiring")
     slice_.add_argument("-o", "--output", type=Path, required=True, help="G-code to write")
+    slice_.add_argument("--wiring", choices=("single", "double"),
+                        help="one wire or two (default: the points file's, else single)")
+    slice_.add_argument("--scale", type=float, default=1.0,
+                        help="multiply the model's coordinates first (e.g. 25.4 for inches)")
+    slice_.add_argument("--keep-position", action="store_true",
+                        help="keep the model where the file puts it instead of centring it on "
+                             "the bed")
+    _add_profile_options(slice_)
     slice_.set_defaults(handler=_slice)
 
     _add_profile_commands(commands, common)
@@ -279,12 +287,27 @@ def _print_json(data: Any) -> None:
 
 # -- slice ------------------------------------------------------------------------------------
 def _slice(args: argparse.Namespace, progress: Progress) -> int:
-    for label, path in (("model", args.model), ("points", args.points)):
-        if not path.is_file():
-            raise InputError(f"{path}: the {label} file does not exist; check the path")
-    raise InputError("slicing a model is not implemented yet in this version of tpslice "
-                     "(the circuit-template, electrical and planning stages come next); "
-                     "'tpslice coupon' works today")
+    from tpslice.io.mesh import load_model
+    from tpslice.io.points import read_points
+
+    if not (math.isfinite(args.scale) and args.scale > 0):
+        raise InputError(f"--scale {args.scale:g} must be a positive number")
+    printer, _, _ = _profiles(args)
+    with progress.step("reading the model"):
+        model = load_model(args.model, printer, args.scale, args.keep_position)
+    with progress.step("reading the points"):
+        points = read_points(args.points, model, printer, args.wiring)
+    for note in points.notes:
+        print(f"tpslice: note: {note}", file=sys.stderr)
+    print(f"{args.model}: closed solid of {len(model.mesh.faces)} triangles"
+          f"{f' ({model.bodies} bodies unioned)' if model.bodies > 1 else ''}, "
+          f"{' × '.join(f'{e:.1f}' for e in model.mesh.extents)} mm; {args.points}: "
+          f"{points.wiring}-wire, {len(points.touchpoints)} touchpoints "
+          f"({', '.join(t.name for t in points.touchpoints)})")
+    print("tpslice: the inputs are valid, but routing, the electrical design and the G-code "
+          "for models are not implemented yet in this version; no file was written",
+          file=sys.stderr)
+    return 3
 
 
 # -- profile ----------------------------------------------------------------------------------

@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 import pytest
+import trimesh
 
 from tests.conftest import SMALL_COUPONS, run_cli
 
@@ -32,18 +33,22 @@ def test_console_script_and_module_both_run(tmp_path: Path) -> None:
 def test_an_existing_model_file_means_slice(tmp_path: Path,
                                             capsys: pytest.CaptureFixture[str]) -> None:
     model, points = tmp_path / "m.stl", tmp_path / "p.json"
-    model.write_text("solid x\nendsolid x\n")
-    points.write_text("{}")
+    trimesh.creation.box((60, 40, 20)).export(model)
+    points.write_text(json.dumps({
+        "version": 1, "connections": [{"name": "wire", "position": [-30, 0, 0]}],
+        "touchpoints": [{"name": "a", "position": [-10, 0, 10]},
+                        {"name": "b", "position": [10, 0, 10]}]}))
     out = tmp_path / "out.gcode"
-    assert run_cli(str(model), str(points), "-o", str(out)) == 2
-    err = capsys.readouterr().err
-    assert "not implemented yet" in err and len(err.strip().splitlines()) == 1
+    assert run_cli(str(model), str(points), "-o", str(out)) == 3
+    captured = capsys.readouterr()
+    assert "single-wire, 2 touchpoints (a, b)" in captured.out
+    assert "not implemented yet" in captured.err and len(captured.err.strip().splitlines()) == 1
     assert not out.exists()
 
 
 def test_a_missing_points_file_is_named(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     model = tmp_path / "m.stl"
-    model.write_text("solid x\nendsolid x\n")
+    trimesh.creation.box((60, 40, 20)).export(model)
     assert run_cli(str(model), str(tmp_path / "none.json"), "-o", "x.gcode") == 2
     assert "none.json: the points file does not exist" in capsys.readouterr().err
 

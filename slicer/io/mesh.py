@@ -1,0 +1,194 @@
+"""Load a user's model: read it, close it up, check it, and place it on the bed.
+
+Takes a mesh file (STL binary or ASCII, OBJ, PLY, 3MF: what trimesh reads) and the printer
+profile; returns the solid in printer coordinates with the transform from the file's
+coordinates, plus the file's triangles in file order (selection files index them). Vertices
+are merged; separate bodies (a plate with key bumps resting on it) are unioned with manifold3d.
+Refuses open or inconsistently wound meshes (naming where the defect is), models whose size
+suggests metres or inches (with the ``--scale`` that fixes them), and models that do not fit
+the printer in any of the four 90° yaw turns.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import networkx as nx
+import numpy as np
+import trimesh
+
+from tpslice.errors import InputError
+from tpslice.profiles import Profile
+
+SUPPORTED_SUFFIXES = (".stl", ".obj", ".ply", ".3mf", ".off", ".glb", ".gltf")
+
+
+@dataclass(frozen=True, eq=False)
+class Model:
+    """A checked, placed model.
+
+    Attributes
+    ----------
+    mesh
+        Closed, consistently wound solid in printer coordinates, mm.
+    transform
+        (4, 4) matrix taking the file's coordinates (after ``--scale``) to printer coordinates.
+    file_triangles
+        (F, 3, 3) the file's triangles in file order, file coordinates (after ``--scale``), mm.
+    path
+        Where it was read from.
+    bodies
+        How many separate bodies were unioned.
+    """
+
+    mesh: trimesh.Trimesh
+    transform: np.ndarray
+    file_triangles: np.ndarray
+    path: Path
+    bodies: int
+
+    def to_printer(self, points_mm: np.ndarray) -> np.ndarray:
+        """(n, 3) file coordinates → printer coordinates."""
+        return trimesh.transform_points(np.asarray(points_mm, float).reshape(-1, 3),
+                                        self.transform)
+
+    def directions_to_printer(self, vectors: np.ndarray) -> np.ndarray:
+        """(n, 3) directions (normals) in file coordinates → printer coordinates."""
+        return np.asarray(vectors, float).reshape(-1, 3) @ self.transform[:3, :3].T
+
+
+def load_model(path: Path, printer: Profile, scale: float = 1.0,
+               keep_position: bool = False) -> Model:
+    """Read, check and place a model.
+
+    Parameters
+    ----------
+    path
+        Mesh file, mm.
+    printer
+        Printer profile (printable volume).
+    scale
+        Factor applied to the file's coordinates first (``--scale``).
+    keep_position
+        Keep the file's coordinates instead of putting the model on the bed, centred.
+
+    Raises
+    ------
+    InputError
+        Unreadable file, open or inconsistently wound mesh, implausible size, does not fit.
+    """
+    path = Path(path)
+    raw = _read(path)
+    if scale != 1.0:
+        raw.apply_scale(scale)
+    file_triangles = np.array(raw.triangles)
+    mesh = trimesh.Trimesh(raw.vertices, raw.faces, process=True, validate=True)
+    mesh.merge_vertices()
+    _check_closed(path, mesh)
+    bodies = mesh.split(only_watertight=False)
+    if len(bodies) > 1:
+        mesh = trimesh.boolean.union(list(bodies), engine="manifold")
+        _check_closed(path, mesh)
+    if not mesh.is_winding_consistent:
+        raise InputError(f"{path}: the triangles' winding is inconsistent (some faces point "
+                         "inwards); repair the mesh so that every normal points outwards")
+    if mesh.volume < 0:
+        mesh.invert()
+    _check_size(path, mesh, printer, scale)
+    transform = _placement(path, mesh, printer, keep_position)
+    mesh.apply_transform(transform)
+    return Model(mesh, transform, file_triangles, path, len(bodies))
+
+
+def _read(path: Path) -> trimesh.Trimesh:
+    if not path.is_file():
+        raise InputError(f"{path}: the model file does not exist; check the path")
+    if path.suffix.lower() not in SUPPORTED_SUFFIXES:
+        raise InputError(f"{path}: cannot read {path.suffix or 'files without an extension'}; "
+                         f"use one of {', '.join(SUPPORTED_SUFFIXES)}")
+    try:
+        loaded = trimesh.load(path, force="mesh", process=False)
+    except Exception as err:  # trimesh raises many types for broken files
+        raise InputError(f"{path}: is not a readable mesh ({type(err).__name__}: {err}); "
+                         "export it again as STL") from None
+    if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
+        raise InputError(f"{path}: holds no triangles; export the solid as a mesh (STL)")
+    return loaded
+
+
+def _check_closed(path: Path, mesh: trimesh.Trimesh) -> None:
+    edges = mesh.edges_sorted
+    once = trimesh.grouping.group_rows(edges, require_count=1)
+    if len(once) == 0:
+        if not mesh.is_watertight:
+            raise InputError(f"{path}: some edges are shared by more than two triangles (the "
+                             "mesh is not manifold); repair it into a single closed solid")
+        return
+    open_edges = edges[once]
+    graph = nx.Graph()
+    graph.add_edges_from(open_edges.tolist())
+    holes = sorted(nx.connected_components(graph), key=len, reverse=True)
+    worst = np.array(sorted(holes[0]))
+    low, high = mesh.vertices[worst].min(axis=0), mesh.vertices[worst].max(axis=0)
+    box = " × ".join(f"{a:.1f}…{b:.1f}" for a, b in zip(low, high, strict=True))
+    raise InputError(f"{path}: the mesh is not closed: {len(open_edges)} open edges in "
+                     f"{len(holes)} hole(s), the largest around x, y, z = {box} mm; close the "
+                     "holes (e.g. with a mesh repair tool) and try again")
+
+
+def _check_size(path: Path, mesh: trimesh.Trimesh, printer: Profile, scale: float) -> None:
+    extents = mesh.extents
+    largest = float(extents.max())
+    volume = _printable(printer)
+    size = " × ".join(f"{e:.3g}" for e in extents)
+    if largest < 1.0:
+        raise InputError(f"{path}: the model is only {size} mm; it looks like it is in metres: "
+                         f"add --scale {1000 * scale:g}")
+    if largest < 15.0 and _fits(extents * 25.4, volume):
+        raise InputError(f"{path}: the model is only {size} mm, too small for 12 mm "
+                         f"touchpoints; if it is in inches add --scale {25.4 * scale:g}")
+
+
+def _printable(printer: Profile) -> np.ndarray:
+    return np.array([printer["bed.max_x_mm"] - printer["bed.min_x_mm"],
+                     printer["bed.max_y_mm"] - printer["bed.min_y_mm"], printer["bed.max_z_mm"]])
+
+
+def _fits(extents: np.ndarray, volume: np.ndarray) -> bool:
+    return bool(np.all(extents <= volume) or np.all(extents[[1, 0, 2]] <= volume))
+
+
+def _placement(path: Path, mesh: trimesh.Trimesh, printer: Profile,
+               keep_position: bool) -> np.ndarray:
+    volume = _printable(printer)
+    extents = mesh.extents
+    size = " × ".join(f"{e:.1f}" for e in extents)
+    limit = " × ".join(f"{v:g}" for v in volume)
+    if keep_position:
+        low, high = mesh.bounds
+        inside = (low[0] >= printer["bed.min_x_mm"] - 1e-6 and low[1] >= printer["bed.min_y_mm"]
+                  - 1e-6 and low[2] >= -1e-6 and high[0] <= printer["bed.max_x_mm"] + 1e-6
+                  and high[1] <= printer["bed.max_y_mm"] + 1e-6
+                  and high[2] <= printer["bed.max_z_mm"] + 1e-6)
+        if not inside:
+            raise InputError(f"{path}: with --keep-position the model spans "
+                             f"{np.round(low, 1).tolist()} to {np.round(high, 1).tolist()} mm, "
+                             "outside the printable volume; drop --keep-position")
+        return np.eye(4)
+    if np.all(extents <= volume):
+        rotation = np.eye(4)
+    elif np.all(extents[[1, 0, 2]] <= volume):
+        rotation = trimesh.transformations.rotation_matrix(np.pi / 2, [0, 0, 1])
+    else:
+        shrink = float(np.min(np.maximum(volume / extents, volume[[1, 0, 2]] / extents)))
+        raise InputError(f"{path}: the model is {size} mm and the printer takes {limit} mm in "
+                         f"none of its four 90° turns; scale it down (--scale "
+                         f"{np.floor(shrink * 100) / 100:g} fits)")
+    rotated = trimesh.transform_points(mesh.vertices, rotation)
+    low, high = rotated.min(axis=0), rotated.max(axis=0)
+    centre = np.array([(printer["bed.min_x_mm"] + printer["bed.max_x_mm"]) / 2,
+                       (printer["bed.min_y_mm"] + printer["bed.max_y_mm"]) / 2])
+    shift = np.array([centre[0] - (low[0] + high[0]) / 2, centre[1] - (low[1] + high[1]) / 2,
+                      -low[2]])
+    return trimesh.transformations.translation_matrix(shift) @ rotation
