@@ -1,0 +1,1 @@
+"""Routing: where the conduits run inside the model (voxels, graph, shortest paths)."""

@@ -1,0 +1,218 @@
+"""Stage 1 of the pipeline: the circuit template of a model and its points.
+
+Takes the checked model, the points and the printer profile (template sizes), plus the length
+each resistor conduit must reach; returns a `CircuitTemplate`: the touchpoint and wiring
+solids and every conduit's centreline, in printer coordinates. It does not choose resistances
+and writes no files.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import numpy as np
+import trimesh
+from shapely.geometry import Point as ShapelyPoint
+
+from tpslice.errors import InputError
+from tpslice.io.mesh import Model
+from tpslice.io.points import Points
+from tpslice.profiles import Profile
+from tpslice.routing.graph import build_graph
+from tpslice.routing.route import Endpoint, RoutingFailure, route_chain
+from tpslice.routing.voxels import voxelize
+
+#: Routing lattice spacing as a fraction of the conduit diameter.
+_LATTICE_FRACTION = 0.2
+
+
+@dataclass(frozen=True, eq=False)
+class PointSolid:
+    """A touchpoint or wiring point and its conductive solid.
+
+    Attributes
+    ----------
+    name
+        The point's name.
+    kind
+        ``touchpoint`` or ``wiring``.
+    position_mm, normal
+        (3,) on the surface, printer coordinates; outward unit normal.
+    mesh
+        Touchpoint: its sphere clipped to the model. Wiring: its cylinder (half outside).
+    """
+
+    name: str
+    kind: str
+    position_mm: np.ndarray
+    normal: np.ndarray
+    mesh: trimesh.Trimesh
+
+
+@dataclass(frozen=True, eq=False)
+class ConduitPath:
+    """A routed conduit.
+
+    Attributes
+    ----------
+    from_name, to_name
+        The points it joins.
+    kind
+        ``conductor`` (from a wiring point) or ``resistor`` (between touchpoints).
+    centreline_mm
+        (n, 3) printer mm, about 1 mm between samples.
+    """
+
+    from_name: str
+    to_name: str
+    kind: str
+    centreline_mm: np.ndarray
+
+    @property
+    def length_mm(self) -> float:
+        """Centreline length, mm."""
+        return float(np.linalg.norm(np.diff(self.centreline_mm, axis=0), axis=1).sum())
+
+
+@dataclass(frozen=True, eq=False)
+class CircuitTemplate:
+    """Everything later stages need to know about the object's circuit.
+
+    Attributes
+    ----------
+    model
+        The placed model (mesh in printer coordinates and the transform from the file).
+    wiring
+        ``single`` or ``double``.
+    connections, touchpoints
+        Point solids, touchpoints in series order.
+    conduits
+        Series order: conductor, resistors…, [conductor].
+    conduit_diameter_mm
+        Tube diameter.
+    voxel_mm
+        Routing voxel size.
+    """
+
+    model: Model
+    wiring: str
+    connections: tuple[PointSolid, ...]
+    touchpoints: tuple[PointSolid, ...]
+    conduits: tuple[ConduitPath, ...]
+    conduit_diameter_mm: float
+    voxel_mm: float
+
+    def conduit_mesh(self, index: int) -> trimesh.Trimesh:
+        """The tube of conduit ``index`` (swept circle)."""
+        return _tube(self.conduits[index].centreline_mm, self.conduit_diameter_mm / 2)
+
+
+def series_order(points: Points) -> Points:
+    """The touchpoints in the order to chain them: as given, or (``"order": "auto"``) nearest
+    neighbour from the wiring point."""
+    if points.order == "given":
+        return points
+    remaining = list(points.touchpoints)
+    position = np.array(points.connections[0].position_mm)
+    ordered = []
+    while remaining:
+        distances = [np.linalg.norm(np.array(p.position_mm) - position) for p in remaining]
+        ordered.append(remaining.pop(int(np.argmin(distances))))
+        position = np.array(ordered[-1].position_mm)
+    from dataclasses import replace
+
+    return replace(points, touchpoints=tuple(ordered))
+
+
+def build_template(model: Model, points: Points, printer: Profile,
+                   resistor_min_length_mm: float = 0.0,
+                   insulation_gap_mm: float = 0.4) -> CircuitTemplate:
+    """Place the point solids and route the conduits.
+
+    Parameters
+    ----------
+    model
+        Checked, placed model.
+    points
+        Checked points (file coordinates).
+    printer
+        Printer profile (the ``template.*`` sizes).
+    resistor_min_length_mm
+        Length every resistor conduit must reach (from the electrical design).
+    insulation_gap_mm
+        PLA between conductors; conduits keep diameter + 2 gaps centre to centre.
+
+    Raises
+    ------
+    InputError
+        When a conduit cannot be routed, naming the points.
+    """
+    points = series_order(points)
+    keep_out = printer["template.keep_out_mm"]
+    diameter = printer["template.conduit_diameter_mm"]
+    radius_tp = printer["template.touchpoint_diameter_mm"] / 2
+    wire_r = printer["template.wiring_diameter_mm"] / 2
+    wire_len = printer["template.wiring_length_mm"]
+    pitch = printer["template.voxel_fraction"] * float(model.mesh.extents.max())
+    grid = voxelize(model.mesh, pitch)
+    stride = max(1, round(_LATTICE_FRACTION * diameter / pitch))
+    graph = build_graph(grid, keep_out, stride)
+    if len(graph.positions_mm) == 0:
+        raise InputError(f"{model.path}: no part of the model is {keep_out:g} mm inside its "
+                         "surface, so no conduit fits; use a thicker model")
+
+    def to_printer(point) -> tuple[np.ndarray, np.ndarray]:
+        position = model.to_printer(np.array([point.position_mm]))[0]
+        normal = model.directions_to_printer(np.array([point.normal]))[0]
+        return position, normal / np.linalg.norm(normal)
+
+    connections, endpoints_wire = [], []
+    for wire in points.connections:
+        position, normal = to_printer(wire)
+        connections.append(PointSolid(wire.name, "wiring", position, normal,
+                                      _cylinder(position, normal, wire_r, wire_len)))
+        inner = position - normal * wire_len / 2
+        endpoints_wire.append(Endpoint(wire.name, tuple(inner), wire_r + diameter / 2,
+                                       wire_r + diameter / 2 + insulation_gap_mm))
+    touchpoints, endpoints_tp = [], []
+    for tp in points.touchpoints:
+        position, normal = to_printer(tp)
+        r = tp.radius_mm or radius_tp
+        sphere = trimesh.creation.icosphere(subdivisions=3, radius=r)
+        sphere.apply_translation(position)
+        solid = trimesh.boolean.intersection([sphere, model.mesh], engine="manifold")
+        touchpoints.append(PointSolid(tp.name, "touchpoint", position, normal, solid))
+        endpoints_tp.append(Endpoint(tp.name, tuple(position), r,
+                                     r + diameter / 2 + insulation_gap_mm))
+    chain = [endpoints_wire[0], *endpoints_tp, *endpoints_wire[1:]]
+    kinds = ["conductor"] + ["resistor"] * (len(endpoints_tp) - 1)
+    if points.wiring == "double":
+        kinds.append("conductor")
+    minimum = [resistor_min_length_mm if k == "resistor" else 0.0 for k in kinds]
+    try:
+        lines = route_chain(graph, grid, chain, minimum, diameter + 2 * insulation_gap_mm,
+                            radius_tp, keep_out)
+    except RoutingFailure as failure:
+        raise InputError(f"{points.source}: {failure}") from None
+    conduits = tuple(ConduitPath(a.name, b.name, kind, line)
+                     for a, b, kind, line in zip(chain, chain[1:], kinds, lines, strict=False))
+    return CircuitTemplate(model, points.wiring, tuple(connections), tuple(touchpoints),
+                           conduits, diameter, pitch)
+
+
+def _cylinder(position: np.ndarray, normal: np.ndarray, radius: float,
+              length: float) -> trimesh.Trimesh:
+    transform = trimesh.geometry.align_vectors([0, 0, 1], normal)
+    transform[:3, 3] = position
+    return trimesh.creation.cylinder(radius=radius, height=length, sections=32,
+                                     transform=transform)
+
+
+@functools.lru_cache(maxsize=8)
+def _circle(radius: float) -> ShapelyPoint:
+    return ShapelyPoint(0, 0).buffer(radius, quad_segs=8)
+
+
+def _tube(centreline: np.ndarray, radius: float) -> trimesh.Trimesh:
+    return trimesh.creation.sweep_polygon(_circle(radius), centreline)

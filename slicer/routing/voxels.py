@@ -1,0 +1,118 @@
+"""The model's interior as voxels, with each voxel's distance to the surface.
+
+Inside/outside comes from ray parity along Z: every vertical line through a column of voxel
+centres is intersected with every triangle (vectorised over triangles and the columns under
+them), and a voxel is inside when an odd number of hits lies below its centre. The distance to
+the surface is the Euclidean distance transform of that mask (scipy), in mm.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import trimesh
+from scipy import ndimage
+
+# Grid centres are nudged off round numbers so vertical lines do not run exactly through
+# the edges and vertices of axis-aligned models.
+_JITTER = (1.234567e-4, 2.345678e-4)
+
+
+@dataclass(frozen=True, eq=False)
+class VoxelGrid:
+    """A regular grid over the model.
+
+    Attributes
+    ----------
+    origin_mm
+        (3,) centre of voxel (0, 0, 0), printer mm.
+    pitch_mm
+        Voxel edge.
+    inside
+        (nx, ny, nz) bool, voxel centre inside the solid.
+    depth_mm
+        (nx, ny, nz) distance from each inside voxel's centre to the nearest outside voxel
+        centre, mm (0 outside): the distance to the surface, within about half a voxel.
+    """
+
+    origin_mm: np.ndarray
+    pitch_mm: float
+    inside: np.ndarray
+    depth_mm: np.ndarray
+
+    def centres(self, index: np.ndarray) -> np.ndarray:
+        """(n, 3) centres of the voxels at integer ``index`` (n, 3), mm."""
+        return self.origin_mm + np.asarray(index) * self.pitch_mm
+
+    def depth_at(self, points_mm: np.ndarray) -> np.ndarray:
+        """(n,) depth at arbitrary points, trilinear between voxel centres, mm."""
+        coords = ((np.asarray(points_mm) - self.origin_mm) / self.pitch_mm).T
+        return ndimage.map_coordinates(self.depth_mm, coords, order=1, mode="nearest")
+
+
+def voxelize(mesh: trimesh.Trimesh, pitch_mm: float) -> VoxelGrid:
+    """Voxelise a closed mesh.
+
+    Parameters
+    ----------
+    mesh
+        Closed solid, printer mm.
+    pitch_mm
+        Voxel edge, mm.
+
+    Returns
+    -------
+    VoxelGrid
+        With one voxel of margin outside the model on every side.
+    """
+    low, high = mesh.bounds
+    origin = low - pitch_mm * 0.5 + np.array([*_JITTER, 0.0]) * pitch_mm
+    shape = np.ceil((high - origin) / pitch_mm).astype(int) + 2
+    origin = origin - pitch_mm
+    inside = _parity_fill(np.asarray(mesh.triangles), origin, pitch_mm, shape)
+    depth = ndimage.distance_transform_edt(inside) * pitch_mm
+    return VoxelGrid(origin, pitch_mm, inside, depth)
+
+
+def _parity_fill(triangles: np.ndarray, origin: np.ndarray, pitch: float,
+                 shape: np.ndarray) -> np.ndarray:
+    nx, ny, nz = (int(s) for s in shape)
+    xy = triangles[:, :, :2]
+    # Columns whose centre may fall in each triangle's XY bounding box.
+    lo = np.ceil((xy.min(axis=1) - origin[:2]) / pitch).astype(int)
+    hi = np.floor((xy.max(axis=1) - origin[:2]) / pitch).astype(int)
+    lo = np.clip(lo, 0, [nx - 1, ny - 1])
+    hi = np.clip(hi, -1, [nx - 1, ny - 1])
+    counts = np.maximum(hi - lo + 1, 0)
+    per_triangle = counts[:, 0] * counts[:, 1]
+    hits = np.zeros((nx * ny, nz + 1), dtype=np.int32)
+    for chunk in np.array_split(np.arange(len(triangles)), max(1, int(per_triangle.sum()
+                                                                      // 2_000_000) + 1)):
+        n = per_triangle[chunk]
+        tri = np.repeat(chunk, n)
+        if len(tri) == 0:
+            continue
+        k = np.arange(len(tri)) - np.repeat(np.cumsum(n) - n, n)
+        width = counts[tri, 0]
+        ix = lo[tri, 0] + k % width
+        iy = lo[tri, 1] + k // width
+        px = origin[0] + ix * pitch
+        py = origin[1] + iy * pitch
+        a, b, c = triangles[tri, 0], triangles[tri, 1], triangles[tri, 2]
+        # Barycentric coordinates of (px, py) in the triangle's XY projection.
+        v0 = b[:, :2] - a[:, :2]
+        v1 = c[:, :2] - a[:, :2]
+        det = v0[:, 0] * v1[:, 1] - v0[:, 1] * v1[:, 0]
+        ok = np.abs(det) > 1e-12
+        qx, qy = px - a[:, 0], py - a[:, 1]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u = (qx * v1[:, 1] - qy * v1[:, 0]) / det
+            v = (v0[:, 0] * qy - v0[:, 1] * qx) / det
+            ok &= (u >= 0) & (v >= 0) & (u + v <= 1)
+            z = a[:, 2] + u * (b[:, 2] - a[:, 2]) + v * (c[:, 2] - a[:, 2])
+        column = (ix * ny + iy)[ok]
+        level = np.clip(np.ceil((z[ok] - origin[2]) / pitch).astype(int), 0, nz)
+        np.add.at(hits, (column, level), 1)
+    inside = (np.cumsum(hits, axis=1)[:, :nz] % 2).astype(bool)
+    return inside.reshape(nx, ny, nz)
