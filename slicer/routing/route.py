@@ -9,6 +9,7 @@ needed length, the second half routed clear of the first.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -42,7 +43,7 @@ class Endpoint:
     keep_clear_mm: float
 
 
-class RoutingFailure(Exception):
+class RoutingError(Exception):
     """Raised with a user-facing sentence when a conduit cannot be routed."""
 
 
@@ -73,13 +74,13 @@ def route_chain(graph: RoutingGraph, grid: VoxelGrid, endpoints: list[Endpoint],
 
     Raises
     ------
-    RoutingFailure
+    RoutingError
     """
     nodes = [_snap(graph, e) for e in endpoints]
     positions = graph.positions_mm
     penalised = np.zeros(len(positions), bool)
     lines = []
-    for k, (a, b) in enumerate(zip(endpoints, endpoints[1:], strict=False)):
+    for k, (a, b) in enumerate(itertools.pairwise(endpoints)):
         blocked = np.zeros(len(positions), bool)
         for other in endpoints:
             if other is not a and other is not b:
@@ -91,7 +92,7 @@ def route_chain(graph: RoutingGraph, grid: VoxelGrid, endpoints: list[Endpoint],
         penalty = penalised & ~shared
         path = _shortest(graph, nodes[k], nodes[k + 1], blocked, penalty)
         if path is None:
-            raise RoutingFailure(f"no conduit fits between {a.name!r} and {b.name!r}: the model "
+            raise RoutingError(f"no conduit fits between {a.name!r} and {b.name!r}: the model "
                                  f"has no path {keep_out_mm:g} mm inside its surface that "
                                  "stays clear of the other points")
         length = _length(positions[path])
@@ -99,14 +100,14 @@ def route_chain(graph: RoutingGraph, grid: VoxelGrid, endpoints: list[Endpoint],
             path = _lengthen(graph, nodes[k], nodes[k + 1], blocked, penalty,
                              min_lengths_mm[k], spacing_mm, shared)
             if path is None:
-                raise RoutingFailure(
+                raise RoutingError(
                     f"the conduit between {a.name!r} and {b.name!r} is {length:.0f} mm long but "
                     f"its resistor needs {min_lengths_mm[k]:.0f} mm, and no longer route fits; "
                     "move the two touchpoints farther apart, use fewer touchpoints, or use "
                     "double-wire")
         line = _smooth(positions[path], grid, keep_out_mm)
         if _length(line) < min_lengths_mm[k]:
-            raise RoutingFailure(
+            raise RoutingError(
                 f"the conduit between {a.name!r} and {b.name!r} is {_length(line):.0f} mm long "
                 f"but its resistor needs {min_lengths_mm[k]:.0f} mm; move the two touchpoints "
                 "farther apart, use fewer touchpoints, or use double-wire")
@@ -119,7 +120,7 @@ def route_chain(graph: RoutingGraph, grid: VoxelGrid, endpoints: list[Endpoint],
 def _snap(graph: RoutingGraph, endpoint: Endpoint) -> int:
     distance, node = graph.tree.query(endpoint.target_mm)
     if distance > endpoint.reach_mm:
-        raise RoutingFailure(f"no conduit can reach {endpoint.name!r}: the nearest point deep "
+        raise RoutingError(f"no conduit can reach {endpoint.name!r}: the nearest point deep "
                              f"enough inside the model is {distance:.1f} mm away (at most "
                              f"{endpoint.reach_mm:g} mm); move it where the model is thicker")
     return int(node)

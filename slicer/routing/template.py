@@ -20,7 +20,7 @@ from tpslice.io.mesh import Model
 from tpslice.io.points import Points
 from tpslice.profiles import Profile
 from tpslice.routing.graph import build_graph
-from tpslice.routing.route import Endpoint, RoutingFailure, route_chain
+from tpslice.routing.route import Endpoint, RoutingError, route_chain
 from tpslice.routing.voxels import voxelize
 
 #: Routing lattice spacing as a fraction of the conduit diameter.
@@ -193,7 +193,7 @@ def build_template(model: Model, points: Points, printer: Profile,
     try:
         lines = route_chain(graph, grid, chain, minimum, diameter + 2 * insulation_gap_mm,
                             radius_tp, keep_out)
-    except RoutingFailure as failure:
+    except RoutingError as failure:
         raise InputError(f"{points.source}: {failure}") from None
     conduits = tuple(ConduitPath(a.name, b.name, kind, line)
                      for a, b, kind, line in zip(chain, chain[1:], kinds, lines, strict=False))
