@@ -49,6 +49,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("tpslice: interrupted; no output was written", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # The reader of stdout went away (e.g. `| head`): stop quietly, as other tools do.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
 
 
 def _with_default_command(argv: list[str]) -> list[str]:
@@ -87,7 +91,16 @@ def _build_parser() -> argparse.ArgumentParser:
                                  "(also: tpslice MODEL POINTS -o OUT)")
     slice_.add_argument("model", type=Path, help="closed 3D model (STL), mm")
     slice_.add_argument("points", type=Path, help="points.json with touchpoints and wiring")
-    slice_.add_argument("-o", "--output", type=Path, required=True, help="G-code to write")
+    slice_.add_argument("-o", "--output", type=Path, help="G-code to write")
+    slice_.add_argument("--design-only", action="store_true",
+                        help="route and design only: write the report, no G-code")
+    slice_.add_argument("--report", type=Path, help="design report to write (JSON; default: "
+                        "OUT.json beside the G-code)")
+    slice_.add_argument("--preview", type=Path, metavar="PNG",
+                        help="also draw the conduits and points in three views")
+    slice_.add_argument("--board", default="arduino-uno-r4",
+                        help="board profile with the design parameters")
+    slice_.add_argument("--seed", type=int, default=0, help="seed of the optimisation")
     slice_.add_argument("--wiring", choices=("single", "double"),
                         help="one wire or two (default: the points file's, else single)")
     slice_.add_argument("--scale", type=float, default=1.0,
@@ -287,27 +300,55 @@ def _print_json(data: Any) -> None:
 
 # -- slice ------------------------------------------------------------------------------------
 def _slice(args: argparse.Namespace, progress: Progress) -> int:
-    from tpslice.io.mesh import load_model
-    from tpslice.io.points import read_points
+    from tpslice.io.atomic import write_files_atomically
+    from tpslice.pipeline import run_design
+    from tpslice.profiles import load_profile
 
     if not (math.isfinite(args.scale) and args.scale > 0):
         raise InputError(f"--scale {args.scale:g} must be a positive number")
-    printer, _, _ = _profiles(args)
-    with progress.step("reading the model"):
-        model = load_model(args.model, printer, args.scale, args.keep_position)
-    with progress.step("reading the points"):
-        points = read_points(args.points, model, printer, args.wiring)
-    for note in points.notes:
+    if args.output is None and not args.design_only:
+        raise InputError("give -o OUT.gcode, or --design-only --report design.json")
+    report_path = args.report or (args.output.with_suffix(".json") if args.output else None)
+    if args.design_only and report_path is None:
+        raise InputError("--design-only needs --report design.json (where to write the design)")
+    printer, _, trace = _profiles(args)
+    try:
+        board = load_profile(args.board, "board")
+    except TpsliceError as err:
+        raise InputError(*(f"--board: {p}" for p in err.problems)) from None
+    run = run_design(args.model, args.points, printer, trace, board, args.wiring, args.scale,
+                     args.keep_position, args.seed, progress.step)
+    for note in run.points.notes:
         print(f"tpslice: note: {note}", file=sys.stderr)
-    print(f"{args.model}: closed solid of {len(model.mesh.faces)} triangles"
-          f"{f' ({model.bodies} bodies unioned)' if model.bodies > 1 else ''}, "
-          f"{' × '.join(f'{e:.1f}' for e in model.mesh.extents)} mm; {args.points}: "
-          f"{points.wiring}-wire, {len(points.touchpoints)} touchpoints "
-          f"({', '.join(t.name for t in points.touchpoints)})")
-    print("tpslice: the inputs are valid, but routing, the electrical design and the G-code "
-          "for models are not implemented yet in this version; no file was written",
-          file=sys.stderr)
-    return 3
+    if not args.design_only:
+        raise InputError("planning the print and writing G-code for a model is not "
+                         "implemented yet in this version; run with --design-only --report "
+                         "design.json to get the routing and the electrical design")
+    outputs: dict[Path, str | bytes] = {
+        report_path: json.dumps(run.report, indent=1, ensure_ascii=False) + "\n"}
+    if args.preview:
+        from tpslice.preview import preview_png
+
+        with progress.step("drawing the preview"):
+            outputs[args.preview] = preview_png(run.template)
+    write_files_atomically(outputs)
+    _print_design_summary(run, report_path)
+    return 0
+
+
+def _print_design_summary(run: Any, report_path: Path) -> None:
+    from tpslice.electrical.e24 import format_ohm
+
+    design = run.design
+    print(f"buy a {format_ohm(design.external_resistor_ohm)} resistor (E24) for the "
+          f"{design.wiring}-wire connection; minimum delay gap {design.min_gap_us:.1f} µs, "
+          f"tolerates ±{design.tolerated_shift_pf:.1f} pF ({design.method} design)")
+    for touchpoint in design.touchpoints:
+        print(f"  {touchpoint.name:<12} {touchpoint.delay_us:8.1f} µs")
+    for conduit in design.conduits:
+        print(f"  {conduit.from_name} → {conduit.to_name}: {conduit.kind}, "
+              f"{format_ohm(conduit.target_ohm)} (holds {format_ohm(conduit.max_ohm)})")
+    print(f"wrote {report_path}")
 
 
 # -- profile ----------------------------------------------------------------------------------

@@ -33,17 +33,18 @@ def test_console_script_and_module_both_run(tmp_path: Path) -> None:
 def test_an_existing_model_file_means_slice(tmp_path: Path,
                                             capsys: pytest.CaptureFixture[str]) -> None:
     model, points = tmp_path / "m.stl", tmp_path / "p.json"
-    trimesh.creation.box((60, 40, 20)).export(model)
+    trimesh.creation.box((120, 60, 20)).export(model)
     points.write_text(json.dumps({
-        "version": 1, "connections": [{"name": "wire", "position": [-30, 0, 0]}],
-        "touchpoints": [{"name": "a", "position": [-10, 0, 10]},
-                        {"name": "b", "position": [10, 0, 10]}]}))
+        "version": 1, "connections": [{"name": "wire", "position": [-60, 0, 0]}],
+        "touchpoints": [{"name": "a", "position": [-35, 0, 10]},
+                        {"name": "b", "position": [35, 0, 10]}]}))
     out = tmp_path / "out.gcode"
-    assert run_cli(str(model), str(points), "-o", str(out)) == 3
-    captured = capsys.readouterr()
-    assert "single-wire, 2 touchpoints (a, b)" in captured.out
-    assert "not implemented yet" in captured.err and len(captured.err.strip().splitlines()) == 1
-    assert not out.exists()
+    assert run_cli("-q", str(model), str(points), "-o", str(out)) == 2
+    err = capsys.readouterr().err
+    assert "writing G-code for a model is not implemented yet" in err
+    assert len(err.strip().splitlines()) == 1
+    assert list(tmp_path.iterdir()) == [model, points] or set(tmp_path.iterdir()) == {model,
+                                                                                      points}
 
 
 def test_a_missing_points_file_is_named(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

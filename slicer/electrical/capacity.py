@@ -116,3 +116,46 @@ def conduit_length_for_mm(resistance_ohm: float, angle_deg: float, diameter_mm: 
     if slope <= 0:
         return math.inf
     return max(lengths[0] + (resistance_ohm - held[0]) / slope, 0.0)
+
+
+#: Bends, the conduit's ends inside the point solids and the planner's margins cost capacity a
+#: straight tube of the same length would have; routed conduits are rated at this fraction.
+BEND_FACTOR = 0.85
+
+
+@functools.lru_cache(maxsize=256)
+def rate_ohm_per_mm(angle_deg: float, diameter_mm: float, geometry: TraceGeometry,
+                    rho_xy_ohm_per_mm: float, rho_z_ohm_per_mm: float) -> float:
+    """Serpentine resistance a long straight conduit holds per mm of its length, Ω/mm."""
+    lengths = (20.0, 40.0)
+    held = [straight_conduit_resistance_ohm(length, angle_deg, diameter_mm, geometry,
+                                            rho_xy_ohm_per_mm, rho_z_ohm_per_mm)
+            for length in lengths]
+    return max((held[1] - held[0]) / (lengths[1] - lengths[0]), 0.0)
+
+
+def routed_conduit_capacity_ohm(centreline_mm: np.ndarray, diameter_mm: float,
+                                geometry: TraceGeometry, rho_xy_ohm_per_mm: float,
+                                rho_z_ohm_per_mm: float) -> float:
+    """Estimate of the most resistance a routed conduit's serpentine holds, Ω.
+
+    Each segment contributes its length times the straight-conduit rate at its slope
+    (interpolated between 0°, 15°, 30°, 45°, 60°, 75° and 90°), times `BEND_FACTOR`.
+    """
+    steps = np.diff(np.asarray(centreline_mm, float), axis=0)
+    lengths = np.linalg.norm(steps, axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        slope = np.degrees(np.arcsin(np.clip(np.abs(steps[:, 2]) / lengths, 0, 1)))
+    angles = np.arange(0.0, 91.0, 15.0)
+    rates = np.array([rate_ohm_per_mm(float(a), diameter_mm, geometry, rho_xy_ohm_per_mm,
+                                      rho_z_ohm_per_mm) for a in angles])
+    per_segment = np.interp(np.nan_to_num(slope), angles, rates)
+    return float(BEND_FACTOR * np.sum(per_segment * lengths))
+
+
+def conductor_resistance_ohm(length_mm: float, diameter_mm: float, geometry: TraceGeometry,
+                             rho_xy_ohm_per_mm: float) -> float:
+    """A solid conductive conduit: the trace's resistivity scaled to the tube's section, Ω."""
+    trace_area = geometry.width_mm * geometry.height_mm
+    tube_area = math.pi * (diameter_mm / 2) ** 2
+    return rho_xy_ohm_per_mm * trace_area / tube_area * length_mm

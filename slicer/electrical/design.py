@@ -341,17 +341,38 @@ def _paper_design(request: CircuitRequest, params: DesignParams) -> Candidate:
                           f"touchpoint a {params.limits.min_gap_s * 1e6:g} µs gap")
     r_max = min((c.max_ohm for c in resistors), default=0.0)
     grid = single_wire_grid(n, r_max, params.constants, params.limits, request.lead_ohm)
-    if grid is None or grid.min_gap_s < params.limits.min_gap_s:
-        raise _single_wire_infeasible(request, params)
-    for r1 in e24_near(grid.r1_ohm):
+    if grid is not None and grid.min_gap_s >= params.limits.min_gap_s:
+        r1_best, r_best = grid.r1_ohm, grid.r_ohm
+    else:
+        # The grid's 50 kΩ steps can fall just short of what the conduits hold: try every
+        # conduit at the weakest one's capacity, with r_1 searched finely.
+        r_best = r_max
+        r1_best = _best_r1(request, params, r_best)
+        if r1_best is None:
+            raise _single_wire_infeasible(request, params)
+    for r1 in e24_near(r1_best):
         if not params.limits.r1_min_ohm * 0.95 <= r1 <= params.limits.r1_max_ohm * 1.05:
             continue
-        candidate = evaluate(request, params, "paper", r1, (grid.r_ohm,) * (n - 1))
+        candidate = evaluate(request, params, "paper", r1, (r_best,) * (n - 1))
         if meets_constraints(candidate, request, params):
             return candidate
-    raise DesignError(f"the best single-wire design needs r_1 = {format_ohm(grid.r1_ohm)} and "
+    raise DesignError(f"the best single-wire design needs r_1 = {format_ohm(r1_best)} and "
                       "no standard E24 resistor near it keeps every constraint; use "
                       "double-wire or relax the minimum gap")
+
+
+def _best_r1(request: CircuitRequest, params: DesignParams, r_ohm: float) -> float | None:
+    """The r_1 (1 kΩ steps over its range) with the largest minimum gap for equal conduits of
+    ``r_ohm``, if any meets the gap and v_p(0) limits."""
+    limits = params.limits
+    r1 = np.arange(limits.r1_min_ohm, limits.r1_max_ohm + 1.0, 1e3)
+    n = len(request.touchpoints)
+    chain = np.column_stack([r1, np.full((len(r1), n - 1), r_ohm)])
+    response = touch_response("single", chain, params.constants, request.lead_ohm)
+    ok = np.all(response.initial_v <= limits.initial_limit_v, axis=-1)
+    gaps = np.where(ok, minimum_gap_s(response.delay_s), -np.inf)
+    best = int(np.argmax(gaps))
+    return float(r1[best]) if gaps[best] >= limits.min_gap_s else None
 
 
 def _per_conduit_design(request: CircuitRequest, params: DesignParams, start: Candidate,
@@ -367,9 +388,12 @@ def _per_conduit_design(request: CircuitRequest, params: DesignParams, start: Ca
     bounds = [(0, len(r1_choices) - 1), *zip(np.log(np.minimum(1e3, maxima)), np.log(maxima),
                                              strict=True)]
     start_index = int(np.argmin(np.abs(np.log(r1_choices / start.external_ohm))))
-    x0 = np.concatenate([[start_index], np.clip(np.log(start.resistor_ohm),
-                                                [b[0] for b in bounds[1:]],
-                                                [b[1] for b in bounds[1:]])])
+    low = np.array([b[0] for b in bounds[1:]])
+    high = np.array([b[1] for b in bounds[1:]])
+    # Just inside the bounds: DE rescales x0 and a value on a bound can round outside it.
+    margin = 1e-9 * np.maximum(high - low, 1e-12)
+    x0 = np.concatenate([[start_index], np.clip(np.log(start.resistor_ohm), low + margin,
+                                                high - margin)])
     c = params.constants.capacitance_f
 
     def resistances(x: np.ndarray) -> np.ndarray:

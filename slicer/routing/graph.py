@@ -46,15 +46,31 @@ class RoutingGraph:
 
     def matrix(self, weights_mm: np.ndarray, usable: np.ndarray | None = None
                ) -> sparse.csr_matrix:
-        """Symmetric sparse adjacency with the given edge weights (edges not ``usable``
-        left out)."""
-        keep = np.ones(len(self.edges), bool) if usable is None else usable
-        i, j = self.edges[keep, 0], self.edges[keep, 1]
-        w = weights_mm[keep]
-        n = len(self.positions_mm)
-        return sparse.csr_matrix((np.concatenate([w, w]), (np.concatenate([i, j]),
-                                                            np.concatenate([j, i]))),
-                                 shape=(n, n))
+        """Symmetric sparse adjacency with the given edge weights; edges not ``usable`` get an
+        infinite weight, which Dijkstra never crosses."""
+        template, entry_edge = _csr_template(self)
+        weights = weights_mm if usable is None else np.where(usable, weights_mm, np.inf)
+        matrix = template.copy()
+        matrix.data = weights[entry_edge]
+        return matrix
+
+
+def _csr_template(graph: RoutingGraph) -> tuple[sparse.csr_matrix, np.ndarray]:
+    """The adjacency's sparsity pattern, built once per graph, and which edge each stored
+    entry belongs to (so a new set of weights only replaces the data array)."""
+    cached = graph.__dict__.get("_csr")
+    if cached is None:
+        n = len(graph.positions_mm)
+        m = len(graph.edges)
+        rows = np.concatenate([graph.edges[:, 0], graph.edges[:, 1]])
+        cols = np.concatenate([graph.edges[:, 1], graph.edges[:, 0]])
+        ids = np.concatenate([np.arange(m), np.arange(m)]).astype(float) + 1.0
+        # Edge ids (+1, so none is zero) ride through the conversion in place of weights.
+        template = sparse.csr_matrix((ids, (rows, cols)), shape=(n, n))
+        entry_edge = template.data.astype(np.int64) - 1
+        cached = (template, entry_edge)
+        object.__setattr__(graph, "_csr", cached)
+    return cached
 
 
 def build_graph(grid: VoxelGrid, keep_out_mm: float, stride: int) -> RoutingGraph:

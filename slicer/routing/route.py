@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.sparse.csgraph import dijkstra
+from scipy.spatial import cKDTree
 
 from tpslice.routing.graph import RoutingGraph
 from tpslice.routing.voxels import VoxelGrid
@@ -76,54 +77,93 @@ def route_chain(graph: RoutingGraph, grid: VoxelGrid, endpoints: list[Endpoint],
     ------
     RoutingError
     """
-    nodes = [_snap(graph, e) for e in endpoints]
     positions = graph.positions_mm
     penalised = np.zeros(len(positions), bool)
-    lines = []
+    lines: list[np.ndarray] = []
     for k, (a, b) in enumerate(itertools.pairwise(endpoints)):
         blocked = np.zeros(len(positions), bool)
         for other in endpoints:
             if other is not a and other is not b:
                 near = graph.tree.query_ball_point(other.target_mm, other.keep_clear_mm)
                 blocked[near] = True
-        shared = np.zeros(len(positions), bool)
-        for end in (a, b):
-            shared[graph.tree.query_ball_point(end.target_mm, shared_radius_mm)] = True
-        penalty = penalised & ~shared
-        path = _shortest(graph, nodes[k], nodes[k + 1], blocked, penalty)
+        # Sources are picked clear of earlier conduits, so the penalty holds everywhere.
+        penalty = penalised
+        sources = _candidates(graph, a, blocked)
+        if lines:
+            # Leave a shared touchpoint from a node clear of the conduit that arrived there,
+            # so the two part inside the touchpoint's solid.
+            arrived = lines[-1]
+            from_arrival = cKDTree(arrived).query(positions[sources])[0]
+            clear = from_arrival >= spacing_mm + graph.step_mm
+            sources = sources[clear] if clear.any() else sources[
+                from_arrival >= np.quantile(from_arrival, 0.8)]
+        targets = _candidates(graph, b, blocked)
+        if (~penalised[targets]).any():
+            targets = targets[~penalised[targets]]
+        # Keep clear of earlier conduits if the model has room (their band blocked); else
+        # cross it at the +300 mm penalty.
+        hard = blocked | penalised
+        path = _shortest_between(graph, sources, targets, hard, penalty)
+        if path is not None:
+            blocked = hard
+        else:
+            path = _shortest_between(graph, sources, targets, blocked, penalty)
         if path is None:
             raise RoutingError(f"no conduit fits between {a.name!r} and {b.name!r}: the model "
-                                 f"has no path {keep_out_mm:g} mm inside its surface that "
-                                 "stays clear of the other points")
-        length = _length(positions[path])
-        if length < min_lengths_mm[k]:
-            path = _lengthen(graph, nodes[k], nodes[k + 1], blocked, penalty,
-                             min_lengths_mm[k], spacing_mm, shared)
-            if path is None:
-                raise RoutingError(
-                    f"the conduit between {a.name!r} and {b.name!r} is {length:.0f} mm long but "
-                    f"its resistor needs {min_lengths_mm[k]:.0f} mm, and no longer route fits; "
-                    "move the two touchpoints farther apart, use fewer touchpoints, or use "
-                    "double-wire")
+                               f"has no path {keep_out_mm:g} mm inside its surface that "
+                               "stays clear of the other points")
+        first, last = path[0], path[-1]
         line = _smooth(positions[path], grid, keep_out_mm)
-        if _length(line) < min_lengths_mm[k]:
+        needed = min_lengths_mm[k]
+        # Smoothing shortens a path a little: lengthen with a growing margin until the
+        # smoothed centreline is long enough.
+        for aim in (1.1, 1.25, 1.5):
+            if needed <= 0 or _length(line) >= needed:
+                break
+            longer = _lengthen(graph, first, last, blocked, penalty, needed * aim,
+                               spacing_mm)
+            if longer is not None:
+                line = _smooth(positions[longer], grid, keep_out_mm)
+        if needed > 0 and _length(line) < needed:
             raise RoutingError(
-                f"the conduit between {a.name!r} and {b.name!r} is {_length(line):.0f} mm long "
-                f"but its resistor needs {min_lengths_mm[k]:.0f} mm; move the two touchpoints "
-                "farther apart, use fewer touchpoints, or use double-wire")
+                f"the longest conduit found between {a.name!r} and {b.name!r} is "
+                f"{_length(line):.1f} mm but its resistor needs {needed:.1f} mm; move "
+                "the two touchpoints farther apart, use fewer touchpoints, or use double-wire")
         lines.append(line)
-        for index in graph.tree.query_ball_point(line, spacing_mm + graph.step_mm):
+        for index in graph.tree.query_ball_point(line, spacing_mm + graph.step_mm / 2):
             penalised[index] = True
     return lines
 
 
-def _snap(graph: RoutingGraph, endpoint: Endpoint) -> int:
-    distance, node = graph.tree.query(endpoint.target_mm)
-    if distance > endpoint.reach_mm:
+def _candidates(graph: RoutingGraph, endpoint: Endpoint, blocked: np.ndarray) -> np.ndarray:
+    """Nodes a conduit may end at for this point: within its reach, not blocked."""
+    near = np.array(graph.tree.query_ball_point(endpoint.target_mm, endpoint.reach_mm),
+                    dtype=np.int64)
+    near = near[~blocked[near]] if len(near) else near
+    if len(near) == 0:
+        distance = graph.tree.query(endpoint.target_mm)[0]
         raise RoutingError(f"no conduit can reach {endpoint.name!r}: the nearest point deep "
-                             f"enough inside the model is {distance:.1f} mm away (at most "
-                             f"{endpoint.reach_mm:g} mm); move it where the model is thicker")
-    return int(node)
+                           f"enough inside the model is {distance:.1f} mm away (at most "
+                           f"{endpoint.reach_mm:g} mm); move it where the model is thicker")
+    return np.sort(near)
+
+
+def _shortest_between(graph: RoutingGraph, sources: np.ndarray, targets: np.ndarray,
+                      blocked: np.ndarray, penalty: np.ndarray) -> list[int] | None:
+    """Cheapest path from any source to any target."""
+    blocked = blocked.copy()
+    blocked[sources] = False
+    blocked[targets] = False
+    matrix = graph.matrix(_weights(graph, penalty), _usable(graph, blocked))
+    distances, previous, _ = dijkstra(matrix, indices=sources, min_only=True,
+                                      return_predecessors=True)
+    best = targets[int(np.argmin(distances[targets]))]
+    if not np.isfinite(distances[best]):
+        return None
+    path = [int(best)]
+    while previous[path[-1]] >= 0:
+        path.append(int(previous[path[-1]]))
+    return path[::-1]
 
 
 def _weights(graph: RoutingGraph, penalty: np.ndarray) -> np.ndarray:
@@ -154,8 +194,7 @@ def _walk(previous: np.ndarray, start: int, end: int) -> list[int]:
 
 
 def _lengthen(graph: RoutingGraph, start: int, end: int, blocked: np.ndarray,
-              penalty: np.ndarray, needed_mm: float, spacing_mm: float,
-              shared: np.ndarray) -> list[int] | None:
+              penalty: np.ndarray, needed_mm: float, spacing_mm: float) -> list[int] | None:
     blocked = blocked.copy()
     blocked[[start, end]] = False
     matrix = graph.matrix(_weights(graph, penalty), _usable(graph, blocked))
@@ -166,17 +205,19 @@ def _lengthen(graph: RoutingGraph, start: int, end: int, blocked: np.ndarray,
     # (penalty-weighted) shortest paths through them, cheapest first.
     real = _tree_lengths(positions, distances[0], previous[0]) + \
         _tree_lengths(positions, distances[1], previous[1])
-    # Smoothing shortens a path a little: aim a tenth above the need.
-    aim = needed_mm * 1.1
+    aim = needed_mm
     order = np.argsort(np.where(real >= aim, cost, np.inf), kind="stable")
     for waypoint in order[:25]:
         if not np.isfinite(cost[waypoint]) or real[waypoint] < aim:
             break
         first = _walk(previous[0], start, int(waypoint))
         clear = penalty.copy()
-        for index in graph.tree.query_ball_point(positions[first], spacing_mm + graph.step_mm):
+        for index in graph.tree.query_ball_point(positions[first],
+                                                 spacing_mm + graph.step_mm / 2):
             clear[index] = True
-        clear &= ~shared
+        # The second half starts on the first: only around the waypoint may they be close.
+        clear[graph.tree.query_ball_point(positions[waypoint], spacing_mm + graph.step_mm)] \
+            = False
         second = _shortest(graph, int(waypoint), end, blocked, clear)
         if second is None:
             continue

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import trimesh
+from scipy.spatial import cKDTree
 from shapely.geometry import Point as ShapelyPoint
 
 from tpslice.errors import InputError
@@ -23,8 +24,9 @@ from tpslice.routing.graph import build_graph
 from tpslice.routing.route import Endpoint, RoutingError, route_chain
 from tpslice.routing.voxels import voxelize
 
-#: Routing lattice spacing as a fraction of the conduit diameter.
-_LATTICE_FRACTION = 0.2
+#: Routing lattice spacing, about this fraction of the conduit diameter: the lattice takes
+#: every k-th voxel (the distance field keeps the voxels' full resolution).
+_LATTICE_FRACTION = 0.25
 
 
 @dataclass(frozen=True, eq=False)
@@ -183,7 +185,9 @@ def build_template(model: Model, points: Points, printer: Profile,
         sphere.apply_translation(position)
         solid = trimesh.boolean.intersection([sphere, model.mesh], engine="manifold")
         touchpoints.append(PointSolid(tp.name, "touchpoint", position, normal, solid))
-        endpoints_tp.append(Endpoint(tp.name, tuple(position), r,
+        # A conduit may end up to a quarter diameter outside the sphere: its tube still
+        # overlaps the touchpoint solid by a quarter diameter.
+        endpoints_tp.append(Endpoint(tp.name, tuple(position), r + diameter / 4,
                                      r + diameter / 2 + insulation_gap_mm))
     chain = [endpoints_wire[0], *endpoints_tp, *endpoints_wire[1:]]
     kinds = ["conductor"] + ["resistor"] * (len(endpoints_tp) - 1)
@@ -191,14 +195,44 @@ def build_template(model: Model, points: Points, printer: Profile,
         kinds.append("conductor")
     minimum = [resistor_min_length_mm if k == "resistor" else 0.0 for k in kinds]
     try:
+        # Two conduits meeting at a touchpoint may share its neighbourhood, but must part
+        # before they leave its sphere.
         lines = route_chain(graph, grid, chain, minimum, diameter + 2 * insulation_gap_mm,
-                            radius_tp, keep_out)
+                            radius_tp / 2, keep_out)
     except RoutingError as failure:
         raise InputError(f"{points.source}: {failure}") from None
     conduits = tuple(ConduitPath(a.name, b.name, kind, line)
                      for a, b, kind, line in zip(chain, chain[1:], kinds, lines, strict=False))
+    _check_spacing(points.source, conduits, {e.name: np.array(e.target_mm) for e in chain},
+                   diameter + 2 * insulation_gap_mm, radius_tp)
     return CircuitTemplate(model, points.wiring, tuple(connections), tuple(touchpoints),
                            conduits, diameter, pitch)
+
+
+def _check_spacing(source: object, conduits: tuple[ConduitPath, ...],
+                   targets: dict[str, np.ndarray], spacing_mm: float,
+                   shared_radius_mm: float) -> None:
+    """Every two conduits stay ``spacing_mm`` apart, centre to centre, except within
+    ``shared_radius_mm`` of a point they share."""
+    for i, first in enumerate(conduits):
+        for second in conduits[i + 1:]:
+            a, b = first.centreline_mm, second.centreline_mm
+            shared = {first.from_name, first.to_name} & {second.from_name, second.to_name}
+            for name in shared:
+                a = a[np.linalg.norm(a - targets[name], axis=1) > shared_radius_mm]
+                b = b[np.linalg.norm(b - targets[name], axis=1) > shared_radius_mm]
+            if len(a) == 0 or len(b) == 0:
+                continue
+            distance = cKDTree(b).query(a)[0]
+            worst = int(np.argmin(distance))
+            if distance[worst] < spacing_mm - 1e-6:
+                where = np.round(a[worst], 1).tolist()
+                raise InputError(
+                    f"{source}: conduits {first.from_name} → {first.to_name} and "
+                    f"{second.from_name} → {second.to_name} come {distance[worst]:.1f} mm "
+                    f"close near {where} (printer mm; {spacing_mm:g} mm needed): the model "
+                    "has no room to keep them apart; use double-wire (shorter resistors), "
+                    "fewer touchpoints, or move the touchpoints apart")
 
 
 def _cylinder(position: np.ndarray, normal: np.ndarray, radius: float,
