@@ -399,7 +399,8 @@ def _per_conduit_design(request: CircuitRequest, params: DesignParams, start: Ca
     def resistances(x: np.ndarray) -> np.ndarray:
         x = np.atleast_2d(x.T)  # (S, N)
         index = np.clip(np.rint(x[:, 0]).astype(int), 0, len(r1_choices) - 1)
-        return np.column_stack([r1_choices[index], np.exp(x[:, 1:])])
+        # exp(log(max)) can land an ulp above the max: clip to the conduits' capacities.
+        return np.column_stack([r1_choices[index], np.minimum(np.exp(x[:, 1:]), maxima)])
 
     def cost(x: np.ndarray) -> np.ndarray:
         response = touch_response(request.wiring, resistances(x), params.constants,

@@ -175,7 +175,9 @@ def build_template(model: Model, points: Points, printer: Profile,
         connections.append(PointSolid(wire.name, "wiring", position, normal,
                                       _cylinder(position, normal, wire_r, wire_len)))
         inner = position - normal * wire_len / 2
-        endpoints_wire.append(Endpoint(wire.name, tuple(inner), wire_r + diameter / 2,
+        # The conductor starts within three quarters of its radius of the cylinder's inner
+        # end, so its tube overlaps the cylinder.
+        endpoints_wire.append(Endpoint(wire.name, tuple(inner), 0.75 * diameter / 2,
                                        wire_r + diameter / 2 + insulation_gap_mm))
     touchpoints, endpoints_tp = [], []
     for tp in points.touchpoints:
