@@ -81,7 +81,10 @@ def run_design(model_path: Path, points_path: Path, printer: Profile, trace: Pro
     else:
         found = minimum_single_wire_r(n, params.constants, params.limits)
         needed = found[0] if found else 0.0  # the design step explains an infeasible case
-    rate = BEND_FACTOR * rate_ohm_per_mm(45.0, diameter, geometry, rho_xy, rho_z)
+    with step("rating conduit capacity"):
+        rate = BEND_FACTOR * rate_ohm_per_mm(45.0, diameter, geometry, rho_xy, rho_z)
+        for angle in range(0, 91, 15):  # the slopes routed conduits are rated at, cached
+            rate_ohm_per_mm(float(angle), diameter, geometry, rho_xy, rho_z)
     min_length = LENGTH_MARGIN * needed / rate if rate > 0 else 0.0
     with step("routing the conduits"):
         template = build_template(model, points, printer, min_length,

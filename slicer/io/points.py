@@ -370,11 +370,14 @@ def _thin_spots(source: Path, model: Model, touchpoints: tuple[Point, ...],
     mesh = model.mesh
     origins = model.to_printer(np.array([p.position_mm for p in touchpoints]))
     inward = -model.directions_to_printer(np.array([p.normal for p in touchpoints]))
-    starts = origins + inward * 1e-3
-    locations, rays, _ = mesh.ray.intersects_location(starts, inward, multiple_hits=False)
+    # Start a little inside, past the facets that meet at the point on a curved surface.
+    starts = origins + inward * 0.05
+    locations, rays, _ = mesh.ray.intersects_location(starts, inward, multiple_hits=True)
     depth = np.full(len(touchpoints), np.inf)
     for location, ray in zip(locations, rays, strict=True):
-        depth[ray] = min(depth[ray], float(np.linalg.norm(location - starts[ray])))
+        distance = float(np.linalg.norm(location - starts[ray]))
+        if distance > 0.05:
+            depth[ray] = min(depth[ray], distance + 0.05)
     problems = []
     for point, thickness in zip(touchpoints, depth, strict=True):
         if thickness < needed:
