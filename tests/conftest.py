@@ -29,23 +29,23 @@ def run_cli(*args: str) -> int:
         return int(exit_.code or 0)
 
 
+def _coupons(factory: pytest.TempPathFactory, name: str, *options: str
+             ) -> tuple[Path, ParsedGcode]:
+    folder = factory.mktemp(name)
+    out = folder / f"{name}.gcode"
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv("TPSLICE_CONFIG_DIR", str(folder / "config"))
+        assert run_cli("-q", "coupon", "-o", str(out), *options) == 0
+    return out, read_gcode(out.read_text())
+
+
 @pytest.fixture(scope="session")
 def default_coupons(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, ParsedGcode]:
     """The default coupon file (4 horizontal and 4 vertical lengths, 3 samples), parsed."""
-    folder = tmp_path_factory.mktemp("coupons")
-    out = folder / "coupons.gcode"
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setenv("TPSLICE_CONFIG_DIR", str(folder / "config"))
-        assert run_cli("-q", "coupon", "-o", str(out)) == 0
-    return out, read_gcode(out.read_text())
+    return _coupons(tmp_path_factory, "coupons")
 
 
 @pytest.fixture(scope="session")
 def small_coupons(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, ParsedGcode]:
     """A quick coupon file: two lengths of each kind, two samples."""
-    folder = tmp_path_factory.mktemp("small")
-    out = folder / "small.gcode"
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setenv("TPSLICE_CONFIG_DIR", str(folder / "config"))
-        assert run_cli("-q", "coupon", "-o", str(out), *SMALL_COUPONS) == 0
-    return out, read_gcode(out.read_text())
+    return _coupons(tmp_path_factory, "small", *SMALL_COUPONS)

@@ -51,7 +51,8 @@ def test_profile_data_ships_inside_the_wheel(tmp_path: Path) -> None:
     (wheel,) = tmp_path.glob("tpslice-*.whl")
     names = set(zipfile.ZipFile(wheel).namelist())
     for data in ("printers/snapmaker-j1s.toml", "materials/pla.toml",
-                 "materials/protopasta-cdp.toml"):
+                 "materials/protopasta-cdp.toml", "boards/arduino-uno-r4.toml",
+                 "boards/arduino-uno-r3.toml"):
         assert f"tpslice/profiles/{data}" in names
     assert (builtin_dir("printer") / "snapmaker-j1s.toml").is_file()
 

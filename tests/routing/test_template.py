@@ -158,3 +158,18 @@ def test_a_conduit_that_cannot_be_long_enough_is_an_error(
     err = capsys.readouterr().err
     assert "the longest conduit found between 'a' and 'b' is" in err
     assert "but its resistor needs" in err and not report.exists()
+
+
+def test_conduit_tubes_follow_their_centrelines(run: DesignRun) -> None:
+    template = run.template
+    radius = template.conduit_diameter_mm / 2
+    for index, conduit in enumerate(template.conduits):
+        if conduit.length_mm < 3:
+            continue
+        tube = template.conduit_mesh(index)
+        # A swept 5 mm circle: its volume is its cross-section times its length, near enough.
+        expected = np.pi * radius**2 * conduit.length_mm
+        assert tube.volume == pytest.approx(expected, rel=0.12), (conduit.from_name, index)
+        assert np.abs(tube.bounds - np.array([conduit.centreline_mm.min(axis=0) - radius,
+                                              conduit.centreline_mm.max(axis=0) + radius])
+                      ).max() < radius + 0.5
