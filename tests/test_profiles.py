@@ -44,7 +44,7 @@ def test_every_schema_key_is_documented_once() -> None:
             assert key.problems(key.default) == [], key.name
 
 
-def test_profile_data_ships_inside_the_wheel(tmp_path: Path) -> None:
+def test_every_module_and_profile_ships_inside_the_wheel(tmp_path: Path) -> None:
     project = Path(__file__).resolve().parents[1]
     subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation",
                     "-q", "-w", str(tmp_path), str(project)], check=True)
@@ -54,6 +54,9 @@ def test_profile_data_ships_inside_the_wheel(tmp_path: Path) -> None:
                  "materials/protopasta-cdp.toml", "boards/arduino-uno-r4.toml",
                  "boards/arduino-uno-r3.toml"):
         assert f"tpslice/profiles/{data}" in names
+    # Every module of the source tree is in the wheel (an editable install would hide one).
+    for module in (project / "slicer").rglob("*.py"):
+        assert "tpslice/" + module.relative_to(project / "slicer").as_posix() in names, module
     assert (builtin_dir("printer") / "snapmaker-j1s.toml").is_file()
 
 
