@@ -4,9 +4,10 @@ Takes a mesh file (STL binary or ASCII, OBJ, PLY, 3MF: what trimesh reads) and t
 profile; returns the solid in printer coordinates with the transform from the file's
 coordinates, plus the file's triangles in file order (selection files index them). Vertices
 are merged; separate bodies (a plate with key bumps resting on it) are unioned with manifold3d.
-Refuses open or inconsistently wound meshes (naming where the defect is), models whose size
-suggests metres or inches (with the ``--scale`` that fixes them), and models that do not fit
-the printer in any of the four 90° yaw turns.
+Refuses open, inconsistently wound or self-intersecting meshes (naming where the defect is),
+models whose size suggests metres or inches (with the ``--scale`` that fixes them), and models
+that do not fit the printer in any of the four 90° yaw turns. Self-intersection shows in the
+voxel grid's winding numbers (see `tpslice.routing.voxels`), which routing then reuses.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import trimesh
 
 from tpslice.errors import InputError
 from tpslice.profiles import Profile
+from tpslice.routing.voxels import VoxelGrid, voxelize
 
 SUPPORTED_SUFFIXES = (".stl", ".obj", ".ply", ".3mf", ".off", ".glb", ".gltf")
 
@@ -40,6 +42,8 @@ class Model:
         Where it was read from.
     bodies
         How many separate bodies were unioned.
+    grid
+        The solid voxelised at the routing resolution (printer coordinates).
     """
 
     mesh: trimesh.Trimesh
@@ -47,6 +51,7 @@ class Model:
     file_triangles: np.ndarray
     path: Path
     bodies: int
+    grid: VoxelGrid
 
     def to_printer(self, points_mm: np.ndarray) -> np.ndarray:
         """(n, 3) file coordinates → printer coordinates."""
@@ -98,7 +103,17 @@ def load_model(path: Path, printer: Profile, scale: float = 1.0,
     _check_size(path, mesh, printer, scale)
     transform = _placement(path, mesh, printer, keep_position)
     mesh.apply_transform(transform)
-    return Model(mesh, transform, file_triangles, path, len(bodies))
+    grid = voxelize(mesh, printer["template.voxel_fraction"] * float(mesh.extents.max()))
+    overlap = grid.self_overlap_mm()
+    if overlap is not None:
+        low, high = (model_point for model_point in trimesh.transform_points(
+            np.array(overlap), np.linalg.inv(transform)))
+        box = " × ".join(f"{min(a, b):.1f}…{max(a, b):.1f}" for a, b in zip(low, high,
+                                                                            strict=True))
+        raise InputError(f"{path}: the surface intersects itself: the region around x, y, z = "
+                         f"{box} mm is enclosed twice (or inside out); repair the mesh into "
+                         "one non-overlapping solid")
+    return Model(mesh, transform, file_triangles, path, len(bodies), grid)
 
 
 def _read(path: Path) -> trimesh.Trimesh:

@@ -22,7 +22,6 @@ from tpslice.io.points import Points
 from tpslice.profiles import Profile
 from tpslice.routing.graph import build_graph
 from tpslice.routing.route import Endpoint, RoutingError, route_chain
-from tpslice.routing.voxels import voxelize
 
 #: Routing lattice spacing, about this fraction of the conduit diameter: the lattice takes
 #: every k-th voxel (the distance field keeps the voxels' full resolution).
@@ -156,8 +155,8 @@ def build_template(model: Model, points: Points, printer: Profile,
     radius_tp = printer["template.touchpoint_diameter_mm"] / 2
     wire_r = printer["template.wiring_diameter_mm"] / 2
     wire_len = printer["template.wiring_length_mm"]
-    pitch = printer["template.voxel_fraction"] * float(model.mesh.extents.max())
-    grid = voxelize(model.mesh, pitch)
+    grid = model.grid
+    pitch = grid.pitch_mm
     stride = max(1, round(_LATTICE_FRACTION * diameter / pitch))
     graph = build_graph(grid, keep_out, stride)
     if len(graph.positions_mm) == 0:

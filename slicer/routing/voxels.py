@@ -1,8 +1,10 @@
 """The model's interior as voxels, with each voxel's distance to the surface.
 
-Inside/outside comes from ray parity along Z: every vertical line through a column of voxel
-centres is intersected with every triangle (vectorised over triangles and the columns under
-them), and a voxel is inside when an odd number of hits lies below its centre. The distance to
+Inside/outside comes from the winding number along Z: every vertical line through a column of
+voxel centres is intersected with every triangle (vectorised over triangles and the columns
+under them); a face looking down counts +1 and one looking up −1 below a voxel's centre. A
+closed, outward-wound surface gives 0 outside and 1 inside; other values mark where the
+surface overlaps itself. The distance to
 the surface is the Euclidean distance transform of that mask (scipy), in mm.
 """
 
@@ -31,6 +33,9 @@ class VoxelGrid:
         Voxel edge.
     inside
         (nx, ny, nz) bool, voxel centre inside the solid.
+    winding
+        (nx, ny, nz) int8 winding number of each centre: 0 outside, 1 inside; anything else
+        where the surface overlaps itself.
     depth_mm
         (nx, ny, nz) distance from each inside voxel's centre to the nearest outside voxel
         centre, mm (0 outside): the distance to the surface, within about half a voxel.
@@ -40,6 +45,20 @@ class VoxelGrid:
     pitch_mm: float
     inside: np.ndarray
     depth_mm: np.ndarray
+    winding: np.ndarray
+
+    def self_overlap_mm(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """Bounds (low, high) of the region where the surface encloses space more than once
+        or inside out, or None. Columns with a lone miscount (a vertical line grazing an edge)
+        are ignored: a real overlap spans neighbouring columns."""
+        wrong = (self.winding != 0) & (self.winding != 1)
+        columns = wrong.any(axis=2)
+        solid = ndimage.binary_erosion(columns, structure=np.ones((2, 2), bool))
+        if not solid.any():
+            return None
+        keep = ndimage.binary_dilation(solid, structure=np.ones((2, 2), bool))[..., None] & wrong
+        index = np.argwhere(keep)
+        return self.centres(index.min(axis=0)), self.centres(index.max(axis=0))
 
     def centres(self, index: np.ndarray) -> np.ndarray:
         """(n, 3) centres of the voxels at integer ``index`` (n, 3), mm."""
@@ -70,13 +89,14 @@ def voxelize(mesh: trimesh.Trimesh, pitch_mm: float) -> VoxelGrid:
     origin = low - pitch_mm * 0.5 + np.array([*_JITTER, 0.0]) * pitch_mm
     shape = np.ceil((high - origin) / pitch_mm).astype(int) + 2
     origin = origin - pitch_mm
-    inside = _parity_fill(np.asarray(mesh.triangles), origin, pitch_mm, shape)
+    winding = _winding(np.asarray(mesh.triangles), origin, pitch_mm, shape)
+    inside = winding == 1
     depth = ndimage.distance_transform_edt(inside) * pitch_mm
-    return VoxelGrid(origin, pitch_mm, inside, depth)
+    return VoxelGrid(origin, pitch_mm, inside, depth, winding)
 
 
-def _parity_fill(triangles: np.ndarray, origin: np.ndarray, pitch: float,
-                 shape: np.ndarray) -> np.ndarray:
+def _winding(triangles: np.ndarray, origin: np.ndarray, pitch: float,
+             shape: np.ndarray) -> np.ndarray:
     nx, ny, nz = (int(s) for s in shape)
     xy = triangles[:, :, :2]
     # Columns whose centre may fall in each triangle's XY bounding box.
@@ -113,6 +133,8 @@ def _parity_fill(triangles: np.ndarray, origin: np.ndarray, pitch: float,
             z = a[:, 2] + u * (b[:, 2] - a[:, 2]) + v * (c[:, 2] - a[:, 2])
         column = (ix * ny + iy)[ok]
         level = np.clip(np.ceil((z[ok] - origin[2]) / pitch).astype(int), 0, nz)
-        np.add.at(hits, (column, level), 1)
-    inside = (np.cumsum(hits, axis=1)[:, :nz] % 2).astype(bool)
-    return inside.reshape(nx, ny, nz)
+        # Going up a column, a face looking down is an entry (+1), one looking up an exit.
+        facing = np.sign(det[ok]).astype(np.int32)
+        np.add.at(hits, (column, level), -facing)
+    winding = np.cumsum(hits, axis=1)[:, :nz]
+    return np.clip(winding, -100, 100).astype(np.int8).reshape(nx, ny, nz)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -138,3 +139,31 @@ def test_unreadable_files_are_refused(tmp_path: Path, name: str, content: bytes,
     path.write_bytes(content)
     with pytest.raises(InputError, match=message.replace(".", r"\.")):
         load_model(path, PRINTER)
+
+
+def _pentagram(radius: float = 30.0, height: float = 20.0) -> trimesh.Trimesh:
+    """A closed, consistently wound prism over a five-pointed star drawn in one stroke: its
+    central pentagon is enclosed twice, so the surface intersects itself."""
+    angles = np.radians(90 + 144 * np.arange(5))
+    ring = np.column_stack([radius * np.cos(angles), radius * np.sin(angles)])
+    vertices = np.vstack([np.column_stack([ring, np.zeros(5)]),
+                          np.column_stack([ring, np.full(5, height)]),
+                          [[0, 0, 0]], [[0, 0, height]]])
+    faces = []
+    for i in range(5):
+        j = (i + 1) % 5
+        faces += [[10, j, i], [11, 5 + i, 5 + j], [i, j, 5 + j], [i, 5 + j, 5 + i]]
+    return trimesh.Trimesh(vertices, faces, process=False)
+
+
+def test_a_self_intersecting_surface_is_refused_with_where(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    star = _pentagram()
+    assert star.is_watertight and star.is_winding_consistent
+    path = _save(star, tmp_path / "star.stl")
+    _refused(path, "the surface intersects itself: the region around x, y, z = ", capsys)
+    with pytest.raises(InputError) as caught:
+        load_model(path, PRINTER)
+    # The doubly enclosed pentagon lies within the star's inner radius (about 11.5 mm).
+    numbers = [float(v) for v in re.findall(r"-?\d+\.\d", caught.value.problems[0])[:4]]
+    assert all(abs(v) < 13 for v in numbers)
