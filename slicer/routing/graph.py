@@ -7,6 +7,7 @@ neighbours of the lattice, weighted by length in mm.
 
 from __future__ import annotations
 
+import functools
 import itertools
 from dataclasses import dataclass
 
@@ -48,29 +49,23 @@ class RoutingGraph:
                ) -> sparse.csr_matrix:
         """Symmetric sparse adjacency with the given edge weights; edges not ``usable`` get an
         infinite weight, which Dijkstra never crosses."""
-        template, entry_edge = _csr_template(self)
+        template, entry_edge = self._csr_pattern
         weights = weights_mm if usable is None else np.where(usable, weights_mm, np.inf)
         matrix = template.copy()
         matrix.data = weights[entry_edge]
         return matrix
 
-
-def _csr_template(graph: RoutingGraph) -> tuple[sparse.csr_matrix, np.ndarray]:
-    """The adjacency's sparsity pattern, built once per graph, and which edge each stored
-    entry belongs to (so a new set of weights only replaces the data array)."""
-    cached = graph.__dict__.get("_csr")
-    if cached is None:
-        n = len(graph.positions_mm)
-        m = len(graph.edges)
-        rows = np.concatenate([graph.edges[:, 0], graph.edges[:, 1]])
-        cols = np.concatenate([graph.edges[:, 1], graph.edges[:, 0]])
-        ids = np.concatenate([np.arange(m), np.arange(m)]).astype(float) + 1.0
+    @functools.cached_property
+    def _csr_pattern(self) -> tuple[sparse.csr_matrix, np.ndarray]:
+        """The adjacency's sparsity pattern, built once, and the edge of each stored entry (so
+        new weights only replace the data array)."""
+        n, m = len(self.positions_mm), len(self.edges)
+        rows = np.concatenate([self.edges[:, 0], self.edges[:, 1]])
+        cols = np.concatenate([self.edges[:, 1], self.edges[:, 0]])
         # Edge ids (+1, so none is zero) ride through the conversion in place of weights.
+        ids = np.concatenate([np.arange(m), np.arange(m)]).astype(float) + 1.0
         template = sparse.csr_matrix((ids, (rows, cols)), shape=(n, n))
-        entry_edge = template.data.astype(np.int64) - 1
-        cached = (template, entry_edge)
-        object.__setattr__(graph, "_csr", cached)
-    return cached
+        return template, template.data.astype(np.int64) - 1
 
 
 def build_graph(grid: VoxelGrid, keep_out_mm: float, stride: int) -> RoutingGraph:

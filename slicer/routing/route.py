@@ -1,10 +1,12 @@
 """Conduits between consecutive points: Dijkstra on the routing graph, then smoothing.
 
-After each conduit, the edges within one conduit diameter plus twice the insulation gap of it
-get a +300 mm penalty, so later conduits keep clear of it (except near the point two conduits
-share). Conduits never pass through another point's solid. A resistor conduit shorter than the
-design needs is lengthened through a waypoint: the node whose detour comes closest to the
-needed length, the second half routed clear of the first.
+After each conduit, the nodes within one conduit diameter plus twice the insulation gap of it
+are kept clear by later conduits: blocked where the model has room, else crossed at a +300 mm
+penalty per edge. A conduit leaving a touchpoint starts from a node of the touchpoint's solid
+clear of the conduit that arrived there, so the two part inside it. Conduits never pass
+through another point's solid. A resistor conduit shorter than the design needs is lengthened
+through a waypoint: the cheapest node whose detour reaches the length, the second half routed
+clear of the first.
 """
 
 from __future__ import annotations

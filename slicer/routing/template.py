@@ -9,7 +9,7 @@ and writes no files.
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import trimesh
@@ -121,8 +121,6 @@ def series_order(points: Points) -> Points:
         distances = [np.linalg.norm(np.array(p.position_mm) - position) for p in remaining]
         ordered.append(remaining.pop(int(np.argmin(distances))))
         position = np.array(ordered[-1].position_mm)
-    from dataclasses import replace
-
     return replace(points, touchpoints=tuple(ordered))
 
 
