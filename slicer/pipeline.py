@@ -34,7 +34,7 @@ from tpslice.io.mesh import Model, load_model
 from tpslice.io.points import Points, Wiring, read_points
 from tpslice.planning.serpentine import TraceGeometry
 from tpslice.profiles import Profile
-from tpslice.routing.template import CircuitTemplate, build_template, series_order
+from tpslice.routing.template import CircuitTemplate, build_template
 
 Step = Callable[[str], AbstractContextManager[None]]
 
@@ -70,7 +70,7 @@ def run_design(model_path: Path, points_path: Path, printer: Profile, trace: Pro
     with step("reading the model"):
         model = load_model(model_path, printer, scale, keep_position)
     with step("reading the points"):
-        points = series_order(read_points(points_path, model, printer, wiring))
+        points = read_points(points_path, model, printer, wiring)
     geometry = TraceGeometry.from_profiles(printer, trace)
     params = DesignParams.from_board(board)
     diameter = printer["template.conduit_diameter_mm"]
@@ -88,7 +88,7 @@ def run_design(model_path: Path, points_path: Path, printer: Profile, trace: Pro
     min_length = LENGTH_MARGIN * needed / rate if rate > 0 else 0.0
     with step("routing the conduits"):
         template = build_template(model, points, printer, min_length,
-                                  trace["trace.insulation_gap_mm"])
+                                  trace["trace.insulation_gap_mm"], seed)
     conduits = []
     for conduit in template.conduits:
         if conduit.kind == "conductor":
@@ -97,7 +97,7 @@ def run_design(model_path: Path, points_path: Path, printer: Profile, trace: Pro
             ohm = routed_conduit_capacity_ohm(conduit.centreline_mm, diameter, geometry,
                                               rho_xy, rho_z)
         conduits.append(ConduitRequest(conduit.from_name, conduit.to_name, conduit.kind, ohm))
-    request = CircuitRequest(points.wiring, tuple(t.name for t in points.touchpoints),
+    request = CircuitRequest(points.wiring, tuple(t.name for t in template.touchpoints),
                              tuple(conduits))
     with step("designing the resistances"):
         design = design_circuit(request, params, seed=seed)
@@ -111,6 +111,8 @@ def design_report(points: Points, template: CircuitTemplate,
         return round(float(value), 6) if np.isfinite(value) else None
 
     touch = {t.name: t for t in design.touchpoints}
+    chosen = {p.name: p for p in points.touchpoints}
+    in_series = [chosen[t.name] for t in template.touchpoints]
     return {
         "version": 1,
         "wiring": design.wiring,
@@ -124,7 +126,7 @@ def design_report(points: Points, template: CircuitTemplate,
                          "initial_v": round(touch[p.name].initial_v, 6),
                          "tolerated_shift_pf": [finite(touch[p.name].eps_low_pf),
                                                 finite(touch[p.name].eps_high_pf)]}
-                        for p in points.touchpoints],
+                        for p in in_series],
         "conduits": [{"from": c.from_name, "to": c.to_name, "kind": c.kind,
                       "target_ohm": round(d.target_ohm, 3), "min_ohm": round(d.min_ohm, 3),
                       "max_ohm": round(d.max_ohm, 3), "planned_ohm": None,

@@ -51,7 +51,7 @@ class RoutingError(Exception):
 
 
 def route_chain(graph: RoutingGraph, grid: VoxelGrid, endpoints: list[Endpoint],
-                min_lengths_mm: list[float], spacing_mm: float, shared_radius_mm: float,
+                min_lengths_mm: list[float], spacing_mm: float,
                 keep_out_mm: float) -> list[np.ndarray]:
     """Route conduits between consecutive endpoints.
 
@@ -65,8 +65,6 @@ def route_chain(graph: RoutingGraph, grid: VoxelGrid, endpoints: list[Endpoint],
         Per conduit (len(endpoints) − 1), the length it must reach (0 for none).
     spacing_mm
         Centre-to-centre distance later conduits keep from earlier ones.
-    shared_radius_mm
-        Around a point two conduits share, they may come closer.
     keep_out_mm
         Depth the smoothed centrelines keep (within one voxel).
 

@@ -26,6 +26,7 @@ from tpslice.routing.route import Endpoint, RoutingError, route_chain
 #: Routing lattice spacing, about this fraction of the conduit diameter: the lattice takes
 #: every k-th voxel (the distance field keeps the voxels' full resolution).
 _LATTICE_FRACTION = 0.25
+_AUTO_ORDER_TRIES = 6
 
 
 @dataclass(frozen=True, eq=False)
@@ -125,8 +126,8 @@ def series_order(points: Points) -> Points:
 
 
 def build_template(model: Model, points: Points, printer: Profile,
-                   resistor_min_length_mm: float = 0.0,
-                   insulation_gap_mm: float = 0.4) -> CircuitTemplate:
+                   resistor_min_length_mm: float = 0.0, insulation_gap_mm: float = 0.4,
+                   seed: int = 0) -> CircuitTemplate:
     """Place the point solids and route the conduits.
 
     Parameters
@@ -141,6 +142,9 @@ def build_template(model: Model, points: Points, printer: Profile,
         Length every resistor conduit must reach (from the electrical design).
     insulation_gap_mm
         PLA between conductors; conduits keep diameter + 2 gaps centre to centre.
+    seed
+        With ``"order": "auto"``, seeds the other orders tried when the nearest-neighbour
+        chain cannot be routed.
 
     Raises
     ------
@@ -188,29 +192,37 @@ def build_template(model: Model, points: Points, printer: Profile,
         # overlaps the touchpoint solid by a quarter diameter.
         endpoints_tp.append(Endpoint(tp.name, tuple(position), r + diameter / 4,
                                      r + diameter / 2 + insulation_gap_mm))
-    chain = [endpoints_wire[0], *endpoints_tp, *endpoints_wire[1:]]
-    kinds = ["conductor"] + ["resistor"] * (len(endpoints_tp) - 1)
-    if points.wiring == "double":
-        kinds.append("conductor")
-    minimum = [resistor_min_length_mm if k == "resistor" else 0.0 for k in kinds]
-    try:
-        # Two conduits meeting at a touchpoint may share its neighbourhood, but must part
-        # before they leave its sphere.
-        lines = route_chain(graph, grid, chain, minimum, diameter + 2 * insulation_gap_mm,
-                            radius_tp / 2, keep_out)
-    except RoutingError as failure:
-        raise InputError(f"{points.source}: {failure}") from None
-    conduits = tuple(ConduitPath(a.name, b.name, kind, line)
-                     for a, b, kind, line in zip(chain, chain[1:], kinds, lines, strict=False))
-    _check_spacing(points.source, conduits, {e.name: np.array(e.target_mm) for e in chain},
-                   diameter + 2 * insulation_gap_mm, radius_tp)
-    return CircuitTemplate(model, points.wiring, tuple(connections), tuple(touchpoints),
-                           conduits, diameter, pitch)
+    spacing = diameter + 2 * insulation_gap_mm
+    orders = [list(range(len(touchpoints)))]
+    if points.order == "auto":
+        # Nearest-neighbour first; if it cannot be routed, a few seeded shuffles.
+        rng = np.random.default_rng(seed)
+        orders += [[int(i) for i in rng.permutation(len(touchpoints))]
+                   for _ in range(_AUTO_ORDER_TRIES)]
+    failures: list[str] = []
+    for order in orders:
+        chain = [endpoints_wire[0], *(endpoints_tp[i] for i in order), *endpoints_wire[1:]]
+        kinds = ["conductor"] + ["resistor"] * (len(order) - 1)
+        if points.wiring == "double":
+            kinds.append("conductor")
+        minimum = [resistor_min_length_mm if k == "resistor" else 0.0 for k in kinds]
+        try:
+            lines = route_chain(graph, grid, chain, minimum, spacing, keep_out)
+            conduits = tuple(ConduitPath(a.name, b.name, kind, line) for a, b, kind, line
+                             in zip(chain, chain[1:], kinds, lines, strict=False))
+            _check_spacing(conduits, {e.name: np.array(e.target_mm) for e in chain}, spacing,
+                           radius_tp)
+        except RoutingError as failure:
+            failures.append(str(failure))
+            continue
+        return CircuitTemplate(model, points.wiring, tuple(connections),
+                               tuple(touchpoints[i] for i in order), conduits, diameter, pitch)
+    tried = f" (tried {len(orders)} touchpoint orders)" if len(orders) > 1 else ""
+    raise InputError(f"{points.source}: {failures[0]}{tried}")
 
 
-def _check_spacing(source: object, conduits: tuple[ConduitPath, ...],
-                   targets: dict[str, np.ndarray], spacing_mm: float,
-                   shared_radius_mm: float) -> None:
+def _check_spacing(conduits: tuple[ConduitPath, ...], targets: dict[str, np.ndarray],
+                   spacing_mm: float, shared_radius_mm: float) -> None:
     """Every two conduits stay ``spacing_mm`` apart, centre to centre, except within
     ``shared_radius_mm`` of a point they share."""
     for i, first in enumerate(conduits):
@@ -226,8 +238,8 @@ def _check_spacing(source: object, conduits: tuple[ConduitPath, ...],
             worst = int(np.argmin(distance))
             if distance[worst] < spacing_mm - 1e-6:
                 where = np.round(a[worst], 1).tolist()
-                raise InputError(
-                    f"{source}: conduits {first.from_name} → {first.to_name} and "
+                raise RoutingError(
+                    f"conduits {first.from_name} → {first.to_name} and "
                     f"{second.from_name} → {second.to_name} come {distance[worst]:.1f} mm "
                     f"close near {where} (printer mm; {spacing_mm:g} mm needed): the model "
                     "has no room to keep them apart; use double-wire (shorter resistors), "

@@ -173,3 +173,24 @@ def test_conduit_tubes_follow_their_centrelines(run: DesignRun) -> None:
         assert np.abs(tube.bounds - np.array([conduit.centreline_mm.min(axis=0) - radius,
                                               conduit.centreline_mm.max(axis=0) + radius])
                       ).max() < radius + 0.5
+
+
+def test_auto_order_chains_nearest_first_and_is_seeded(tmp_path: Path) -> None:
+    example = ROOT / "examples" / "keypad-4"
+    document = json.loads((example / "points.json").read_text())
+    document["order"] = "auto"
+    document["touchpoints"] = document["touchpoints"][::-1]  # four, three, two, one
+    points = tmp_path / "points.json"
+    points.write_text(json.dumps(document))
+    runs = [run_design(example / "model.stl", points, PRINTER, TRACE, BOARD, seed=3)
+            for _ in range(2)]
+    template = runs[0].template
+    order = [t.name for t in template.touchpoints]
+    # The wire is at the front (−Y): a front key first ("one" and "four" are equally near),
+    # then always the next key along the edge, never the diagonal.
+    assert order[0] in {"one", "four"} and sorted(order) == ["four", "one", "three", "two"]
+    steps = [np.linalg.norm(a.position_mm - b.position_mm)
+             for a, b in itertools.pairwise(template.touchpoints)]
+    assert steps == pytest.approx([40.0, 40.0, 40.0])
+    assert [t["name"] for t in runs[0].report["touchpoints"]] == order
+    assert json.dumps(runs[0].report) == json.dumps(runs[1].report)
