@@ -56,8 +56,6 @@ def scalability(max_n: int, params: DesignParams, geometry: TraceGeometry,
     threshold = params.constants.threshold_v
     limit_v = threshold * (1 - 1e-9) if safety is None else safety * threshold
     limits = replace(params.limits, initial_limit_v=limit_v)
-    rates = {angle: _length_line(angle, diameter_mm, geometry, rho_xy_ohm_per_mm,
-                                 rho_z_ohm_per_mm) for angle in ANGLES_DEG}
     rows = []
     for n in range(2, max_n + 1):
         for wiring in ("double", "single"):
@@ -77,20 +75,11 @@ def scalability(max_n: int, params: DesignParams, geometry: TraceGeometry,
             rows.append({
                 "n": n, "wiring": wiring, "r_ohm": r, "r1_ohm": r1,
                 "min_gap_us": float(gaps.min()) * 1e6,
-                "conduit_length_mm": {str(a): _length(rates[a], r) for a in ANGLES_DEG}})
+                "conduit_length_mm": {
+                    str(a): round(conduit_length_for_mm(r, float(a), diameter_mm, geometry,
+                                                         rho_xy_ohm_per_mm, rho_z_ohm_per_mm), 2)
+                    for a in ANGLES_DEG}})
     return rows
-
-
-def _length_line(angle: float, diameter_mm: float, geometry: TraceGeometry, rho_xy: float,
-                 rho_z: float) -> tuple[float, float]:
-    """(length at 0 Ω, mm per Ω) of the straight-conduit capacity line."""
-    at_zero = conduit_length_for_mm(0.0, angle, diameter_mm, geometry, rho_xy, rho_z)
-    at_mega = conduit_length_for_mm(1e6, angle, diameter_mm, geometry, rho_xy, rho_z)
-    return at_zero, (at_mega - at_zero) / 1e6
-
-
-def _length(line: tuple[float, float], resistance_ohm: float) -> float:
-    return round(max(line[0] + line[1] * resistance_ohm, 0.0), 2)
 
 
 def robustness(resistances_ohm: Sequence[float], wiring: Wiring, constants: Constants,

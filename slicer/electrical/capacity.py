@@ -100,22 +100,30 @@ def straight_conduit_resistance_ohm(length_mm: float, angle_deg: float, diameter
 
 
 @functools.lru_cache(maxsize=256)
-def conduit_length_for_mm(resistance_ohm: float, angle_deg: float, diameter_mm: float,
-                          geometry: TraceGeometry, rho_xy_ohm_per_mm: float,
-                          rho_z_ohm_per_mm: float) -> float:
-    """Shortest straight conduit whose serpentine reaches ``resistance_ohm``, mm.
+def capacity_line(angle_deg: float, diameter_mm: float, geometry: TraceGeometry,
+                  rho_xy_ohm_per_mm: float, rho_z_ohm_per_mm: float) -> tuple[float, float]:
+    """(Ω held at 0 mm, Ω per mm) of a straight conduit's capacity.
 
-    The capacity of a straight tube grows linearly with its length past its ends, so it is
-    measured at two lengths and the line through them solved for the resistance.
+    Past its ends a straight tube's capacity grows linearly with its length, so it is measured
+    at two lengths and the line through them is returned.
     """
-    lengths = (30.0, 60.0)
+    lengths = (20.0, 40.0)
     held = [straight_conduit_resistance_ohm(length, angle_deg, diameter_mm, geometry,
                                             rho_xy_ohm_per_mm, rho_z_ohm_per_mm)
             for length in lengths]
-    slope = (held[1] - held[0]) / (lengths[1] - lengths[0])
+    slope = max((held[1] - held[0]) / (lengths[1] - lengths[0]), 0.0)
+    return held[0] - slope * lengths[0], slope
+
+
+def conduit_length_for_mm(resistance_ohm: float, angle_deg: float, diameter_mm: float,
+                          geometry: TraceGeometry, rho_xy_ohm_per_mm: float,
+                          rho_z_ohm_per_mm: float) -> float:
+    """Shortest straight conduit whose serpentine reaches ``resistance_ohm``, mm."""
+    intercept, slope = capacity_line(angle_deg, diameter_mm, geometry, rho_xy_ohm_per_mm,
+                                     rho_z_ohm_per_mm)
     if slope <= 0:
         return math.inf
-    return max(lengths[0] + (resistance_ohm - held[0]) / slope, 0.0)
+    return max((resistance_ohm - intercept) / slope, 0.0)
 
 
 #: Bends, the conduit's ends inside the point solids and the planner's margins cost capacity a
@@ -123,15 +131,11 @@ def conduit_length_for_mm(resistance_ohm: float, angle_deg: float, diameter_mm: 
 BEND_FACTOR = 0.85
 
 
-@functools.lru_cache(maxsize=256)
 def rate_ohm_per_mm(angle_deg: float, diameter_mm: float, geometry: TraceGeometry,
                     rho_xy_ohm_per_mm: float, rho_z_ohm_per_mm: float) -> float:
     """Serpentine resistance a long straight conduit holds per mm of its length, Ω/mm."""
-    lengths = (20.0, 40.0)
-    held = [straight_conduit_resistance_ohm(length, angle_deg, diameter_mm, geometry,
-                                            rho_xy_ohm_per_mm, rho_z_ohm_per_mm)
-            for length in lengths]
-    return max((held[1] - held[0]) / (lengths[1] - lengths[0]), 0.0)
+    return capacity_line(angle_deg, diameter_mm, geometry, rho_xy_ohm_per_mm,
+                         rho_z_ohm_per_mm)[1]
 
 
 def routed_conduit_capacity_ohm(centreline_mm: np.ndarray, diameter_mm: float,
