@@ -108,6 +108,10 @@ def _build_parser() -> argparse.ArgumentParser:
     slice_.add_argument("--keep-position", action="store_true",
                         help="keep the model where the file puts it instead of centring it on "
                              "the bed")
+    slice_.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a profile value for this run, e.g. "
+                        "printer.body.infill_percent=15 or trace-material.trace.layers=2 "
+                        "(prefix: printer, body-material, trace-material, board)")
     _add_profile_options(slice_)
     slice_.set_defaults(handler=_slice)
 
@@ -301,7 +305,7 @@ def _print_json(data: Any) -> None:
 # -- slice ------------------------------------------------------------------------------------
 def _slice(args: argparse.Namespace, progress: Progress) -> int:
     from tpslice.io.atomic import write_files_atomically
-    from tpslice.pipeline import run_design
+    from tpslice.pipeline import run_design, run_print
     from tpslice.profiles import load_profile
 
     if not (math.isfinite(args.scale) and args.scale > 0):
@@ -311,32 +315,80 @@ def _slice(args: argparse.Namespace, progress: Progress) -> int:
     report_path = args.report or (args.output.with_suffix(".json") if args.output else None)
     if args.design_only and report_path is None:
         raise InputError("--design-only needs --report design.json (where to write the design)")
-    printer, _, trace = _profiles(args)
+    if args.output is not None and report_path == args.output:
+        raise InputError(f"--report {report_path} is the G-code file; give another name")
+    printer, body, trace = _profiles(args)
     try:
         board = load_profile(args.board, "board")
     except TpsliceError as err:
         raise InputError(*(f"--board: {p}" for p in err.problems)) from None
-    run = run_design(args.model, args.points, printer, trace, board, args.wiring, args.scale,
-                     args.keep_position, args.seed, progress.step)
+    printer, body, trace, board = _overrides(args.set, printer, body, trace, board)
+    if args.design_only:
+        run = run_design(args.model, args.points, printer, trace, board, args.wiring,
+                         args.scale, args.keep_position, args.seed, progress.step)
+        outputs: dict[Path, str | bytes] = {}
+    else:
+        result = run_print(args.model, args.points, printer, body, trace, board, args.wiring,
+                           args.scale, args.keep_position, args.seed, progress.step)
+        run = result.design_run
+        outputs = {args.output: result.gcode.text}
     for note in run.points.notes:
         print(f"tpslice: note: {note}", file=sys.stderr)
-    if not args.design_only:
-        raise InputError("planning the print and writing G-code for a model is not "
-                         "implemented yet in this version; run with --design-only --report "
-                         "design.json to get the routing and the electrical design")
-    outputs: dict[Path, str | bytes] = {
-        report_path: json.dumps(run.report, indent=1, ensure_ascii=False) + "\n"}
+    outputs[report_path] = json.dumps(run.report, indent=1, ensure_ascii=False) + "\n"
     if args.preview:
         from tpslice.preview import preview_png
 
         with progress.step("drawing the preview"):
             outputs[args.preview] = preview_png(run.template)
     write_files_atomically(outputs)
-    _print_design_summary(run, report_path)
+    _print_design_summary(run, report_path, args.output if not args.design_only else None)
     return 0
 
 
-def _print_design_summary(run: Any, report_path: Path) -> None:
+_OVERRIDE_PREFIXES = ("printer", "body-material", "trace-material", "board")
+
+
+def _overrides(settings: list[str], *profiles: Any) -> tuple[Any, ...]:
+    """Apply ``--set PREFIX.KEY=VALUE`` to the run's printer, materials and board."""
+    import dataclasses
+
+    from tpslice.profiles.schema import SCHEMAS, parse_value
+
+    current = dict(zip(_OVERRIDE_PREFIXES, profiles, strict=True))
+    problems = []
+    for setting in settings:
+        name, sep, text = setting.partition("=")
+        prefix, _, key = name.strip().partition(".")
+        if not sep or prefix not in current or not key:
+            problems.append(f"--set {setting!r}: write PREFIX.KEY=VALUE with PREFIX one of "
+                            f"{', '.join(_OVERRIDE_PREFIXES)}, e.g. printer.body.infill_percent=15")
+            continue
+        profile = current[prefix]
+        schema = SCHEMAS[profile.kind]
+        if key not in schema:
+            from tpslice.profiles.loader import did_you_mean
+
+            problems.append(f"--set {setting!r}: {profile.kind} profiles have no key {key!r}"
+                            f"{did_you_mean(key, list(schema))}")
+            continue
+        try:
+            value = parse_value(schema[key], text.strip())
+        except ValueError as err:
+            problems.append(f"--set {setting!r}: {key} {err}")
+            continue
+        found = schema[key].problems(value)
+        if found:
+            problems.append(f"--set {setting!r}: {key} {found[0]}")
+            continue
+        current[prefix] = dataclasses.replace(
+            profile, values={**profile.values, key: value},
+            sources={**profile.sources, key: "--set"})
+    if problems:
+        raise InputError(*problems)
+    return tuple(current[p] for p in _OVERRIDE_PREFIXES)
+
+
+def _print_design_summary(run: Any, report_path: Path, gcode_path: Path | None) -> None:
     from tpslice.electrical.e24 import format_ohm
 
     design = run.design
@@ -345,10 +397,19 @@ def _print_design_summary(run: Any, report_path: Path) -> None:
           f"tolerates ±{design.tolerated_shift_pf:.1f} pF ({design.method} design)")
     for touchpoint in design.touchpoints:
         print(f"  {touchpoint.name:<12} {touchpoint.delay_us:8.1f} µs")
-    for conduit in design.conduits:
+    for conduit, entry in zip(design.conduits, run.report["conduits"], strict=True):
+        planned = entry.get("planned_ohm")
+        what = (f"planned {format_ohm(planned)}" if planned is not None and
+                conduit.kind == "resistor" else f"holds {format_ohm(conduit.max_ohm)}")
         print(f"  {conduit.from_name} → {conduit.to_name}: {conduit.kind}, "
-              f"{format_ohm(conduit.target_ohm)} (holds {format_ohm(conduit.max_ohm)})")
-    print(f"wrote {report_path}")
+              f"{format_ohm(conduit.target_ohm)} ({what})")
+    printed = run.report.get("print")
+    if gcode_path is not None and printed:
+        print(f"print: {printed['layers']} layers, {_duration(printed['estimated_time_s'])}, "
+              f"{printed['tool_changes']} tool changes")
+        print(f"wrote {gcode_path} and {report_path}")
+    else:
+        print(f"wrote {report_path}")
 
 
 # -- profile ----------------------------------------------------------------------------------

@@ -25,21 +25,28 @@ from tpslice.electrical.capacity import (
 from tpslice.electrical.design import (
     CircuitRequest,
     ConduitRequest,
+    DesignError,
     DesignParams,
     ElectricalDesign,
     design_circuit,
 )
 from tpslice.electrical.search import minimum_double_wire_r, minimum_single_wire_r
+from tpslice.errors import InputError
+from tpslice.gcode.writer import RenderedGcode, render_gcode
 from tpslice.io.mesh import Model, load_model
 from tpslice.io.points import Points, Wiring, read_points
+from tpslice.planning.plan import BODY, CONDUCTIVE, plan_print, plan_traces, slice_model
 from tpslice.planning.serpentine import TraceGeometry
+from tpslice.planning.traces import ResistorTrace, TraceError
 from tpslice.profiles import Profile
 from tpslice.routing.template import CircuitTemplate, build_template
 
 Step = Callable[[str], AbstractContextManager[None]]
 
 #: Routing aims this much above the length the minimum resistance needs.
-LENGTH_MARGIN = 1.05
+LENGTH_MARGIN = 1.2
+#: Times routing is redone with longer conduits when the planned serpentines fall short.
+REROUTE_ATTEMPTS = 2
 
 
 @dataclass(frozen=True, eq=False)
@@ -57,20 +64,29 @@ def _no_step(name: str) -> AbstractContextManager[None]:
     return contextlib.nullcontext()
 
 
-def run_design(model_path: Path, points_path: Path, printer: Profile, trace: Profile,
-               board: Profile, wiring: Wiring | None = None, scale: float = 1.0,
-               keep_position: bool = False, seed: int = 0, step: Step = _no_step) -> DesignRun:
-    """Template and electrical design of one object.
+@dataclass(frozen=True, eq=False)
+class _Prepared:
+    model: Model
+    points: Points
+    template: CircuitTemplate
+    geometry: TraceGeometry
+    params: DesignParams
+    needed_ohm: float
 
-    Raises
-    ------
-    TpsliceError
-        Bad inputs, unroutable conduits, infeasible designs.
-    """
-    with step("reading the model"):
-        model = load_model(model_path, printer, scale, keep_position)
-    with step("reading the points"):
-        points = read_points(points_path, model, printer, wiring)
+
+def _prepare(model_path: Path, points_path: Path, printer: Profile, trace: Profile,
+             board: Profile, wiring: Wiring | None, scale: float, keep_position: bool,
+             seed: int, step: Step, margin: float = LENGTH_MARGIN,
+             loaded: tuple[Model, Points] | None = None) -> _Prepared:
+    """Read and check the inputs and route the conduits ``margin`` times longer than the
+    minimum resistance needs at the estimated capacity per mm."""
+    if loaded is None:
+        with step("reading the model"):
+            model = load_model(model_path, printer, scale, keep_position)
+        with step("reading the points"):
+            points = read_points(points_path, model, printer, wiring)
+    else:
+        model, points = loaded
     geometry = TraceGeometry.from_profiles(printer, trace)
     params = DesignParams.from_board(board)
     diameter = printer["template.conduit_diameter_mm"]
@@ -85,23 +101,137 @@ def run_design(model_path: Path, points_path: Path, printer: Profile, trace: Pro
         rate = BEND_FACTOR * rate_ohm_per_mm(45.0, diameter, geometry, rho_xy, rho_z)
         for angle in range(0, 91, 15):  # the slopes routed conduits are rated at, cached
             rate_ohm_per_mm(float(angle), diameter, geometry, rho_xy, rho_z)
-    min_length = LENGTH_MARGIN * needed / rate if rate > 0 else 0.0
+    min_length = margin * needed / rate if rate > 0 else 0.0
     with step("routing the conduits"):
         template = build_template(model, points, printer, min_length,
                                   trace["trace.insulation_gap_mm"], seed)
+    return _Prepared(model, points, template, geometry, params, needed)
+
+
+def _request(prepared: _Prepared, printer: Profile, trace: Profile,
+             resistor_capacity_ohm: list[float] | None = None,
+             resistor_minimum_ohm: list[float] | None = None) -> CircuitRequest:
+    """The electrical design's question: conductors' resistance and each resistor conduit's
+    capacity (planned traces when given, else the straight-tube estimate)."""
+    template, geometry = prepared.template, prepared.geometry
+    diameter = printer["template.conduit_diameter_mm"]
+    rho_xy, rho_z = trace["resistivity.xy_ohm_per_mm"], trace["resistivity.z_ohm_per_mm"]
+    capacities = iter(resistor_capacity_ohm or [])
+    minima = iter(resistor_minimum_ohm or [])
     conduits = []
     for conduit in template.conduits:
         if conduit.kind == "conductor":
             ohm = conductor_resistance_ohm(conduit.length_mm, diameter, geometry, rho_xy)
+        elif resistor_capacity_ohm is not None:
+            ohm = next(capacities)
         else:
             ohm = routed_conduit_capacity_ohm(conduit.centreline_mm, diameter, geometry,
                                               rho_xy, rho_z)
-        conduits.append(ConduitRequest(conduit.from_name, conduit.to_name, conduit.kind, ohm))
-    request = CircuitRequest(points.wiring, tuple(t.name for t in template.touchpoints),
-                             tuple(conduits))
+        least = next(minima, 0.0) if conduit.kind == "resistor" else 0.0
+        conduits.append(ConduitRequest(conduit.from_name, conduit.to_name, conduit.kind, ohm,
+                                       least))
+    return CircuitRequest(prepared.points.wiring, tuple(t.name for t in template.touchpoints),
+                          tuple(conduits))
+
+
+def run_design(model_path: Path, points_path: Path, printer: Profile, trace: Profile,
+               board: Profile, wiring: Wiring | None = None, scale: float = 1.0,
+               keep_position: bool = False, seed: int = 0, step: Step = _no_step) -> DesignRun:
+    """Template and electrical design of one object (capacities estimated, no planning).
+
+    Raises
+    ------
+    TpsliceError
+        Bad inputs, unroutable conduits, infeasible designs.
+    """
+    prepared = _prepare(model_path, points_path, printer, trace, board, wiring, scale,
+                        keep_position, seed, step)
     with step("designing the resistances"):
-        design = design_circuit(request, params, seed=seed)
-    return DesignRun(model, points, template, design, design_report(points, template, design))
+        design = design_circuit(_request(prepared, printer, trace), prepared.params, seed=seed)
+    return DesignRun(prepared.model, prepared.points, prepared.template, design,
+                     design_report(prepared.points, prepared.template, design))
+
+
+@dataclass(frozen=True, eq=False)
+class PrintRun:
+    """The result of the whole pipeline."""
+
+    design_run: DesignRun
+    traces: tuple[ResistorTrace, ...]
+    gcode: RenderedGcode
+    report: dict[str, Any]
+
+
+def run_print(model_path: Path, points_path: Path, printer: Profile, body: Profile,
+              trace: Profile, board: Profile, wiring: Wiring | None = None,
+              scale: float = 1.0, keep_position: bool = False, seed: int = 0,
+              step: Step = _no_step) -> PrintRun:
+    """Template, planned traces, electrical design on the planned capacities, print plan and
+    G-code.
+
+    Every resistor conduit's conductor is planned at full length first, so the design knows
+    what each conduit really holds; then each is cut to its designed resistance.
+
+    Raises
+    ------
+    TpsliceError
+        Bad inputs, unroutable conduits, infeasible designs.
+    """
+    rho_xy, rho_z = trace["resistivity.xy_ohm_per_mm"], trace["resistivity.z_ohm_per_mm"]
+    contact = trace["calibration.xy_contact_ohm"]
+    prepared = _prepare(model_path, points_path, printer, trace, board, wiring, scale,
+                        keep_position, seed, step)
+    margin = LENGTH_MARGIN
+    for attempt in range(REROUTE_ATTEMPTS + 1):
+        with step("slicing the model"):
+            slices = slice_model(prepared.template, printer)
+        with step("threading the serpentines"):
+            full = plan_traces(slices, prepared.geometry)
+        capacity = [t.resistance_ohm(rho_xy, rho_z, contact) for t in full]
+        # A little above the shortest cut, so bisection always finds the target.
+        least = [1.001 * t.shortest.resistance_ohm(rho_xy, rho_z, contact) for t in full]
+        try:
+            with step("designing the resistances"):
+                design = design_circuit(_request(prepared, printer, trace, capacity, least),
+                                        prepared.params, seed=seed)
+            break
+        except DesignError:
+            weakest = min(capacity, default=0.0)
+            if attempt == REROUTE_ATTEMPTS or not 0 < weakest < prepared.needed_ohm:
+                raise
+            # The planned serpentines hold less than estimated: route longer conduits.
+            margin *= 1.1 * prepared.needed_ohm / weakest
+            prepared = _prepare(model_path, points_path, printer, trace, board, wiring,
+                                scale, keep_position, seed, step, margin,
+                                (prepared.model, prepared.points))
+    targets = [d.target_ohm for d in design.conduits if d.kind == "resistor"]
+    try:
+        traces = tuple(t.cut_to(min(target, held), rho_xy, rho_z, contact)
+                       for t, target, held in zip(full, targets, capacity, strict=True))
+    except TraceError as err:
+        raise InputError(f"{points_path}: a resistor {err}; route a shorter conduit by "
+                         "moving its touchpoints closer") from None
+    title = f"tpslice {prepared.model.path.name} {len(prepared.points.touchpoints)} touchpoints"
+    with step("planning the layers"):
+        plan = plan_print(slices, traces, printer, body, trace, title)
+    with step("writing the G-code"):
+        gcode = render_gcode(plan, printer, {BODY: body, CONDUCTIVE: trace})
+    report = design_report(prepared.points, prepared.template, design)
+    planned = iter(traces)
+    for entry in report["conduits"]:
+        if entry["kind"] != "resistor":
+            entry["planned_ohm"] = entry["target_ohm"]
+            continue
+        resistor = next(planned)
+        entry["planned_ohm"] = round(resistor.resistance_ohm(rho_xy, rho_z, contact), 3)
+        entry["trace_length_mm"] = round(resistor.horizontal_mm, 3)
+        entry["via_height_mm"] = round(resistor.vertical_mm, 3)
+    report["print"] = {"layers": len(plan.layers), "tool_changes": gcode.tool_changes,
+                       "estimated_time_s": round(gcode.estimated_time_s, 1),
+                       "filament_mm": {f"T{tool}": round(mm, 1)
+                                       for tool, mm in sorted(gcode.filament_mm.items())}}
+    design_run = DesignRun(prepared.model, prepared.points, prepared.template, design, report)
+    return PrintRun(design_run, traces, gcode, report)
 
 
 def design_report(points: Points, template: CircuitTemplate,

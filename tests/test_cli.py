@@ -38,13 +38,10 @@ def test_an_existing_model_file_means_slice(tmp_path: Path,
         "version": 1, "connections": [{"name": "wire", "position": [-60, 0, 0]}],
         "touchpoints": [{"name": "a", "position": [-35, 0, 10]},
                         {"name": "b", "position": [35, 0, 10]}]}))
-    out = tmp_path / "out.gcode"
-    assert run_cli("-q", str(model), str(points), "-o", str(out)) == 2
-    err = capsys.readouterr().err
-    assert "writing G-code for a model is not implemented yet" in err
-    assert len(err.strip().splitlines()) == 1
-    assert list(tmp_path.iterdir()) == [model, points] or set(tmp_path.iterdir()) == {model,
-                                                                                      points}
+    report = tmp_path / "design.json"
+    assert run_cli("-q", str(model), str(points), "--design-only", "--report", str(report)) == 0
+    assert "buy a" in capsys.readouterr().out
+    assert json.loads(report.read_text())["version"] == 1
 
 
 def test_a_missing_points_file_is_named(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

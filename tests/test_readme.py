@@ -16,7 +16,7 @@ def _code_lines() -> list[str]:
 
 def test_readme_starts_with_the_main_job_and_the_tests() -> None:
     main_job, tests = _code_lines()
-    assert "tpslice coupon -o coupons.gcode" in main_job
+    assert "tpslice examples/keypad-4/model.stl examples/keypad-4/points.json -o" in main_job
     assert main_job.startswith("python3 -m venv .venv")
     assert "pytest" in tests
 

@@ -56,12 +56,15 @@ class ConduitRequest:
         ``conductor`` (solid conductive, from a wiring point) or ``resistor`` (a serpentine).
     max_ohm
         Resistor: the most its serpentine can hold, Ω. Conductor: its own resistance, Ω.
+    min_ohm
+        Resistor: the least its serpentine can be cut to and still join its ends, Ω.
     """
 
     from_name: str
     to_name: str
     kind: ConduitKind
     max_ohm: float
+    min_ohm: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -288,7 +291,11 @@ def design_circuit(request: CircuitRequest, params: DesignParams, optimise: bool
     candidates = [paper]
     if optimise and len(request.touchpoints) > 1:
         candidates.append(_per_conduit_design(request, params, paper, seed))
-    chosen = max(candidates, key=lambda c: c.worst_shift_f)  # the paper design wins ties
+    minima = [c.min_ohm for c in request.resistors]
+    # A design that asks a conduit for less than its shortest serpentine cannot be printed.
+    usable = [c for c in candidates
+              if all(r >= m * (1 - 1e-9) for r, m in zip(c.resistor_ohm, minima, strict=True))]
+    chosen = max(usable or candidates[-1:], key=lambda c: c.worst_shift_f)  # paper wins ties
     return _assemble(request, params, chosen, tuple(candidates))
 
 
@@ -385,8 +392,9 @@ def _per_conduit_design(request: CircuitRequest, params: DesignParams, start: Ca
     maxima = np.array([c.max_ohm for c in request.resistors])
     # Variable 0 indexes the E24 values for r_1 (an integer), so no rounding comes after;
     # the others are log conduit resistances within each conduit's own capacity.
-    bounds = [(0, len(r1_choices) - 1), *zip(np.log(np.minimum(1e3, maxima)), np.log(maxima),
-                                             strict=True)]
+    minima = np.array([c.min_ohm for c in request.resistors])
+    floor = np.minimum(np.maximum(np.minimum(1e3, maxima), minima), maxima)
+    bounds = [(0, len(r1_choices) - 1), *zip(np.log(floor), np.log(maxima), strict=True)]
     start_index = int(np.argmin(np.abs(np.log(r1_choices / start.external_ohm))))
     low = np.array([b[0] for b in bounds[1:]])
     high = np.array([b[1] for b in bounds[1:]])

@@ -1,0 +1,390 @@
+"""Stage 3 of the pipeline: the print plan of a model with its circuit.
+
+``plan_traces`` threads the longest conductor it can through every resistor conduit (what a
+conduit really holds); ``plan_print`` takes the traces cut to their targets and returns the
+`PrintPlan`: per layer the conductive solids (T1, 100 % rectilinear), the traces and vias
+(T1), the resistor tubes printed solid in PLA around their traces with a PLA line in every gap
+between neighbouring chords, and the body (T0: walls, top and bottom skins, sparse infill),
+grouped by tool and ordered by `tpslice.planning.layers`. It writes no files and knows no
+G-code.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+from shapely.geometry.base import BaseGeometry
+
+from tpslice.errors import InputError
+from tpslice.model.toolpath import Feature, PrintPlan, Toolpath
+from tpslice.planning.conductive import (
+    CircuitSolids,
+    SweptSolid,
+    circuit_solids,
+    conductive_toolpaths,
+    union_of_sections,
+)
+from tpslice.planning.fill import rectilinear_lines
+from tpslice.planning.infill import gyroid_lines, skin_lines
+from tpslice.planning.layers import assemble_layers, first_tool, purge_lines
+from tpslice.planning.perimeters import wall_toolpaths
+from tpslice.planning.prime_tower import PrimeTower
+from tpslice.planning.serpentine import TraceGeometry
+from tpslice.planning.slicing import (
+    EMPTY,
+    layer_count,
+    layer_middles_mm,
+    mesh_sections,
+    resample,
+)
+from tpslice.planning.traces import ConduitSpace, ResistorTrace, TraceError, plan_resistor
+from tpslice.profiles import Profile
+from tpslice.routing.template import CircuitTemplate
+
+BODY, CONDUCTIVE = 0, 1
+PRIME_SPEED_MM_S = 20.0
+#: Prime tower distance from the model's bounding box, mm.
+TOWER_CLEARANCE_MM = 10.0
+
+
+@dataclass(frozen=True, eq=False)
+class Slices:
+    """The model's layers and the circuit's solids, shared by both planning steps.
+
+    Attributes
+    ----------
+    layer_height_mm
+        Uniform layer height.
+    sections
+        Per layer, the model's section at its middle.
+    solids
+        The circuit's solids.
+    """
+
+    layer_height_mm: float
+    sections: tuple[BaseGeometry, ...]
+    solids: CircuitSolids
+
+    @property
+    def count(self) -> int:
+        """Number of layers."""
+        return len(self.sections)
+
+    def z_middle(self, layer: int) -> float:
+        """Height of a layer's section, mm."""
+        return (layer + 0.5) * self.layer_height_mm
+
+    @functools.cached_property
+    def _solid_cache(self) -> dict[tuple, BaseGeometry]:
+        return {}
+
+    def section(self, solid: SweptSolid, z_mm: float, grow_mm: float) -> BaseGeometry:
+        """A solid's section grown by ``grow_mm`` (cached: conduits share their neighbours')."""
+        key = (id(solid), round(z_mm, 6), round(grow_mm, 6))
+        cache = self._solid_cache
+        if key not in cache:
+            low, high = solid.z_range(grow_mm)
+            cache[key] = solid.section(z_mm, grow_mm) if low < z_mm < high else EMPTY
+        return cache[key]
+
+    def printed_solid(self, solid: SweptSolid, layer: int) -> BaseGeometry:
+        """A conductive solid's printed section on a layer (clipped to the model)."""
+        key = (id(solid), layer)
+        cache = self._solid_cache
+        if key not in cache:
+            if not 0 <= layer < self.count:
+                cache[key] = EMPTY
+            else:
+                z = self.z_middle(layer)
+                low, high = solid.z_range()
+                cache[key] = (solid.section(z).intersection(self.sections[layer])
+                              if low < z < high else EMPTY)
+        return cache[key]
+
+
+def slice_model(template: CircuitTemplate, printer: Profile) -> Slices:
+    """Section the model on the printer's layer grid and describe the circuit's solids."""
+    h = printer["layer.height_mm"]
+    mesh = template.model.mesh
+    count = layer_count(float(mesh.bounds[1, 2]), h)
+    sections = mesh_sections(mesh, layer_middles_mm(count, h))
+    solids = circuit_solids(template, printer["template.wiring_diameter_mm"],
+                            printer["template.wiring_length_mm"])
+    return Slices(h, tuple(sections), solids)
+
+
+# -- traces -----------------------------------------------------------------------------------
+def conduit_space(slices: Slices, conduit: SweptSolid, geometry: TraceGeometry) -> ConduitSpace:
+    """Where the trace of one resistor conduit may run (see `ConduitSpace`)."""
+    h, gap, width = geometry.layer_height_mm, geometry.insulation_gap_mm, geometry.width_mm
+    others = [s for s in slices.solids.points + slices.solids.conduits if s is not conduit]
+    box = shapely.box(*conduit.xy_bounds(gap))
+    near = [s for s in others if shapely.box(*s.xy_bounds(gap)).intersects(box)]
+
+    def region(j: int) -> BaseGeometry:
+        z_low, z_high = j * h, (j + geometry.layers) * h
+        inner = conduit.section(z_low + 1e-6, -gap).intersection(
+            conduit.section(z_high - 1e-6, -gap))
+        if inner.is_empty:
+            return EMPTY
+        heights = [round(z_low - gap, 6), *(round((j + k) * h, 6)
+                                            for k in range(geometry.layers + 1)),
+                   round(z_high + gap, 6)]
+        forbidden = [slices.section(solid, z, gap) for solid in near for z in heights]
+        forbidden = [f for f in forbidden if not f.is_empty]
+        allowed = inner.difference(shapely.union_all(forbidden)) if forbidden else inner
+        return allowed.buffer(-width / 2)
+
+    start, end = (slices.solids.point(name) for name in conduit.ends)
+    low, high = conduit.z_range()
+    first = max(0, math.floor(low / h))
+    last = min(slices.count - geometry.layers, math.ceil(high / h))
+    # The conductor starts and ends in the touchpoint solids: thread it from their centres.
+    samples = np.vstack([resample(np.vstack([start.samples_mm[0], conduit.samples_mm[0]]))[:-1],
+                         conduit.samples_mm,
+                         resample(np.vstack([conduit.samples_mm[-1], end.samples_mm[0]]))[1:]])
+    return ConduitSpace(conduit.ends[0], conduit.ends[1], samples, region,
+                        lambda layer: slices.printed_solid(start, layer),
+                        lambda layer: slices.printed_solid(end, layer), (first, last))
+
+
+def plan_traces(slices: Slices, geometry: TraceGeometry) -> tuple[ResistorTrace, ...]:
+    """The longest conductor found in every resistor conduit, in series order (uncut).
+
+    Raises
+    ------
+    InputError
+        When a conduit's shape leaves no continuous serpentine, naming it.
+    """
+    traces = []
+    for conduit in slices.solids.resistors:
+        try:
+            traces.append(plan_resistor(conduit_space(slices, conduit, geometry), geometry))
+        except TraceError as err:
+            raise InputError(f"conduit {conduit.name}: {err}; move the touchpoints apart or "
+                             "choose another order") from None
+    return tuple(traces)
+
+
+# -- the plan ---------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class _Speeds:
+    wall: float
+    infill: float
+    conductive: float
+    trace: float
+    first_layer: float
+
+
+def plan_print(slices: Slices, traces: tuple[ResistorTrace, ...], printer: Profile,
+               body: Profile, trace: Profile, title: str = "",
+               progress: Callable[[int, int], None] | None = None) -> PrintPlan:
+    """Per-layer toolpaths of the whole object (see the module docstring).
+
+    Parameters
+    ----------
+    slices
+        From `slice_model`.
+    traces
+        Every resistor conduit's conductor, cut to its target.
+    printer, body, trace
+        Printer profile, body (T0) material and conductive (T1) material.
+    title
+        Comment for the G-code.
+    progress
+        Called with (layers done, layer count).
+    """
+    geometry = TraceGeometry.from_profiles(printer, trace)
+    h = slices.layer_height_mm
+    body_width, cond_width = body["line.width_mm"], trace["line.width_mm"]
+    speeds = _Speeds(min(printer["speed.wall_mm_s"], body["speed.max_mm_s"]),
+                     min(printer["speed.infill_mm_s"], body["speed.max_mm_s"]),
+                     min(printer["speed.infill_mm_s"], trace["speed.max_mm_s"]),
+                     trace["trace.speed_mm_s"], printer["speed.first_layer_mm_s"])
+    pattern = printer["body.infill_pattern"]
+    density = printer["body.infill_percent"] / 100
+    walls = printer["body.wall_count"]
+    interior = _interiors(slices.sections, printer["body.bottom_layers"],
+                          printer["body.top_layers"])
+    beads = _trace_beads(traces, geometry)
+    conductive = slices.solids.conductive
+    resistors = slices.solids.resistors
+    layer_paths: list[list[Toolpath]] = []
+    for layer in range(slices.count):
+        z_top, z_mid = (layer + 1) * h, slices.z_middle(layer)
+        section = slices.sections[layer]
+        first = layer == 0
+
+        def speed(value: float, first: bool = first) -> float:
+            return min(value, speeds.first_layer) if first else value
+
+        paths: list[Toolpath] = []
+        touch = _union([slices.printed_solid(s, layer) for s in conductive
+                        if s.kind == "touchpoint"])
+        other = _union([slices.printed_solid(s, layer) for s in conductive
+                        if s.kind != "touchpoint"]).difference(touch)
+        solid = _union([touch, other])
+        angle = 45.0 if layer % 2 == 0 else -45.0
+        for region, feature in ((touch, Feature.TOUCHPOINT), (other, Feature.CONDUCTOR)):
+            paths += conductive_toolpaths(region, z_top, h, feature, CONDUCTIVE, cond_width,
+                                          speed(speeds.conductive), angle)
+        traced = beads.get(layer, [])
+        for feature, points in traced:
+            paths.append(Toolpath(points, z_top, feature, CONDUCTIVE, geometry.width_mm, h,
+                                  speed(speeds.trace)))
+        bead_area = _union([shapely.buffer(shapely.linestrings(p), geometry.width_mm / 2)
+                            for _, p in traced])
+        tubes = union_of_sections(resistors, z_mid).intersection(section)
+        occupied = shapely.union_all([solid, bead_area])
+        tube_pla = tubes.difference(occupied)
+        if not tube_pla.is_empty:
+            paths += conductive_toolpaths(tube_pla, z_top, h, Feature.SKIN, BODY, body_width,
+                                          speed(speeds.wall), 45.0 if layer % 2 else -45.0)
+        paths += _gap_fill(traces, layer, geometry, z_top, speed(speeds.trace))
+        body_region = section.difference(shapely.union_all([solid, tubes]))
+        paths += _body_paths(body_region, interior[layer], layer, z_top, h, walls, body_width,
+                             speeds, first, pattern, density)
+        layer_paths.append(paths)
+        if progress is not None:
+            progress(layer + 1, slices.count)
+    while layer_paths and not layer_paths[-1]:
+        layer_paths.pop()
+    count = len(layer_paths)
+    materials = {BODY: body, CONDUCTIVE: trace}
+    used = sorted({p.extruder for paths in layer_paths for p in paths})
+    tower = _tower(slices, printer) if len(used) > 1 else None
+    layers = assemble_layers(layer_paths, [(i + 1) * h for i in range(count)], [h] * count,
+                             tower, materials, PRIME_SPEED_MM_S)
+    start = first_tool(layer_paths)
+    order = [t for t in used if t != start] + [start]
+    return PrintPlan(layers, purge_lines(printer, materials, order, h),
+                     {BODY: body.name, CONDUCTIVE: trace.name} if len(used) > 1
+                     else {BODY: body.name}, title)
+
+
+def _union(shapes: list[BaseGeometry]) -> BaseGeometry:
+    shapes = [s for s in shapes if not s.is_empty]
+    return shapely.union_all(shapes) if shapes else EMPTY
+
+
+def _interiors(sections: tuple[BaseGeometry, ...], bottom: int, top: int
+               ) -> list[BaseGeometry]:
+    """Per layer, where the model is solid ``bottom`` layers below and ``top`` above."""
+    out = []
+    for i in range(len(sections)):
+        low, high = i - bottom, i + top
+        if low < 0 or high >= len(sections):
+            out.append(EMPTY)
+            continue
+        out.append(shapely.intersection_all(list(sections[low:high + 1])))
+    return out
+
+
+def _body_paths(region: BaseGeometry, interior: BaseGeometry, layer: int, z_mm: float,
+                height_mm: float, walls: int, width_mm: float, speeds: _Speeds, first: bool,
+                pattern: str, density: float) -> list[Toolpath]:
+    if region.is_empty:
+        return []
+    cap = (lambda v: min(v, speeds.first_layer)) if first else (lambda v: v)
+    paths, remainder = wall_toolpaths(region, walls, z_mm, height_mm, BODY, width_mm,
+                                      cap(speeds.wall), cap(speeds.wall))
+    if remainder.is_empty:
+        return paths
+    sparse = remainder.intersection(interior) if not interior.is_empty else EMPTY
+    skin = remainder.difference(sparse) if not sparse.is_empty else remainder
+    angle = 45.0 if layer % 2 == 0 else -45.0
+    paths += [Toolpath(line, z_mm, Feature.SKIN, BODY, width_mm, height_mm, cap(speeds.infill))
+              for line in skin_lines(skin, width_mm, angle)]
+    if not sparse.is_empty and density > 0:
+        if pattern == "gyroid":
+            lines = gyroid_lines(sparse, z_mm, width_mm, density)
+        else:
+            inner = sparse.buffer(-width_mm / 2)
+            lines = rectilinear_lines(inner, width_mm / density * 2, angle)
+        paths += [Toolpath(line, z_mm, Feature.FILL, BODY, width_mm, height_mm,
+                           cap(speeds.infill)) for line in lines]
+    return paths
+
+
+def _trace_beads(traces: tuple[ResistorTrace, ...], geometry: TraceGeometry
+                 ) -> dict[int, list[tuple[Feature, np.ndarray]]]:
+    """Per layer, the trace and via beads of every resistor."""
+    beads: dict[int, list[tuple[Feature, np.ndarray]]] = {}
+    for trace in traces:
+        for level in trace.levels:
+            for layer in range(level.bottom_layer, level.bottom_layer + geometry.layers):
+                beads.setdefault(layer, []).append((Feature.TRACE, level.points_mm))
+        for via in trace.vias:
+            for layer in via.layers:
+                beads.setdefault(layer, []).append((Feature.VIA, via.points_mm))
+    return beads
+
+
+def _gap_fill(traces: tuple[ResistorTrace, ...], layer: int, geometry: TraceGeometry,
+              z_mm: float, speed_mm_s: float) -> list[Toolpath]:
+    """A PLA line in the gap between every two neighbouring chords of a serpentine."""
+    width = geometry.ray_pitch_mm - geometry.width_mm
+    if width < 0.2:
+        return []
+    out = []
+    for trace in traces:
+        for visit in trace.visits:
+            if not visit.bottom_layer <= layer < visit.bottom_layer + geometry.layers:
+                continue
+            for a, b in zip(visit.chords, visit.chords[1:], strict=False):
+                line = _between(a.start, a.end, b.start, b.end, geometry)
+                if line is not None:
+                    out.append(Toolpath(line, z_mm, Feature.FILL, BODY, width,
+                                        geometry.layer_height_mm, speed_mm_s))
+    return out
+
+
+def _between(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.ndarray,
+             geometry: TraceGeometry) -> np.ndarray | None:
+    """The middle line between two consecutive chords (p then q, joined at p1 → q0), kept
+    clear of the link at the joined end and of the chords' other ends."""
+    length = float(np.hypot(*(p1 - p0)))
+    other = float(np.hypot(*(q1 - q0)))
+    if length < 1e-6 or other < 1e-6:
+        return None
+    d = (p1 - p0) / length
+    normal = np.array([-d[1], d[0]])
+    if abs(float((q0 - p0) @ normal) - float((q1 - p0) @ normal)) > 1e-6:
+        return None  # not parallel: not two chords of one level
+    v = (float(p0 @ normal) + float(q0 @ normal)) / 2
+    link_clear = geometry.width_mm / 2 + (geometry.ray_pitch_mm - geometry.width_mm) / 2
+    u_p = sorted((float(p0 @ d), float(p1 @ d)))
+    u_q = sorted((float(q0 @ d), float(q1 @ d)))
+    low, high = max(u_p[0], u_q[0]), min(u_p[1], u_q[1])
+    # The joined end is where p ends (p1): keep the link's bead clear there.
+    if float(p1 @ d) >= float(p0 @ d):
+        high -= link_clear
+        low += link_clear / 3
+    else:
+        low += link_clear
+        high -= link_clear / 3
+    if high - low < 0.5:
+        return None
+    return np.vstack([low * d + v * normal, high * d + v * normal])
+
+
+def _tower(slices: Slices, printer: Profile) -> PrimeTower:
+    """A tower beside the model, inside the bed, clear of the purge lines."""
+    size = printer["prime_tower.size_mm"]
+    bounds = shapely.union_all([s for s in slices.sections if not s.is_empty]).bounds
+    xmin, ymin, xmax, ymax = bounds
+    cy = min(max((ymin + ymax) / 2, printer["bed.min_y_mm"] + 10 + size / 2),
+             printer["bed.max_y_mm"] - size / 2 - 1)
+    right = xmax + TOWER_CLEARANCE_MM + size / 2
+    left = xmin - TOWER_CLEARANCE_MM - size / 2
+    if right + size / 2 <= printer["bed.max_x_mm"] - 1:
+        return PrimeTower((round(right, 3), round(cy, 3)), size)
+    if left - size / 2 >= printer["bed.min_x_mm"] + 1:
+        return PrimeTower((round(left, 3), round(cy, 3)), size)
+    raise InputError(f"the model ({xmax - xmin:.0f} mm wide) leaves no room beside it on the "
+                     f"bed for the {size:g} mm prime tower; scale it down with --scale")

@@ -1,0 +1,704 @@
+"""Serpentine resistors as toolpaths: one continuous conductor through a resistor conduit.
+
+Takes a conduit's centreline, the region its trace centreline may occupy at each serpentine
+level (the conduit's section inset by the insulation gap, minus every other conductor grown by
+the gap) and the sections of the touchpoint solids at its two ends; returns a `ResistorTrace`:
+per level a polyline of parallel chords joined end to end, vias between levels, and leads into
+the two touchpoint solids. `ResistorTrace.cut_to` shortens the chords so that
+ρ_xy × horizontal length + ρ_z × via height + contact equals a target resistance exactly.
+
+How the conductor is threaded: the centreline is split into runs in which it only climbs or
+only descends. A run visits its levels in order; each level is a serpentine across the chords
+of that run's part of the level, entered where the previous level left, and left at its far
+end; a via joins the last chord of one level to the same chord line on the next. Where two runs
+meet (the bottom of a U) the shared level is one piece, so the conductor turns there. All
+levels of a conduit use the same chord lines (one direction, one spacing), which is what lets a
+via sit on a chord below and a chord above at once. Chords of one level are a ray pitch apart,
+levels are a via height apart, and different runs' parts of a level are kept the trace width
+plus the insulation gap apart, so no two parts of the conductor touch except where they join.
+This module plans geometry only; it writes no G-code.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+
+import numpy as np
+import shapely
+from scipy.spatial import cKDTree
+from shapely import affinity
+from shapely.geometry.base import BaseGeometry
+
+from tpslice.planning.serpentine import TraceGeometry
+
+#: Chord directions tried per conduit, degrees from +X.
+DIRECTIONS_DEG = tuple(range(0, 180, 30))
+#: A lead into a touchpoint solid is at most this long, mm.
+MAX_LEAD_MM = 3.0
+#: Vertical leads reach at most this many layers up or down.
+MAX_LEAD_LAYERS = 8
+#: Length of a via bead along its chord (its footprint is this plus the bead width), mm.
+VIA_BEAD_MM = 0.4
+_EPS = 1e-9
+
+
+class TraceError(Exception):
+    """The conduit's shape leaves no continuous serpentine (the planner explains it)."""
+
+
+@dataclass(frozen=True)
+class TraceLevel:
+    """One serpentine level of a resistor.
+
+    Attributes
+    ----------
+    bottom_layer
+        Index of the lowest print layer of the trace; it is repeated on ``layers`` layers.
+    points_mm
+        (n, 2) polyline, printer mm, leads included.
+    """
+
+    bottom_layer: int
+    points_mm: np.ndarray
+
+    @property
+    def length_mm(self) -> float:
+        """Polyline length, mm."""
+        return float(np.linalg.norm(np.diff(self.points_mm, axis=0), axis=1).sum())
+
+
+@dataclass(frozen=True)
+class Via:
+    """A vertical conductor: one short bead on each of ``layers``.
+
+    Attributes
+    ----------
+    layers
+        Print layer indices, ascending.
+    points_mm
+        (2, 2) bead from–to, printer mm.
+    """
+
+    layers: tuple[int, ...]
+    points_mm: np.ndarray
+
+
+@dataclass(frozen=True)
+class _Chord:
+    """A chord on a chord line, in print order; protected ends are never shortened."""
+
+    start: np.ndarray
+    end: np.ndarray
+    keep_start: bool = False
+    keep_end: bool = False
+
+
+@dataclass(frozen=True)
+class _Visit:
+    """The conductor's passage through one level."""
+
+    bottom_layer: int
+    chords: tuple[_Chord, ...]
+    lead_in: np.ndarray | None = None    # (k, 2) polyline ending at the first chord's start
+    lead_out: np.ndarray | None = None   # (k, 2) polyline starting at the last chord's end
+
+
+@dataclass(frozen=True, eq=False)
+class ResistorTrace:
+    """A planned resistor.
+
+    Attributes
+    ----------
+    from_name, to_name
+        Touchpoints it joins.
+    trace_layers
+        Layers each level's polyline is printed on.
+    layer_height_mm
+        Print layer height.
+    visits
+        Levels in conductor order (internal; see `levels`).
+    vias
+        Vias and vertical leads in conductor order.
+    """
+
+    from_name: str
+    to_name: str
+    trace_layers: int
+    layer_height_mm: float
+    visits: tuple[_Visit, ...]
+    vias: tuple[Via, ...]
+
+    @property
+    def levels(self) -> tuple[TraceLevel, ...]:
+        """Each level's polyline, in conductor order."""
+        return tuple(TraceLevel(v.bottom_layer, _visit_points(v)) for v in self.visits)
+
+    @property
+    def horizontal_mm(self) -> float:
+        """Length of trace along the layers (leads included), mm."""
+        return sum(level.length_mm for level in self.levels)
+
+    @property
+    def vertical_mm(self) -> float:
+        """Height of the vias (vertical leads included), mm."""
+        return sum(len(via.layers) for via in self.vias) * self.layer_height_mm
+
+    def resistance_ohm(self, rho_xy_ohm_per_mm: float, rho_z_ohm_per_mm: float,
+                       contact_ohm: float = 0.0) -> float:
+        """ρ_xy × horizontal length + ρ_z × via height + contact, Ω."""
+        return (rho_xy_ohm_per_mm * self.horizontal_mm + rho_z_ohm_per_mm * self.vertical_mm
+                + contact_ohm)
+
+    def cut_to(self, target_ohm: float, rho_xy_ohm_per_mm: float, rho_z_ohm_per_mm: float,
+               contact_ohm: float = 0.0) -> ResistorTrace:
+        """The same conductor with its chords shortened to reach ``target_ohm`` exactly.
+
+        Every chord loses the same length at each end that joins a neighbouring chord (vias
+        and leads stay where they are); the amount is found by bisection, then the last chord
+        that can still shrink takes up the remainder.
+
+        Raises
+        ------
+        TraceError
+            When the target is above what the conductor holds, or below the shortest
+            conductor that still joins both ends.
+        """
+        fixed = rho_z_ohm_per_mm * self.vertical_mm + contact_ohm
+        need_mm = (target_ohm - fixed) / rho_xy_ohm_per_mm
+        full = self.horizontal_mm
+        if need_mm > full + 1e-6:
+            held = self.resistance_ohm(rho_xy_ohm_per_mm, rho_z_ohm_per_mm, contact_ohm)
+            raise TraceError(f"needs {target_ohm:.0f} Ω but holds {held:.0f} Ω")
+        longest = max(_chord_length(c) for v in self.visits for c in v.chords)
+        shortest = self.shortest
+        if need_mm < shortest.horizontal_mm - 1e-6:
+            least = shortest.resistance_ohm(rho_xy_ohm_per_mm, rho_z_ohm_per_mm, contact_ohm)
+            raise TraceError(f"needs only {target_ohm:.0f} Ω but the shortest conductor "
+                             f"that joins its ends is {least:.0f} Ω")
+        low, high = 0.0, longest
+        for _ in range(60):
+            middle = (low + high) / 2
+            if self._trimmed(middle).horizontal_mm > need_mm:
+                low = middle
+            else:
+                high = middle
+        trimmed = self._trimmed(low)
+        return trimmed._shorten_last(trimmed.horizontal_mm - need_mm)
+
+    @property
+    def shortest(self) -> ResistorTrace:
+        """The conductor with every chord shortened as far as it goes."""
+        return self._trimmed(max(_chord_length(c) for v in self.visits for c in v.chords))
+
+    def _trimmed(self, amount_mm: float) -> ResistorTrace:
+        visits = tuple(replace(v, chords=tuple(_trim(c, amount_mm) for c in v.chords))
+                       for v in self.visits)
+        return replace(self, visits=visits)
+
+    def _shorten_last(self, excess_mm: float) -> ResistorTrace:
+        """Take ``excess_mm`` off the free end of chords, last chord first."""
+        if excess_mm <= 1e-12:
+            return self
+        visits = [list(v.chords) for v in self.visits]
+        for vi in range(len(visits) - 1, -1, -1):
+            for ci in range(len(visits[vi]) - 1, -1, -1):
+                chord = visits[vi][ci]
+                before = _visit_length(self.visits[vi], visits[vi])
+                candidate = _trim_one_side(chord, excess_mm)
+                trial = [*visits[vi][:ci], candidate, *visits[vi][ci + 1:]]
+                saved = before - _visit_length(self.visits[vi], trial)
+                if saved <= 1e-12:
+                    continue
+                if saved > excess_mm:
+                    # Links make the saving non-linear near the corner: bisect on the cut.
+                    low, high = 0.0, excess_mm
+                    for _ in range(60):
+                        mid = (low + high) / 2
+                        probe = [*visits[vi][:ci], _trim_one_side(chord, mid),
+                                 *visits[vi][ci + 1:]]
+                        if before - _visit_length(self.visits[vi], probe) > excess_mm:
+                            high = mid
+                        else:
+                            low = mid
+                    candidate = _trim_one_side(chord, low)
+                    trial = [*visits[vi][:ci], candidate, *visits[vi][ci + 1:]]
+                    saved = before - _visit_length(self.visits[vi], trial)
+                visits[vi] = trial
+                excess_mm -= saved
+                if excess_mm <= 1e-9:
+                    return replace(self, visits=tuple(
+                        replace(v, chords=tuple(c)) for v, c in zip(self.visits, visits,
+                                                                    strict=True)))
+        raise TraceError("could not shorten the trace to its target")
+
+
+def _chord_length(chord: _Chord) -> float:
+    return float(np.hypot(*(chord.end - chord.start)))
+
+
+def _trim(chord: _Chord, amount_mm: float) -> _Chord:
+    """Shorten both free ends by ``amount_mm``; a chord that is too short shrinks to its
+    protected end (keeping a via bead's length there) or its middle."""
+    length = _chord_length(chord)
+    if length < _EPS or amount_mm <= 0:
+        return chord
+    direction = (chord.end - chord.start) / length
+    keep = VIA_BEAD_MM if (chord.keep_start or chord.keep_end) else 0.0
+    cut_start = 0.0 if chord.keep_start else amount_mm
+    cut_end = 0.0 if chord.keep_end else amount_mm
+    if cut_start + cut_end > length - keep:
+        if chord.keep_start and not chord.keep_end:
+            cut_end = length - keep
+        elif chord.keep_end and not chord.keep_start:
+            cut_start = length - keep
+        elif not chord.keep_start and not chord.keep_end:
+            cut_start = cut_end = length / 2
+        else:
+            return chord
+    return replace(chord, start=chord.start + cut_start * direction,
+                   end=chord.end - cut_end * direction)
+
+
+def _trim_one_side(chord: _Chord, amount_mm: float) -> _Chord:
+    """Shorten the chord's free end (its end if free, else its start) by ``amount_mm``."""
+    length = _chord_length(chord)
+    keep = VIA_BEAD_MM if (chord.keep_start or chord.keep_end) else 0.0
+    cut = min(amount_mm, max(length - keep, 0.0))
+    if length < _EPS or cut <= 0:
+        return chord
+    direction = (chord.end - chord.start) / length
+    if not chord.keep_end:
+        return replace(chord, end=chord.end - cut * direction)
+    if not chord.keep_start:
+        return replace(chord, start=chord.start + cut * direction)
+    return chord
+
+
+def _visit_points(visit: _Visit, chords: tuple[_Chord, ...] | list[_Chord] | None = None
+                  ) -> np.ndarray:
+    chords = visit.chords if chords is None else chords
+    parts = []
+    if visit.lead_in is not None:
+        parts.append(visit.lead_in[:-1])
+    for chord in chords:
+        parts.append(np.vstack([chord.start, chord.end]))
+    if visit.lead_out is not None:
+        parts.append(visit.lead_out[1:])
+    points = np.vstack(parts)
+    keep = np.ones(len(points), dtype=bool)
+    keep[1:] = np.hypot(*np.diff(points, axis=0).T) > 1e-9
+    points = points[keep]
+    if len(points) < 2:
+        points = np.vstack([points[:1], [*points[:1], 0.001, 0.0]])
+    return points
+
+
+def _visit_length(visit: _Visit, chords: list[_Chord]) -> float:
+    points = _visit_points(visit, chords)
+    return float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
+
+
+# -- planning ---------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class ConduitSpace:
+    """Where one resistor conduit's conductor may go.
+
+    Attributes
+    ----------
+    from_name, to_name
+        Touchpoints at its ends (conductor order).
+    samples_mm
+        (m, 3) centreline samples, printer mm, from ``from_name`` to ``to_name``.
+    region
+        ``region(j)``: where the trace centreline may run on a level whose lowest layer is
+        ``j`` (empty geometry where none).
+    solid_from, solid_to
+        ``solid(layer)``: the section of the end touchpoint solids on a print layer.
+    layers
+        (first, last) bottom layers worth trying.
+    """
+
+    from_name: str
+    to_name: str
+    samples_mm: np.ndarray
+    region: Callable[[int], BaseGeometry]
+    solid_from: Callable[[int], BaseGeometry]
+    solid_to: Callable[[int], BaseGeometry]
+    layers: tuple[int, int]
+
+
+def plan_resistor(space: ConduitSpace, geometry: TraceGeometry,
+                  directions_deg: tuple[float, ...] = DIRECTIONS_DEG) -> ResistorTrace:
+    """The longest continuous conductor this planner finds in a conduit (uncut).
+
+    Tries every level phase and chord direction and keeps the one with the most trace.
+
+    Raises
+    ------
+    TraceError
+        When no phase and direction gives a conductor joining both touchpoints.
+    """
+    h = geometry.layer_height_mm
+    pitch_layers = max(geometry.layers + 1, round(geometry.level_pitch_mm / h))
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(space.samples_mm, axis=0),
+                                                        axis=1))])
+    runs = _monotone_runs(space.samples_mm[:, 2], s, geometry.level_pitch_mm)
+    tree = cKDTree(space.samples_mm)
+    first, last = space.layers
+    best: ResistorTrace | None = None
+    best_length = -1.0
+    reasons: list[str] = []
+    for phase in range(pitch_layers):
+        bottoms = list(range(first + (phase - first) % pitch_layers, last + 1, pitch_layers))
+        regions = {j: space.region(j) for j in bottoms}
+        regions = {j: r for j, r in regions.items() if not r.is_empty}
+        if not regions:
+            continue
+        for angle in directions_deg:
+            try:
+                trace = _thread(space, geometry, regions, runs, s, tree, float(angle))
+            except TraceError as err:
+                reasons.append(str(err))
+                continue
+            length = trace.horizontal_mm + 4 * trace.vertical_mm
+            if length > best_length + 1e-9:
+                best, best_length = trace, length
+    if best is None:
+        why = reasons[0] if reasons else "the conduit has no room for a trace"
+        raise TraceError(why)
+    return best
+
+
+def _monotone_runs(z: np.ndarray, s: np.ndarray, hysteresis_mm: float) -> list[tuple[float, float]]:
+    """Split arc length into runs in which z only rises or only falls (beyond hysteresis)."""
+    turns = [0]
+    direction, extreme = 0, 0
+    for i in range(1, len(z)):
+        if direction == 0:
+            if abs(z[i] - z[0]) > hysteresis_mm:
+                direction, extreme = (1 if z[i] > z[0] else -1), i
+        elif direction * (z[i] - z[extreme]) > 0:
+            extreme = i
+        elif direction * (z[extreme] - z[i]) > hysteresis_mm:
+            turns.append(extreme)
+            direction, extreme = -direction, i
+    bounds = [float(s[t]) for t in turns] + [float(s[-1]) + 1e-6]
+    return [(bounds[i], bounds[i + 1]) for i in range(len(bounds) - 1)]
+
+
+@dataclass
+class _Piece:
+    """A level's chords for one stretch of the conduit, keyed by chord line."""
+
+    bottom_layer: int
+    chords: dict[int, tuple[float, float]]  # line index → (u_low, u_high)
+
+    @property
+    def lines(self) -> tuple[int, int]:
+        return min(self.chords), max(self.chords)
+
+
+def _thread(space: ConduitSpace, geometry: TraceGeometry, regions: dict[int, BaseGeometry],
+            runs: list[tuple[float, float]], s: np.ndarray, tree: cKDTree,
+            angle_deg: float) -> ResistorTrace:
+    pitch = geometry.ray_pitch_mm
+    separation = geometry.width_mm + geometry.insulation_gap_mm
+    h = geometry.layer_height_mm
+    cos_a, sin_a = math.cos(math.radians(angle_deg)), math.sin(math.radians(angle_deg))
+    frame = _Frame(cos_a, sin_a)
+    segments = {j: _scan(region, angle_deg, pitch) for j, region in regions.items()}
+
+    arcs: dict[int, list[tuple[int, np.ndarray, np.ndarray]]] = {}
+
+    def sampled(j: int) -> list[tuple[int, np.ndarray, np.ndarray]]:
+        """Per chord: its line, u samples and the arc length of the nearest centreline point."""
+        if j not in arcs:
+            z = (j + geometry.layers / 2) * h
+            rows = [(n, np.linspace(u0, u1, max(2, math.ceil((u1 - u0) / 0.1) + 1)))
+                    for n, u0, u1 in segments[j]]
+            if rows:
+                u_all = np.concatenate([u for _, u in rows])
+                v_all = np.concatenate([np.full(len(u), n * pitch) for n, u in rows])
+                xy = frame.xy(u_all, v_all)
+                nearest = tree.query(np.column_stack([xy, np.full(len(u_all), z)]))[1]
+                split = np.cumsum([len(u) for _, u in rows])[:-1]
+                arcs[j] = [(n, u, a) for (n, u), a in zip(rows, np.split(s[nearest], split),
+                                                          strict=True)]
+            else:
+                arcs[j] = []
+        return arcs[j]
+
+    def piece(j: int, s_low: float, s_high: float) -> _Piece | None:
+        chords: dict[int, tuple[float, float]] = {}
+        for n, u, arc in sampled(j):
+            for a, b in _split_by_arc(u, arc, s_low, s_high, separation):
+                if n not in chords or b - a > chords[n][1] - chords[n][0]:
+                    chords[n] = (a, b)
+        if not chords:
+            return None
+        # Keep the longest block of consecutive chord lines.
+        lines = sorted(chords)
+        blocks, current = [], [lines[0]]
+        for n in lines[1:]:
+            if n == current[-1] + 1:
+                current.append(n)
+            else:
+                blocks.append(current)
+                current = [n]
+        blocks.append(current)
+        block = max(blocks, key=lambda b: sum(chords[n][1] - chords[n][0] for n in b))
+        return _Piece(j, {n: chords[n] for n in block})
+
+    # Visits: each run's levels in its direction, the level where two runs meet shared.
+    cache: dict[tuple[int, float, float], _Piece | None] = {}
+
+    def cached(j: int, s_low: float, s_high: float) -> _Piece | None:
+        key = (j, s_low, s_high)
+        if key not in cache:
+            cache[key] = piece(j, s_low, s_high)
+        return cache[key]
+
+    visits_plan: list[tuple[int, float, float]] = []
+    layers_sorted = sorted(regions)
+    for s_low, s_high in runs:
+        present = [j for j in layers_sorted if cached(j, s_low, s_high) is not None]
+        if not present:
+            continue
+        i0 = int(np.searchsorted(s, s_low))
+        i1 = min(int(np.searchsorted(s, s_high)) - 1, len(s) - 1)
+        rising = space.samples_mm[i1, 2] >= space.samples_mm[i0, 2]
+        order = present if rising else present[::-1]
+        if visits_plan and visits_plan[-1][0] in order:
+            last_j, last_low, _ = visits_plan[-1]
+            visits_plan[-1] = (last_j, last_low, s_high)
+            order = order[order.index(last_j) + 1:]
+        visits_plan += [(j, s_low, s_high) for j in order]
+    pieces = [p for p in (cached(j, lo, hi) for j, lo, hi in visits_plan) if p is not None]
+    if not pieces:
+        raise TraceError("no chord fits the conduit")
+    return _snake(space, geometry, frame, pieces)
+
+
+@dataclass(frozen=True)
+class _Frame:
+    """Chord-line frame: u along the lines, v across (v = line index × pitch)."""
+
+    cos_a: float
+    sin_a: float
+
+    def xy(self, u: np.ndarray | float, v: np.ndarray | float) -> np.ndarray:
+        u, v = np.asarray(u, float), np.asarray(v, float)
+        return np.stack([u * self.cos_a - v * self.sin_a, u * self.sin_a + v * self.cos_a],
+                        axis=-1)
+
+    def u(self, xy: np.ndarray) -> float:
+        return float(xy[0] * self.cos_a + xy[1] * self.sin_a)
+
+
+def _scan(region: BaseGeometry, angle_deg: float, pitch_mm: float
+          ) -> list[tuple[int, float, float]]:
+    """(line index, u_low, u_high) of every chord piece of the region on the global lines."""
+    rotated = affinity.rotate(region, -angle_deg, origin=(0, 0))
+    xmin, ymin, xmax, ymax = rotated.bounds
+    first, last = math.ceil(ymin / pitch_mm - 1e-9), math.floor(ymax / pitch_mm + 1e-9)
+    if last < first:
+        return []
+    ns = np.arange(first, last + 1)
+    ys = ns * pitch_mm
+    lines = shapely.linestrings(np.stack([np.column_stack([np.full_like(ys, xmin - 1), ys]),
+                                          np.column_stack([np.full_like(ys, xmax + 1), ys])],
+                                         axis=1))
+    out = []
+    for n, clipped in zip(ns, shapely.intersection(lines, rotated), strict=True):
+        for part in shapely.get_parts(clipped):
+            if isinstance(part, shapely.LineString) and part.length > 1e-6:
+                xs = np.asarray(part.coords)[:, 0]
+                out.append((int(n), float(xs.min()), float(xs.max())))
+    return out
+
+
+def _split_by_arc(u: np.ndarray, arc: np.ndarray, s_low: float, s_high: float,
+                  separation_mm: float) -> list[tuple[float, float]]:
+    """Parts of a chord (sampled at ``u``) whose nearest centreline point lies in
+    [s_low, s_high), each kept half the separation away from where the chord leaves it."""
+    inside = (arc >= s_low) & (arc < s_high)
+    if inside.all():
+        return [(float(u[0]), float(u[-1]))]
+    index = np.flatnonzero(inside)
+    if len(index) == 0:
+        return []
+    parts = []
+    breaks = np.flatnonzero(np.diff(index) > 1) + 1
+    for run in np.split(index, breaks):
+        a, b = u[run[0]], u[run[-1]]
+        if run[0] > 0:
+            a += separation_mm / 2
+        if run[-1] < len(u) - 1:
+            b -= separation_mm / 2
+        if b - a > 1e-3:
+            parts.append((float(a), float(b)))
+    return parts
+
+
+def _snake(space: ConduitSpace, geometry: TraceGeometry, frame: _Frame,
+           pieces: list[_Piece]) -> ResistorTrace:
+    """Thread one conductor through the pieces in order (see the module docstring)."""
+    pitch = geometry.ray_pitch_mm
+    layers = geometry.layers
+    entry_line, entry_side, lead_in, vias_in = _lead(space.solid_from, pieces[0], frame, pitch,
+                                                     layers, at_start=True)
+    visits: list[_Visit] = []
+    vias: list[Via] = list(vias_in)
+    line, side = entry_line, entry_side  # side: 0 = enter the chord at u_low, 1 = at u_high
+    start_u: float | None = None  # where the via enters the first chord, if not at its end
+    for index, current in enumerate(pieces):
+        low_line, high_line = current.lines
+        step = 1 if (high_line - line) >= (line - low_line) else -1
+        far = high_line if step > 0 else low_line
+        following = pieces[index + 1] if index + 1 < len(pieces) else None
+        stop, via_u, side_at_stop = far, None, None
+        if following is not None:
+            stop, via_u = _via_line(current, following, line, far, step, side, start_u)
+        chords: list[_Chord] = []
+        enter_side = side
+        for n in range(line, stop + step, step):
+            u_low, u_high = current.chords[n]
+            a, b = (u_low, u_high) if enter_side == 0 else (u_high, u_low)
+            keep_start = False
+            if n == line and start_u is not None:
+                a, keep_start = start_u, True
+            keep_end = False
+            if n == stop and via_u is not None:
+                b, keep_end = via_u, True
+            v = n * pitch
+            chords.append(_Chord(frame.xy(a, v), frame.xy(b, v), keep_start, keep_end))
+            side_at_stop = 1 - enter_side
+            enter_side = 1 - enter_side
+        lead_out = None
+        if following is None:
+            lead_out, vias_out = _lead_out(space.solid_to, current, chords, frame, pitch,
+                                           layers)
+        visits.append(_Visit(current.bottom_layer, tuple(chords),
+                             lead_in if index == 0 else None, lead_out))
+        if following is None:
+            vias += vias_out
+            break
+        # The via: from this level's top to the next level's bottom, on the stop line.
+        v = stop * pitch
+        direction = -1.0 if side_at_stop == 1 else 1.0  # back along the chord just printed
+        bead = np.vstack([frame.xy(via_u, v), frame.xy(via_u + direction * VIA_BEAD_MM, v)])
+        lo, hi = sorted((current.bottom_layer, following.bottom_layer))
+        via_layers = tuple(range(lo + layers, hi))
+        if via_layers:
+            vias.append(Via(via_layers, bead))
+        line, start_u = stop, via_u
+        # On the next level the chord runs from the via back the way this one came.
+        side = 1 if side_at_stop == 1 else 0
+    return ResistorTrace(space.from_name, space.to_name, layers, geometry.layer_height_mm,
+                         tuple(visits), tuple(vias))
+
+
+def _via_line(current: _Piece, following: _Piece, line: int, far: int, step: int, side: int,
+              start_u: float | None) -> tuple[int, float]:
+    """The chord line nearest the far end that both levels share with room for a via, and
+    where on it the via sits."""
+    count = abs(far - line) + 1
+    for k in range(count):
+        n = far - k * step
+        if n not in following.chords:
+            continue
+        a0, a1 = current.chords[n]
+        b0, b1 = following.chords[n]
+        low, high = max(a0, b0), min(a1, b1)
+        parity = (abs(n - line) % 2 == 0)
+        enters_low = (side == 0) == parity
+        if n == line and start_u is not None:
+            # The first chord runs from where the previous via left it.
+            if enters_low:
+                low = max(low, start_u)
+            else:
+                high = min(high, start_u)
+        if high - low < VIA_BEAD_MM + 1e-6:
+            continue
+        # The chord on this line is entered at u_low when enters_low; the via sits at the far
+        # end of the overlap.
+        return n, (high if enters_low else low)
+    raise TraceError("two serpentine levels do not overlap enough for a via")
+
+
+def _lead(solid: Callable[[int], BaseGeometry], first: _Piece, frame: _Frame, pitch: float,
+          layers: int, at_start: bool) -> tuple[int, int, np.ndarray | None, list[Via]]:
+    """Where the conductor enters the first level and how it reaches the first solid.
+
+    Returns the entry line, the entry side, a horizontal lead (k, 2) ending at the chord's
+    start or None, and vertical leads (vias) when the solid is above or below instead.
+    """
+    low_line, high_line = first.lines
+    candidates = []
+    for n in sorted({low_line, high_line}):
+        u_low, u_high = first.chords[n]
+        for side, u in ((0, u_low), (1, u_high)):
+            point = frame.xy(u, n * pitch)
+            inward = np.array([frame.cos_a, frame.sin_a]) * (1.0 if side == 0 else -1.0)
+            lead = _reach(solid, first.bottom_layer, layers, point, inward)
+            if lead is not None:
+                candidates.append((lead[0], n, side, lead[1], lead[2]))
+    if not candidates:
+        raise TraceError("the trace cannot reach its touchpoint solid")
+    _, n, side, horizontal, vertical = min(candidates, key=lambda c: (c[0], c[1], c[2]))
+    return n, side, horizontal, vertical
+
+
+def _lead_out(solid: Callable[[int], BaseGeometry], last: _Piece, chords: list[_Chord],
+              frame: _Frame, pitch: float, layers: int) -> tuple[np.ndarray | None, list[Via]]:
+    chord = chords[-1]
+    back = chord.start - chord.end
+    length = float(np.hypot(*back))
+    inward = back / length if length > 1e-9 else np.array([1.0, 0.0])
+    lead = _reach(solid, last.bottom_layer, layers, chord.end, inward)
+    if lead is None:
+        raise TraceError("the trace cannot reach its touchpoint solid")
+    horizontal = None if lead[1] is None else lead[1][::-1]
+    return horizontal, lead[2]
+
+
+def _reach(solid: Callable[[int], BaseGeometry], bottom_layer: int, layers: int,
+           point: np.ndarray, inward: np.ndarray
+           ) -> tuple[float, np.ndarray | None, list[Via]] | None:
+    """The cheapest lead from a chord end to a solid: horizontal on the trace's layers, or a
+    vertical via column up or down. Returns (cost in mm of trace, horizontal polyline ending at
+    ``point`` or None, vias). ``inward``: unit vector from the end into its chord, where a
+    via bead lies."""
+    target = shapely.Point(point)
+    best = None
+    on_layers = shapely.intersection_all([solid(j) for j in range(bottom_layer,
+                                                                  bottom_layer + layers)])
+    if on_layers.is_empty:
+        on_layers = shapely.union_all([solid(j) for j in range(bottom_layer,
+                                                               bottom_layer + layers)])
+    if not on_layers.is_empty:
+        inner = on_layers.buffer(-0.4)
+        goal = inner if not inner.is_empty else on_layers
+        distance = goal.distance(target)
+        if distance <= MAX_LEAD_MM:
+            nearest = np.asarray(shapely.shortest_line(target, goal).coords)[-1]
+            best = (distance, np.vstack([nearest, point]), [])
+    bead = np.vstack([point, point + VIA_BEAD_MM * inward])
+    for direction in (1, -1):
+        for k in range(1, MAX_LEAD_LAYERS + 1):
+            j = bottom_layer + layers - 1 + k if direction > 0 else bottom_layer - k
+            section = solid(j)
+            if section.is_empty:
+                continue
+            if section.buffer(-0.4).covers(target):
+                span = range(bottom_layer + layers, j) if direction > 0 else range(j + 1,
+                                                                                   bottom_layer)
+                cost = 4.0 * len(span)  # ρ_z ≈ 4 ρ_xy: rank a via layer as 4 mm of trace
+                if best is None or cost < best[0]:
+                    via_layers = tuple(span)
+                    best = (cost, None, [Via(via_layers, bead)] if via_layers else [])
+            break
+    return best
+
