@@ -4,7 +4,7 @@ Every example is made here with trimesh, deterministically, so the files in the 
 can be regenerated and checked:
 
 - ``keypad-4``: a 80 × 80 × 16 mm plate with four 12 mm key bumps, single wire on its front;
-- ``pebble``: a smooth freeform pebble (a superellipsoid, 120 × 80 × 36 mm) with 6
+- ``pebble``: a smooth freeform pebble (a superellipsoid, 150 × 100 × 36 mm) with 6
   touchpoints around its top, double wire on its flat underside;
 - ``dome``: a 150 × 150 × 45 mm dome with 12 touchpoints in two rings, double wire on its rim.
 """
@@ -65,10 +65,10 @@ def pebble() -> tuple[trimesh.Trimesh, dict]:
     # A superellipsoid: flatter than an ellipsoid, so it stands and holds conduits well.
     exponent = 0.6
     shaped = np.sign(v) * np.abs(v) ** exponent
-    shaped *= np.array([60.0, 40.0, 18.0])
+    shaped *= np.array([75.0, 50.0, 18.0])
     mesh = trimesh.Trimesh(shaped, sphere.faces, process=True)
     mesh.apply_translation([0, 0, -mesh.bounds[0, 2]])
-    ring = [(-38, 0), (-19, 22), (19, 22), (38, 0), (19, -22), (-19, -22)]
+    ring = [(-50, 0), (-25, 29), (25, 29), (50, 0), (25, -29), (-25, -29)]
     names = ["west", "north-west", "north-east", "east", "south-east", "south-west"]
     centre = mesh.bounds.mean(axis=0)
     wire1 = _side_point(mesh, (-6, 0, centre[2]), (0, 0, -1))
@@ -93,7 +93,7 @@ def dome() -> tuple[trimesh.Trimesh, dict]:
     touch = []
     for k in range(8):
         angle = 2 * np.pi * k / 8
-        touch.append((52 * np.cos(angle), 52 * np.sin(angle)))
+        touch.append((55 * np.cos(angle), 55 * np.sin(angle)))
     for k in range(4):
         angle = 2 * np.pi * k / 4 + np.pi / 4
         touch.append((22 * np.cos(angle), 22 * np.sin(angle)))

@@ -31,7 +31,7 @@ from tpslice.electrical.design import (
     design_circuit,
 )
 from tpslice.electrical.search import minimum_double_wire_r, minimum_single_wire_r
-from tpslice.errors import InputError
+from tpslice.errors import InputError, TpsliceError
 from tpslice.gcode.writer import RenderedGcode, render_gcode
 from tpslice.io.mesh import Model, load_model
 from tpslice.io.points import Points, Wiring, read_points
@@ -46,7 +46,9 @@ Step = Callable[[str], AbstractContextManager[None]]
 #: Routing aims this much above the length the minimum resistance needs.
 LENGTH_MARGIN = 1.2
 #: Times routing is redone with longer conduits when the planned serpentines fall short.
-REROUTE_ATTEMPTS = 2
+REROUTE_ATTEMPTS = 4
+#: Each reroute asks for conduits at most this much longer.
+MAX_MARGIN_STEP = 1.25
 
 
 @dataclass(frozen=True, eq=False)
@@ -182,28 +184,45 @@ def run_print(model_path: Path, points_path: Path, printer: Profile, body: Profi
     prepared = _prepare(model_path, points_path, printer, trace, board, wiring, scale,
                         keep_position, seed, step)
     margin = LENGTH_MARGIN
+    first_error: TpsliceError | None = None
+    capacity: list[float] = []
+    routed_margin = margin
     for attempt in range(REROUTE_ATTEMPTS + 1):
-        with step("slicing the model"):
-            slices = slice_model(prepared.template, printer)
-        with step("threading the serpentines"):
-            full = plan_traces(slices, prepared.geometry)
-        capacity = [t.resistance_ohm(rho_xy, rho_z, contact) for t in full]
-        # A little above the shortest cut, so bisection always finds the target.
-        least = [1.001 * t.shortest.resistance_ohm(rho_xy, rho_z, contact) for t in full]
+        if attempt:
+            # Route again with longer conduits (a little at a time: much longer ones may not
+            # fit the model): the planned serpentines held too little, or one could not be
+            # threaded through its conduit's shape. Where the longer ones do not fit, try
+            # half as much longer.
+            try:
+                prepared = _prepare(model_path, points_path, printer, trace, board, wiring,
+                                    scale, keep_position, seed, step, margin,
+                                    (prepared.model, prepared.points))
+                routed_margin = margin
+            except InputError:
+                if attempt == REROUTE_ATTEMPTS or margin - routed_margin < 0.02:
+                    raise first_error from None
+                margin = (margin + routed_margin) / 2
+                continue
         try:
+            with step("slicing the model"):
+                slices = slice_model(prepared.template, printer)
+            with step("threading the serpentines"):
+                full = plan_traces(slices, prepared.geometry)
+            capacity = [t.resistance_ohm(rho_xy, rho_z, contact) for t in full]
+            # A little above the shortest cut, so bisection always finds the target.
+            least = [1.001 * t.shortest.resistance_ohm(rho_xy, rho_z, contact) for t in full]
             with step("designing the resistances"):
                 design = design_circuit(_request(prepared, printer, trace, capacity, least),
                                         prepared.params, seed=seed)
             break
-        except DesignError:
-            weakest = min(capacity, default=0.0)
-            if attempt == REROUTE_ATTEMPTS or not 0 < weakest < prepared.needed_ohm:
-                raise
-            # The planned serpentines hold less than estimated: route longer conduits.
-            margin *= 1.1 * prepared.needed_ohm / weakest
-            prepared = _prepare(model_path, points_path, printer, trace, board, wiring,
-                                scale, keep_position, seed, step, margin,
-                                (prepared.model, prepared.points))
+        except (DesignError, InputError) as error:
+            first_error = first_error or error
+            if attempt == REROUTE_ATTEMPTS:
+                raise first_error from None
+            weakest = min(capacity, default=0.0) if isinstance(error, DesignError) else 0.0
+            growth = (1.05 * prepared.needed_ohm / weakest
+                      if 0 < weakest < prepared.needed_ohm else 1.1)
+            margin *= min(MAX_MARGIN_STEP, max(growth, 1.05))
     targets = [d.target_ohm for d in design.conduits if d.kind == "resistor"]
     try:
         traces = tuple(t.cut_to(min(target, held), rho_xy, rho_z, contact)

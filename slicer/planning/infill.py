@@ -20,7 +20,7 @@ from tpslice.planning.fill import join_zigzag, rectilinear_lines
 
 #: Area of the gyroid surface in a cubic cell of side a, divided by a².
 _GYROID_AREA_PER_CELL = 3.0915
-_GRID_PER_PERIOD = 24
+_GRID_PER_PERIOD = 16
 
 
 def gyroid_period_mm(line_width_mm: float, density: float) -> float:
@@ -66,7 +66,7 @@ def gyroid_lines(region: BaseGeometry, z_mm: float, line_width_mm: float,
         return []
     clipped = shapely.intersection(MultiLineString(lines), region)
     out = []
-    for part in shapely.get_parts(shapely.simplify(clipped, 0.02)):
+    for part in shapely.get_parts(shapely.simplify(clipped, 0.05)):
         if isinstance(part, shapely.LineString) and part.length > line_width_mm:
             out.append(np.asarray(part.coords))
     return out

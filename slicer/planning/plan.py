@@ -42,7 +42,13 @@ from tpslice.planning.slicing import (
     mesh_sections,
     resample,
 )
-from tpslice.planning.traces import ConduitSpace, ResistorTrace, TraceError, plan_resistor
+from tpslice.planning.traces import (
+    MAX_LINK_SLANT_MM,
+    ConduitSpace,
+    ResistorTrace,
+    TraceError,
+    plan_resistor,
+)
 from tpslice.profiles import Profile
 from tpslice.routing.template import CircuitTemplate
 
@@ -357,17 +363,16 @@ def _between(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.ndarray,
     if abs(float((q0 - p0) @ normal) - float((q1 - p0) @ normal)) > 1e-6:
         return None  # not parallel: not two chords of one level
     v = (float(p0 @ normal) + float(q0 @ normal)) / 2
-    link_clear = geometry.width_mm / 2 + (geometry.ray_pitch_mm - geometry.width_mm) / 2
+    # Clear of a link's bead, which may slant a little along the lines.
+    link_clear = (geometry.width_mm / 2 + (geometry.ray_pitch_mm - geometry.width_mm) / 2
+                  + MAX_LINK_SLANT_MM / 2 + 0.05)
     u_p = sorted((float(p0 @ d), float(p1 @ d)))
     u_q = sorted((float(q0 @ d), float(q1 @ d)))
     low, high = max(u_p[0], u_q[0]), min(u_p[1], u_q[1])
     # The joined end is where p ends (p1): keep the link's bead clear there.
-    if float(p1 @ d) >= float(p0 @ d):
-        high -= link_clear
-        low += link_clear / 3
-    else:
-        low += link_clear
-        high -= link_clear / 3
+    # Both ends stay clear of the links (the joined end's and the neighbours' ones).
+    high -= link_clear
+    low += link_clear
     if high - low < 0.5:
         return None
     return np.vstack([low * d + v * normal, high * d + v * normal])

@@ -36,9 +36,17 @@ from tpslice.planning.serpentine import TraceGeometry
 #: Chord directions tried per conduit, degrees from +X.
 DIRECTIONS_DEG = tuple(range(0, 180, 30))
 #: A lead into a touchpoint solid is at most this long, mm.
-MAX_LEAD_MM = 3.0
+MAX_LEAD_MM = 4.0
 #: Vertical leads reach at most this many layers up or down.
 MAX_LEAD_LAYERS = 8
+#: A via may bridge this much along its chord line between the end of one level's chord and
+#: the start of the next level's (a tilted conduit shifts from level to level), mm.
+MAX_VIA_SPAN_MM = 2.4
+#: The conductor fills the conduit stretch by stretch, all levels of one before the next;
+#: within a stretch the conduit is nearly straight, so one chord direction suits it, mm.
+STRETCH_MM = 10.0
+#: Levels with less chord than this are left out (slivers beside a touchpoint), mm.
+MIN_PIECE_MM = 1.5
 #: Length of a via bead along its chord (its footprint is this plus the bead width), mm.
 VIA_BEAD_MM = 0.4
 _EPS = 1e-9
@@ -178,7 +186,7 @@ class ResistorTrace:
             raise TraceError(f"needs only {target_ohm:.0f} Ω but the shortest conductor "
                              f"that joins its ends is {least:.0f} Ω")
         low, high = 0.0, longest
-        for _ in range(60):
+        for _ in range(50):
             middle = (low + high) / 2
             if self._trimmed(middle).horizontal_mm > need_mm:
                 low = middle
@@ -193,8 +201,7 @@ class ResistorTrace:
         return self._trimmed(max(_chord_length(c) for v in self.visits for c in v.chords))
 
     def _trimmed(self, amount_mm: float) -> ResistorTrace:
-        visits = tuple(replace(v, chords=tuple(_trim(c, amount_mm) for c in v.chords))
-                       for v in self.visits)
+        visits = tuple(replace(v, chords=_trim_links(v.chords, amount_mm)) for v in self.visits)
         return replace(self, visits=visits)
 
     def _shorten_last(self, excess_mm: float) -> ResistorTrace:
@@ -238,27 +245,33 @@ def _chord_length(chord: _Chord) -> float:
     return float(np.hypot(*(chord.end - chord.start)))
 
 
-def _trim(chord: _Chord, amount_mm: float) -> _Chord:
-    """Shorten both free ends by ``amount_mm``; a chord that is too short shrinks to its
-    protected end (keeping a via bead's length there) or its middle."""
+def _free_length(chord: _Chord, at_end: bool) -> float:
+    """How far one end of a chord may move inwards: half the chord when both ends are free,
+    all of it but a via bead when the other end is held, nothing when this end is held."""
     length = _chord_length(chord)
-    if length < _EPS or amount_mm <= 0:
-        return chord
-    direction = (chord.end - chord.start) / length
-    keep = VIA_BEAD_MM if (chord.keep_start or chord.keep_end) else 0.0
-    cut_start = 0.0 if chord.keep_start else amount_mm
-    cut_end = 0.0 if chord.keep_end else amount_mm
-    if cut_start + cut_end > length - keep:
-        if chord.keep_start and not chord.keep_end:
-            cut_end = length - keep
-        elif chord.keep_end and not chord.keep_start:
-            cut_start = length - keep
-        elif not chord.keep_start and not chord.keep_end:
-            cut_start = cut_end = length / 2
-        else:
-            return chord
-    return replace(chord, start=chord.start + cut_start * direction,
-                   end=chord.end - cut_end * direction)
+    if chord.keep_end if at_end else chord.keep_start:
+        return 0.0
+    if chord.keep_start or chord.keep_end:
+        return max(length - VIA_BEAD_MM, 0.0)
+    return length / 2
+
+
+def _trim_links(chords: tuple[_Chord, ...], amount_mm: float) -> tuple[_Chord, ...]:
+    """Move every link between two chords ``amount_mm`` inwards along the chord lines (both
+    of its ends by the same amount, so it keeps its direction), as far as both chords allow."""
+    if amount_mm <= 0 or len(chords) < 2:
+        return tuple(chords)
+    moved = [[c.start, c.end] for c in chords]
+    for k in range(len(chords) - 1):
+        a, b = chords[k], chords[k + 1]
+        shift = min(amount_mm, _free_length(a, at_end=True), _free_length(b, at_end=False))
+        length = _chord_length(a)
+        if shift <= 0 or length < _EPS:
+            continue
+        inward = (a.start - a.end) / length  # back along chord k, which is forward on k + 1
+        moved[k][1] = moved[k][1] + shift * inward
+        moved[k + 1][0] = moved[k + 1][0] + shift * inward
+    return tuple(replace(c, start=m[0], end=m[1]) for c, m in zip(chords, moved, strict=True))
 
 
 def _trim_one_side(chord: _Chord, amount_mm: float) -> _Chord:
@@ -287,8 +300,14 @@ def _visit_points(visit: _Visit, chords: tuple[_Chord, ...] | list[_Chord] | Non
     if visit.lead_out is not None:
         parts.append(visit.lead_out[1:])
     points = np.vstack(parts)
-    keep = np.ones(len(points), dtype=bool)
-    keep[1:] = np.hypot(*np.diff(points, axis=0).T) > 1e-9
+    # Drop points a hair from the previous one (a chord cut to nothing): a bead that short
+    # is not printable and only adds rounding to its flow.
+    keep = [0]
+    for i in range(1, len(points)):
+        if np.hypot(*(points[i] - points[keep[-1]])) > 0.02:
+            keep.append(i)
+    if keep[-1] != len(points) - 1 and len(keep) > 1:
+        keep[-1] = len(points) - 1  # the end stays where the lead or via is
     points = points[keep]
     if len(points) < 2:
         points = np.vstack([points[:1], [*points[:1], 0.001, 0.0]])
@@ -340,38 +359,73 @@ def plan_resistor(space: ConduitSpace, geometry: TraceGeometry,
     TraceError
         When no phase and direction gives a conductor joining both touchpoints.
     """
+    _GOALS.clear()  # keyed by the identity of this space's solid functions
+    try:
+        return _plan_resistor(space, geometry, directions_deg)
+    finally:
+        _GOALS.clear()
+
+
+def _plan_resistor(space: ConduitSpace, geometry: TraceGeometry,
+                   directions_deg: tuple[float, ...]) -> ResistorTrace:
     h = geometry.layer_height_mm
     pitch_layers = max(geometry.layers + 1, round(geometry.level_pitch_mm / h))
     s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(space.samples_mm, axis=0),
                                                         axis=1))])
-    runs = _monotone_runs(space.samples_mm[:, 2], s, geometry.level_pitch_mm)
+    # Two ways to split the conduit into stretches filled one after the other: where it
+    # turns between climbing and descending, or, when that leaves no continuous conductor,
+    # every `STRETCH_MM`.
+    splits = (_monotone_runs(space.samples_mm[:, 2], s, geometry.level_pitch_mm),
+              _stretches(float(s[-1]), STRETCH_MM))
     tree = cKDTree(space.samples_mm)
     first, last = space.layers
     best: ResistorTrace | None = None
     best_length = -1.0
     reasons: list[str] = []
+    best_phase: tuple[dict[int, BaseGeometry], float] | None = None
     for phase in range(pitch_layers):
         bottoms = list(range(first + (phase - first) % pitch_layers, last + 1, pitch_layers))
         regions = {j: space.region(j) for j in bottoms}
         regions = {j: r for j, r in regions.items() if not r.is_empty}
         if not regions:
             continue
+        found = best
         for angle in directions_deg:
-            try:
-                trace = _thread(space, geometry, regions, runs, s, tree, float(angle))
-            except TraceError as err:
-                reasons.append(str(err))
-                continue
-            length = trace.horizontal_mm + 4 * trace.vertical_mm
-            if length > best_length + 1e-9:
-                best, best_length = trace, length
+            for runs in splits:
+                try:
+                    trace = _thread(space, geometry, regions, runs, s, tree, float(angle))
+                except TraceError as err:
+                    reasons.append(str(err))
+                    continue  # the next split is the fallback
+                length = trace.horizontal_mm + 4 * trace.vertical_mm
+                if length > best_length + 1e-9:
+                    best, best_length = trace, length
+                break
+        if best is not found:
+            best_phase = (regions, best_length)
+    # The best phase again with the directions halfway between those tried.
+    if best_phase is not None and len(directions_deg) > 1:
+        regions = best_phase[0]
+        step = (directions_deg[1] - directions_deg[0]) / 2
+        for angle in directions_deg:
+            for runs in splits:
+                try:
+                    trace = _thread(space, geometry, regions, runs, s, tree,
+                                    float(angle) + step)
+                except TraceError:
+                    continue
+                length = trace.horizontal_mm + 4 * trace.vertical_mm
+                if length > best_length + 1e-9:
+                    best, best_length = trace, length
+                break
     if best is None:
         why = reasons[0] if reasons else "the conduit has no room for a trace"
         raise TraceError(why)
     return best
 
 
-def _monotone_runs(z: np.ndarray, s: np.ndarray, hysteresis_mm: float) -> list[tuple[float, float]]:
+def _monotone_runs(z: np.ndarray, s: np.ndarray, hysteresis_mm: float
+                   ) -> list[tuple[float, float]]:
     """Split arc length into runs in which z only rises or only falls (beyond hysteresis)."""
     turns = [0]
     direction, extreme = 0, 0
@@ -386,6 +440,14 @@ def _monotone_runs(z: np.ndarray, s: np.ndarray, hysteresis_mm: float) -> list[t
             direction, extreme = -direction, i
     bounds = [float(s[t]) for t in turns] + [float(s[-1]) + 1e-6]
     return [(bounds[i], bounds[i + 1]) for i in range(len(bounds) - 1)]
+
+
+def _stretches(length_mm: float, stretch_mm: float) -> list[tuple[float, float]]:
+    """Split arc length [0, length] into equal stretches of at most ``stretch_mm``."""
+    count = max(1, math.ceil(length_mm / stretch_mm))
+    bounds = np.linspace(0.0, length_mm, count + 1)
+    bounds[-1] += 1e-6
+    return [(float(bounds[i]), float(bounds[i + 1])) for i in range(count)]
 
 
 @dataclass
@@ -430,7 +492,7 @@ def _thread(space: ConduitSpace, geometry: TraceGeometry, regions: dict[int, Bas
                 arcs[j] = []
         return arcs[j]
 
-    def piece(j: int, s_low: float, s_high: float) -> _Piece | None:
+    def piece(j: int, s_low: float, s_high: float) -> list[_Piece] | None:
         chords: dict[int, tuple[float, float]] = {}
         for n, u, arc in sampled(j):
             for a, b in _split_by_arc(u, arc, s_low, s_high, separation):
@@ -438,7 +500,7 @@ def _thread(space: ConduitSpace, geometry: TraceGeometry, regions: dict[int, Bas
                     chords[n] = (a, b)
         if not chords:
             return None
-        # Keep the longest block of consecutive chord lines.
+        # Blocks of consecutive chord lines; `_choose_blocks` picks one per level.
         lines = sorted(chords)
         blocks, current = [], [lines[0]]
         for n in lines[1:]:
@@ -448,13 +510,13 @@ def _thread(space: ConduitSpace, geometry: TraceGeometry, regions: dict[int, Bas
                 blocks.append(current)
                 current = [n]
         blocks.append(current)
-        block = max(blocks, key=lambda b: sum(chords[n][1] - chords[n][0] for n in b))
-        return _Piece(j, {n: chords[n] for n in block})
+        pieces = [_Piece(j, {n: chords[n] for n in block}) for block in blocks]
+        return [p for p in pieces if _span_length(p, *p.lines) >= MIN_PIECE_MM] or None
 
     # Visits: each run's levels in its direction, the level where two runs meet shared.
-    cache: dict[tuple[int, float, float], _Piece | None] = {}
+    cache: dict[tuple[int, float, float], list[_Piece] | None] = {}
 
-    def cached(j: int, s_low: float, s_high: float) -> _Piece | None:
+    def cached(j: int, s_low: float, s_high: float) -> list[_Piece] | None:
         key = (j, s_low, s_high)
         if key not in cache:
             cache[key] = piece(j, s_low, s_high)
@@ -466,16 +528,23 @@ def _thread(space: ConduitSpace, geometry: TraceGeometry, regions: dict[int, Bas
         present = [j for j in layers_sorted if cached(j, s_low, s_high) is not None]
         if not present:
             continue
-        i0 = int(np.searchsorted(s, s_low))
-        i1 = min(int(np.searchsorted(s, s_high)) - 1, len(s) - 1)
-        rising = space.samples_mm[i1, 2] >= space.samples_mm[i0, 2]
+        # Start at the level the previous stretch ended on (they share it), else at the
+        # end of this stretch nearest to it.
+        last = visits_plan[-1][0] if visits_plan else None
+        if last is None:
+            i0 = int(np.searchsorted(s, s_low))
+            i1 = min(int(np.searchsorted(s, s_high)) - 1, len(s) - 1)
+            rising = space.samples_mm[i1, 2] >= space.samples_mm[i0, 2]
+        else:
+            rising = abs(last - present[0]) <= abs(last - present[-1])
         order = present if rising else present[::-1]
         if visits_plan and visits_plan[-1][0] in order:
             last_j, last_low, _ = visits_plan[-1]
             visits_plan[-1] = (last_j, last_low, s_high)
             order = order[order.index(last_j) + 1:]
         visits_plan += [(j, s_low, s_high) for j in order]
-    pieces = [p for p in (cached(j, lo, hi) for j, lo, hi in visits_plan) if p is not None]
+    pieces = _choose_blocks([blocks for blocks in (cached(j, lo, hi) for j, lo, hi in
+                                                   visits_plan) if blocks])
     if not pieces:
         raise TraceError("no chord fits the conduit")
     return _snake(space, geometry, frame, pieces)
@@ -547,94 +616,223 @@ def _snake(space: ConduitSpace, geometry: TraceGeometry, frame: _Frame,
     """Thread one conductor through the pieces in order (see the module docstring)."""
     pitch = geometry.ray_pitch_mm
     layers = geometry.layers
-    entry_line, entry_side, lead_in, vias_in = _lead(space.solid_from, pieces[0], frame, pitch,
-                                                     layers, at_start=True)
     visits: list[_Visit] = []
-    vias: list[Via] = list(vias_in)
-    line, side = entry_line, entry_side  # side: 0 = enter the chord at u_low, 1 = at u_high
-    start_u: float | None = None  # where the via enters the first chord, if not at its end
-    for index, current in enumerate(pieces):
-        low_line, high_line = current.lines
-        step = 1 if (high_line - line) >= (line - low_line) else -1
-        far = high_line if step > 0 else low_line
+    vias: list[Via] = []
+    entries = _leads(space.solid_from, pieces[0], frame, pitch, layers)
+    # side: 0 = enter the chord at u_low, 1 = at u_high; start_u: where the via from the
+    # previous level enters the first chord.
+    line, side, lead_in, vias_in = entries[0] if entries else (0, 0, None, [])
+    start_u: float | None = None
+    pieces = list(pieces)
+    index = -1
+    states: list[tuple[int, int, float | None, int, int]] = []
+    while index + 1 < len(pieces):
+        index += 1
+        del states[index:]
+        states.append((line, side, start_u, len(visits), len(vias)))
+        current = pieces[index]
         following = pieces[index + 1] if index + 1 < len(pieces) else None
-        stop, via_u, side_at_stop = far, None, None
-        if following is not None:
-            stop, via_u = _via_line(current, following, line, far, step, side, start_u)
-        chords: list[_Chord] = []
-        enter_side = side
-        for n in range(line, stop + step, step):
-            u_low, u_high = current.chords[n]
-            a, b = (u_low, u_high) if enter_side == 0 else (u_high, u_low)
-            keep_start = False
-            if n == line and start_u is not None:
-                a, keep_start = start_u, True
-            keep_end = False
-            if n == stop and via_u is not None:
-                b, keep_end = via_u, True
-            v = n * pitch
-            chords.append(_Chord(frame.xy(a, v), frame.xy(b, v), keep_start, keep_end))
-            side_at_stop = 1 - enter_side
-            enter_side = 1 - enter_side
-        lead_out = None
-        if following is None:
-            lead_out, vias_out = _lead_out(space.solid_to, current, chords, frame, pitch,
-                                           layers)
+        options = []
+        for step in (1, -1):
+            far = _reach_along(current, line, step)
+            if following is not None:
+                try:
+                    stop, via_u, u_next, next_side = _via_line(current, following, line, far,
+                                                               step, side, start_u)
+                except TraceError:
+                    continue
+                chords = _level_chords(current, frame, pitch, line, stop, step, side, start_u,
+                                       via_u, held_start=True, held_end=True)
+                options.append((_chords_length(chords), step, chords, stop,
+                                (via_u, u_next, next_side), None, []))
+                continue
+            # The last level may end on any line from which its lead reaches the solid.
+            for stop in range(far, line - step, -step):
+                chords = _level_chords(current, frame, pitch, line, stop, step, side, start_u,
+                                       None, held_start=True, held_end=True)
+                try:
+                    lead_out, vias_out = _lead_out(space.solid_to, current, chords, frame,
+                                                   pitch, layers)
+                except TraceError:
+                    continue
+                options.append((_chords_length(chords), step, chords, stop, None, lead_out,
+                                vias_out))
+                break
+        if not options and index == 0:
+            # Enter the first level another way, or let the lead reach the next level.
+            entries = entries[1:]
+            while not entries and len(pieces) > 1:
+                del pieces[0]
+                entries = _leads(space.solid_from, pieces[0], frame, pitch, layers)
+            if not entries:
+                raise TraceError(f"the trace cannot reach touchpoint {space.from_name}'s solid")
+            line, side, lead_in, vias_in = entries[0]
+            index -= 1
+            continue
+        if not options and following is None and index >= 1:
+            # The last level cannot reach the solid: end one level earlier.
+            del pieces[index]
+            line, side, start_u, visit_count, via_count = states[index - 1]
+            del visits[visit_count:], vias[via_count:]
+            index -= 2
+            continue
+        if not options and following is not None:
+            # No via to the next level from where this one was entered. Leave out the
+            # smaller of the two levels: this one (the previous level then joins the next,
+            # which also flips which end the following levels end at) or the next one.
+            size = _span_length(current, *current.lines)
+            if index >= 1 and size <= _span_length(following, *following.lines):
+                del pieces[index]
+                line, side, start_u, visit_count, via_count = states[index - 1]
+                del visits[visit_count:], vias[via_count:]
+                index -= 2
+                continue
+            if index + 2 < len(pieces):
+                del pieces[index + 1]
+                index -= 1
+                continue
+        if not options:
+            raise TraceError(f"the trace cannot reach touchpoint {space.to_name}'s solid"
+                             if following is None
+                             else "two serpentine levels do not overlap enough for a via")
+        _, step, chords, stop, via_u, lead_out, vias_out = max(options, key=lambda o: (o[0],
+                                                                                       o[1]))
+        if index == 0:
+            vias += vias_in
         visits.append(_Visit(current.bottom_layer, tuple(chords),
                              lead_in if index == 0 else None, lead_out))
         if following is None:
             vias += vias_out
             break
         # The via: from this level's top to the next level's bottom, on the stop line.
+        via_u, u_next, next_side = via_u
+        exit_side = _exit_side(line, stop, side)
         v = stop * pitch
-        direction = -1.0 if side_at_stop == 1 else 1.0  # back along the chord just printed
-        bead = np.vstack([frame.xy(via_u, v), frame.xy(via_u + direction * VIA_BEAD_MM, v)])
+        if abs(u_next - via_u) >= VIA_BEAD_MM:
+            bead = np.vstack([frame.xy(via_u, v), frame.xy(u_next, v)])
+        else:
+            direction = -1.0 if exit_side == 1 else 1.0  # back along the chord just printed
+            bead = np.vstack([frame.xy(via_u, v), frame.xy(via_u + direction * VIA_BEAD_MM, v)])
         lo, hi = sorted((current.bottom_layer, following.bottom_layer))
         via_layers = tuple(range(lo + layers, hi))
         if via_layers:
             vias.append(Via(via_layers, bead))
-        line, start_u = stop, via_u
-        # On the next level the chord runs from the via back the way this one came.
-        side = 1 if side_at_stop == 1 else 0
+        line, start_u, side = stop, u_next, next_side
     return ResistorTrace(space.from_name, space.to_name, layers, geometry.layer_height_mm,
                          tuple(visits), tuple(vias))
 
 
+def _choose_blocks(levels: list[list[_Piece]]) -> list[_Piece]:
+    """One block per level, each sharing the most chord lines with the one before (a block
+    that shares none is dropped, so a via can always find a line both levels have)."""
+    chosen: list[_Piece] = []
+    for blocks in levels:
+        if not chosen:
+            chosen.append(max(blocks, key=lambda b: _span_length(b, *b.lines)))
+            continue
+        previous = set(chosen[-1].chords)
+        shared = [(len(previous & set(b.chords)), _span_length(b, *b.lines), b) for b in blocks]
+        best = max(shared, key=lambda item: (item[0], item[1]))
+        if best[0] > 0:
+            chosen.append(best[2])
+    return chosen
+
+
+def _exit_side(line: int, stop: int, side: int) -> int:
+    """The side (0: u_low, 1: u_high) the chord on ``stop`` ends at, entered on ``line`` at
+    ``side``: chords alternate."""
+    return 1 - side if abs(stop - line) % 2 == 0 else side
+
+
+def _level_chords(piece: _Piece, frame: _Frame, pitch: float, line: int, stop: int, step: int,
+                  side: int, start_u: float | None, via_u: float | None, held_start: bool,
+                  held_end: bool) -> list[_Chord]:
+    """The chords of one level from ``line`` to ``stop``, entered at ``side`` (or at
+    ``start_u`` on the first), ending at ``via_u`` on the last when given; links squared."""
+    chords = []
+    enter_side = side
+    for n in range(line, stop + step, step):
+        u_low, u_high = piece.chords[n]
+        a, b = (u_low, u_high) if enter_side == 0 else (u_high, u_low)
+        keep_start = n == line and held_start
+        if n == line and start_u is not None:
+            a = start_u
+        keep_end = n == stop and held_end
+        if n == stop and via_u is not None:
+            b = via_u
+        v = n * pitch
+        chords.append(_Chord(frame.xy(a, v), frame.xy(b, v), keep_start, keep_end))
+        enter_side = 1 - enter_side
+    return _square_links(chords, frame)
+
+
+def _chords_length(chords: list[_Chord]) -> float:
+    points = np.vstack([np.vstack([c.start, c.end]) for c in chords])
+    return float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
+
+
+#: Two consecutive chords must share this much of their length along the lines, so the link
+#: between them can cross nearly square (see `MAX_LINK_SLANT_MM`).
+MIN_CHORD_OVERLAP_MM = 0.4
+
+
+def _reach_along(piece: _Piece, line: int, step: int) -> int:
+    """The farthest chord line a serpentine entering ``piece`` on ``line`` reaches going
+    ``step``, stopping before a chord that hardly overlaps the previous one."""
+    far = line
+    while far + step in piece.chords:
+        a0, a1 = piece.chords[far]
+        b0, b1 = piece.chords[far + step]
+        if min(a1, b1) - max(a0, b0) < MIN_CHORD_OVERLAP_MM:
+            break
+        far += step
+    return far
+
+
+def _span_length(piece: _Piece, line: int, far: int) -> float:
+    step = 1 if far >= line else -1
+    return sum(piece.chords[n][1] - piece.chords[n][0] for n in range(line, far + step, step))
+
+
 def _via_line(current: _Piece, following: _Piece, line: int, far: int, step: int, side: int,
-              start_u: float | None) -> tuple[int, float]:
-    """The chord line nearest the far end that both levels share with room for a via, and
-    where on it the via sits."""
+              start_u: float | None) -> tuple[int, float, float, int]:
+    """Where the via to the next level goes: the chord line nearest the far end that both
+    levels share, with the via over both chords, or spanning a short gap from this chord's
+    end to the next level's chord beyond it.
+
+    Returns
+    -------
+    line, u_here, u_next, next_side
+        The via runs from ``u_here`` (where this level ends) to ``u_next`` (where the next
+        one starts, entering its chord at ``next_side``: 0 = u_low).
+    """
     count = abs(far - line) + 1
     for k in range(count):
         n = far - k * step
         if n not in following.chords:
             continue
-        a0, a1 = current.chords[n]
+        c0, c1 = current.chords[n]
         b0, b1 = following.chords[n]
-        low, high = max(a0, b0), min(a1, b1)
-        parity = (abs(n - line) % 2 == 0)
-        enters_low = (side == 0) == parity
+        enters_low = (side == 0) == (abs(n - line) % 2 == 0)
         if n == line and start_u is not None:
             # The first chord runs from where the previous via left it.
-            if enters_low:
-                low = max(low, start_u)
-            else:
-                high = min(high, start_u)
-        if high - low < VIA_BEAD_MM + 1e-6:
-            continue
-        # The chord on this line is entered at u_low when enters_low; the via sits at the far
-        # end of the overlap.
-        return n, (high if enters_low else low)
+            c0, c1 = (max(c0, start_u), c1) if enters_low else (c0, min(c1, start_u))
+        low, high = max(c0, b0), min(c1, b1)
+        if high - low >= VIA_BEAD_MM + 1e-6:
+            u = high if enters_low else low
+            return n, u, u, 1 if enters_low else 0
+        if enters_low and 0 < b0 - c1 <= MAX_VIA_SPAN_MM and b1 - b0 >= VIA_BEAD_MM:
+            return n, c1, b0, 0
+        if not enters_low and 0 < c0 - b1 <= MAX_VIA_SPAN_MM and b1 - b0 >= VIA_BEAD_MM:
+            return n, c0, b1, 1
     raise TraceError("two serpentine levels do not overlap enough for a via")
 
 
-def _lead(solid: Callable[[int], BaseGeometry], first: _Piece, frame: _Frame, pitch: float,
-          layers: int, at_start: bool) -> tuple[int, int, np.ndarray | None, list[Via]]:
-    """Where the conductor enters the first level and how it reaches the first solid.
-
-    Returns the entry line, the entry side, a horizontal lead (k, 2) ending at the chord's
-    start or None, and vertical leads (vias) when the solid is above or below instead.
-    """
+def _leads(solid: Callable[[int], BaseGeometry], first: _Piece, frame: _Frame, pitch: float,
+           layers: int) -> list[tuple[int, int, np.ndarray | None, list[Via]]]:
+    """Ways the conductor can enter the first level from the first solid, cheapest first:
+    (entry line, entry side, horizontal lead (k, 2) ending at the chord's start or None,
+    vertical leads (vias) when the solid is above or below instead)."""
     low_line, high_line = first.lines
     candidates = []
     for n in sorted({low_line, high_line}):
@@ -645,10 +843,8 @@ def _lead(solid: Callable[[int], BaseGeometry], first: _Piece, frame: _Frame, pi
             lead = _reach(solid, first.bottom_layer, layers, point, inward)
             if lead is not None:
                 candidates.append((lead[0], n, side, lead[1], lead[2]))
-    if not candidates:
-        raise TraceError("the trace cannot reach its touchpoint solid")
-    _, n, side, horizontal, vertical = min(candidates, key=lambda c: (c[0], c[1], c[2]))
-    return n, side, horizontal, vertical
+    candidates.sort(key=lambda c: (c[0], c[1], c[2]))
+    return [(n, side, horizontal, vertical) for _, n, side, horizontal, vertical in candidates]
 
 
 def _lead_out(solid: Callable[[int], BaseGeometry], last: _Piece, chords: list[_Chord],
@@ -673,14 +869,8 @@ def _reach(solid: Callable[[int], BaseGeometry], bottom_layer: int, layers: int,
     via bead lies."""
     target = shapely.Point(point)
     best = None
-    on_layers = shapely.intersection_all([solid(j) for j in range(bottom_layer,
-                                                                  bottom_layer + layers)])
-    if on_layers.is_empty:
-        on_layers = shapely.union_all([solid(j) for j in range(bottom_layer,
-                                                               bottom_layer + layers)])
-    if not on_layers.is_empty:
-        inner = on_layers.buffer(-0.4)
-        goal = inner if not inner.is_empty else on_layers
+    goal = _lead_goal(solid, bottom_layer, layers)
+    if goal is not None:
         distance = goal.distance(target)
         if distance <= MAX_LEAD_MM:
             nearest = np.asarray(shapely.shortest_line(target, goal).coords)[-1]
@@ -689,10 +879,10 @@ def _reach(solid: Callable[[int], BaseGeometry], bottom_layer: int, layers: int,
     for direction in (1, -1):
         for k in range(1, MAX_LEAD_LAYERS + 1):
             j = bottom_layer + layers - 1 + k if direction > 0 else bottom_layer - k
-            section = solid(j)
-            if section.is_empty:
+            section = _shrunk(solid, j)
+            if section is None:
                 continue
-            if section.buffer(-0.4).covers(target):
+            if section.covers(target):
                 span = range(bottom_layer + layers, j) if direction > 0 else range(j + 1,
                                                                                    bottom_layer)
                 cost = 4.0 * len(span)  # ρ_z ≈ 4 ρ_xy: rank a via layer as 4 mm of trace
@@ -701,4 +891,67 @@ def _reach(solid: Callable[[int], BaseGeometry], bottom_layer: int, layers: int,
                     best = (cost, None, [Via(via_layers, bead)] if via_layers else [])
             break
     return best
+
+
+_GOALS: dict[tuple[int, int, int], BaseGeometry | None] = {}
+
+
+def _lead_goal(solid: Callable[[int], BaseGeometry], bottom_layer: int, layers: int
+               ) -> BaseGeometry | None:
+    """Where a horizontal lead ends: in the solid on one of the trace's layers (touching it on
+    one joins them), 0.4 mm inside it where it is wide enough. Cached per solid and layer."""
+    key = (id(solid), bottom_layer, layers)
+    if key not in _GOALS:
+        on_layers = shapely.union_all([solid(j) for j in range(bottom_layer,
+                                                               bottom_layer + layers)])
+        if on_layers.is_empty:
+            _GOALS[key] = None
+        else:
+            inner = on_layers.buffer(-0.4)
+            _GOALS[key] = inner if not inner.is_empty else on_layers
+    return _GOALS[key]
+
+
+def _shrunk(solid: Callable[[int], BaseGeometry], layer: int) -> BaseGeometry | None:
+    """A solid's section on a layer, 0.4 mm in (a via must land well inside it)."""
+    key = (id(solid), layer, -1)
+    if key not in _GOALS:
+        section = solid(layer)
+        _GOALS[key] = None if section.is_empty else section.buffer(-0.4)
+    return _GOALS[key]
+
+
+#: A link may cross between chord lines this far along them (about 76° to the chords);
+#: a longer slant meets its chord at an acute corner where their beads come too close.
+MAX_LINK_SLANT_MM = 0.5
+
+
+def _square_links(chords: list[_Chord], frame: _Frame) -> list[_Chord]:
+    """Shorten the outer of two joined chord ends so that no link slants more than
+    `MAX_LINK_SLANT_MM` along the lines."""
+    out = list(chords)
+    axis = np.array([frame.cos_a, frame.sin_a])
+    for k in range(len(out) - 1):
+        a, b = out[k], out[k + 1]
+        u_a, u_b = frame.u(a.end), frame.u(b.start)
+        if abs(u_a - u_b) <= MAX_LINK_SLANT_MM:
+            continue
+        high_side = u_a > frame.u(a.start)
+        # The chord that reaches farther out is cut back to within the slant of the other.
+        if (u_a > u_b) == high_side:
+            target = u_b + (MAX_LINK_SLANT_MM if high_side else -MAX_LINK_SLANT_MM)
+            if a.keep_end or not _keeps_direction(frame.u(a.start), u_a, target):
+                continue
+            out[k] = replace(a, end=a.end + (target - u_a) * axis)
+        else:
+            target = u_a + (MAX_LINK_SLANT_MM if high_side else -MAX_LINK_SLANT_MM)
+            if b.keep_start or not _keeps_direction(frame.u(b.end), u_b, target):
+                continue
+            out[k + 1] = replace(b, start=b.start + (target - u_b) * axis)
+    return out
+
+
+def _keeps_direction(u_fixed: float, u_old: float, u_new: float) -> bool:
+    """Moving a chord end from u_old to u_new keeps it on the same side of its other end."""
+    return (u_old - u_fixed) * (u_new - u_fixed) > 1e-6
 
