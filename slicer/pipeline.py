@@ -1,8 +1,12 @@
 """The pipeline's stages wired together (no printing, no exiting: the CLI does that).
 
 ``run_design`` reads and checks the model and points, builds the circuit template (routing
-every conduit long enough for the resistance the electrical design will need), rates each
-conduit's capacity and designs the resistances. It returns plain data and the design report.
+every conduit long enough for the resistance the electrical design will need, at the
+straight-tube estimate of what a conduit holds), rates each conduit and designs the
+resistances. ``run_print`` goes on to the print: it threads every resistor's serpentine at full
+length, designs the resistances on what the conduits really hold (routing again with longer
+conduits when they fall short), cuts each serpentine to its target, plans the layers and
+renders the G-code. Both return plain data and the design report.
 """
 
 from __future__ import annotations

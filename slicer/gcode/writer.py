@@ -162,9 +162,9 @@ class _Writer:
         if path.feature != self.feature:
             self.lines.append(f";TYPE:{path.feature.value}")
             self.feature = path.feature
+        points = _drop_crumbs(points)
         lengths = np.hypot(*np.diff(points, axis=0).T)
-        keep = lengths >= 1e-6
-        targets, lengths = points[1:][keep], lengths[keep]
+        targets = points[1:]
         e_values = lengths * (path.width_mm * path.height_mm / self.area_mm2)
         feed = feedrate_mm_min(path.speed_mm_s)
         words = [f" X{x} Y{y} E{e}" for x, y, e in zip(
@@ -296,3 +296,24 @@ class _Writer:
         text = "\n".join([*header, *self.lines]) + "\n"
         return RenderedGcode(text, self.time_s, self.tool_changes,
                              {tool: round(mm, 3) for tool, mm in self.filament_mm.items()})
+
+
+#: Moves shorter than this are merged into the next one: at 3 decimals and with E at 5, such
+#: a move's flow is mostly rounding, mm.
+MIN_MOVE_MM = 0.02
+
+
+def _drop_crumbs(points: np.ndarray) -> np.ndarray:
+    """The polyline without vertices closer than `MIN_MOVE_MM` to the last one kept (the end
+    point is always kept)."""
+    keep = [0]
+    for i in range(1, len(points)):
+        if np.hypot(*(points[i] - points[keep[-1]])) >= MIN_MOVE_MM:
+            keep.append(i)
+    if keep[-1] != len(points) - 1:
+        if len(keep) > 1:
+            keep[-1] = len(points) - 1
+        else:
+            keep.append(len(points) - 1)
+    return points[keep]
+

@@ -252,7 +252,8 @@ def plan_print(slices: Slices, traces: tuple[ResistorTrace, ...], printer: Profi
             paths += conductive_toolpaths(tube_pla, z_top, h, Feature.SKIN, BODY, body_width,
                                           speed(speeds.wall), 45.0 if layer % 2 else -45.0)
         paths += _gap_fill(traces, layer, geometry, z_top, speed(speeds.trace))
-        body_region = section.difference(shapely.union_all([solid, tubes]))
+        # Leads cross from the tubes into the touchpoint solids: the body keeps clear of them.
+        body_region = section.difference(shapely.union_all([solid, tubes, bead_area]))
         paths += _body_paths(body_region, interior[layer], layer, z_top, h, walls, body_width,
                              speeds, first, pattern, density)
         layer_paths.append(paths)

@@ -634,22 +634,32 @@ def _snake(space: ConduitSpace, geometry: TraceGeometry, frame: _Frame,
         following = pieces[index + 1] if index + 1 < len(pieces) else None
         options = []
         for step in (1, -1):
-            far = _reach_along(current, line, step)
+            far = _reach_along(current, line, step, side, start_u)
             if following is not None:
-                try:
-                    stop, via_u, u_next, next_side = _via_line(current, following, line, far,
-                                                               step, side, start_u)
-                except TraceError:
-                    continue
-                chords = _level_chords(current, frame, pitch, line, stop, step, side, start_u,
-                                       via_u, held_start=True, held_end=True)
-                options.append((_chords_length(chords), step, chords, stop,
-                                (via_u, u_next, next_side), None, []))
+                while True:
+                    try:
+                        stop, via_u, u_next, next_side = _via_line(current, following, line,
+                                                                   far, step, side, start_u)
+                    except TraceError:
+                        chords = None
+                        break
+                    chords = _level_chords(current, frame, pitch, line, stop, step, side,
+                                           start_u, via_u, held_start=True, held_end=True)
+                    bad = _first_slanted_link(chords, frame)
+                    if bad is None:
+                        break
+                    # A link the chords could not square: the level ends before it.
+                    far = line + bad * step
+                if chords is not None:
+                    options.append((_chords_length(chords), step, chords, stop,
+                                    (via_u, u_next, next_side), None, []))
                 continue
             # The last level may end on any line from which its lead reaches the solid.
             for stop in range(far, line - step, -step):
                 chords = _level_chords(current, frame, pitch, line, stop, step, side, start_u,
                                        None, held_start=True, held_end=True)
+                if _first_slanted_link(chords, frame) is not None:
+                    continue
                 try:
                     lead_out, vias_out = _lead_out(space.solid_to, current, chords, frame,
                                                    pitch, layers)
@@ -776,12 +786,16 @@ def _chords_length(chords: list[_Chord]) -> float:
 MIN_CHORD_OVERLAP_MM = 0.4
 
 
-def _reach_along(piece: _Piece, line: int, step: int) -> int:
-    """The farthest chord line a serpentine entering ``piece`` on ``line`` reaches going
-    ``step``, stopping before a chord that hardly overlaps the previous one."""
+def _reach_along(piece: _Piece, line: int, step: int, side: int,
+                 start_u: float | None) -> int:
+    """The farthest chord line a serpentine entering ``piece`` on ``line`` (at ``side``, or
+    at ``start_u`` along it) reaches going ``step``, stopping before a chord that hardly
+    overlaps the part of the previous one it runs along."""
     far = line
     while far + step in piece.chords:
         a0, a1 = piece.chords[far]
+        if far == line and start_u is not None:
+            a0, a1 = (start_u, a1) if side == 0 else (a0, start_u)
         b0, b1 = piece.chords[far + step]
         if min(a1, b1) - max(a0, b0) < MIN_CHORD_OVERLAP_MM:
             break
@@ -949,6 +963,14 @@ def _square_links(chords: list[_Chord], frame: _Frame) -> list[_Chord]:
                 continue
             out[k + 1] = replace(b, start=b.start + (target - u_b) * axis)
     return out
+
+
+def _first_slanted_link(chords: list[_Chord], frame: _Frame) -> int | None:
+    """Index of the first chord whose link to the next slants more than squaring allows."""
+    for k in range(len(chords) - 1):
+        if abs(frame.u(chords[k].end) - frame.u(chords[k + 1].start)) > MAX_LINK_SLANT_MM + 1e-6:
+            return k
+    return None
 
 
 def _keeps_direction(u_fixed: float, u_old: float, u_new: float) -> bool:

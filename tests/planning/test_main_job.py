@@ -259,9 +259,9 @@ def test_a_failed_run_leaves_no_file(tmp_path: Path, capsys: pytest.CaptureFixtu
     bad = tmp_path / "bad.json"
     bad.write_text(json.dumps(points))
     out = tmp_path / "out.gcode"
-    assert run_cli(str(model), str(bad), "-o", str(out)) == 2
+    assert run_cli("-q", str(model), str(bad), "-o", str(out)) == 2
     assert "bad.json" in capsys.readouterr().err
-    assert run_cli(str(model), str(EXAMPLES / "keypad-4" / "points.json"), "-o", str(out),
+    assert run_cli("-q", str(model), str(EXAMPLES / "keypad-4" / "points.json"), "-o", str(out),
                    "--set", "board.design.min_gap_us=400") == 2
     error = capsys.readouterr().err
     assert error.startswith("tpslice: error:") and "Traceback" not in error
