@@ -300,7 +300,7 @@ class _Writer:
 
 #: Moves shorter than this are merged into the next one: at 3 decimals and with E at 5, such
 #: a move's flow is mostly rounding, mm.
-MIN_MOVE_MM = 0.02
+MIN_MOVE_MM = 0.05
 
 
 def _drop_crumbs(points: np.ndarray) -> np.ndarray:

@@ -50,6 +50,8 @@ def perimeter_loops(region: BaseGeometry, count: int,
         if not rings:
             break
         loops.append(rings)
+    if count > 0 and not loops:
+        return [], shapely.Polygon()  # thinner than one bead: nothing printable
     remainder = region.buffer(-len(loops) * width_mm, join_style="mitre")
     return loops, remainder
 

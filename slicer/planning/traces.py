@@ -616,6 +616,8 @@ def _snake(space: ConduitSpace, geometry: TraceGeometry, frame: _Frame,
     """Thread one conductor through the pieces in order (see the module docstring)."""
     pitch = geometry.ray_pitch_mm
     layers = geometry.layers
+    # A lead keeps the bead width plus the gap (centre to centre) from the other chords.
+    clearance = geometry.width_mm + geometry.insulation_gap_mm - 0.05
     visits: list[_Visit] = []
     vias: list[Via] = []
     entries = _leads(space.solid_from, pieces[0], frame, pitch, layers)
@@ -650,7 +652,8 @@ def _snake(space: ConduitSpace, geometry: TraceGeometry, frame: _Frame,
                         break
                     # A link the chords could not square: the level ends before it.
                     far = line + bad * step
-                if chords is not None:
+                if chords is not None and (index > 0
+                                           or _lead_clear(lead_in, chords[1:], clearance)):
                     options.append((_chords_length(chords), step, chords, stop,
                                     (via_u, u_next, next_side), None, []))
                 continue
@@ -660,9 +663,11 @@ def _snake(space: ConduitSpace, geometry: TraceGeometry, frame: _Frame,
                                        None, held_start=True, held_end=True)
                 if _first_slanted_link(chords, frame) is not None:
                     continue
+                if index == 0 and not _lead_clear(lead_in, chords[1:], clearance):
+                    continue
                 try:
                     lead_out, vias_out = _lead_out(space.solid_to, current, chords, frame,
-                                                   pitch, layers)
+                                                   pitch, layers, clearance)
                 except TraceError:
                     continue
                 options.append((_chords_length(chords), step, chords, stop, None, lead_out,
@@ -862,21 +867,41 @@ def _leads(solid: Callable[[int], BaseGeometry], first: _Piece, frame: _Frame, p
 
 
 def _lead_out(solid: Callable[[int], BaseGeometry], last: _Piece, chords: list[_Chord],
-              frame: _Frame, pitch: float, layers: int) -> tuple[np.ndarray | None, list[Via]]:
+              frame: _Frame, pitch: float, layers: int, clearance_mm: float = 0.0
+              ) -> tuple[np.ndarray | None, list[Via]]:
     chord = chords[-1]
     back = chord.start - chord.end
     length = float(np.hypot(*back))
     inward = back / length if length > 1e-9 else np.array([1.0, 0.0])
-    lead = _reach(solid, last.bottom_layer, layers, chord.end, inward)
+    lead = _reach(solid, last.bottom_layer, layers, chord.end, inward,
+                  _polyline(chords[:-1]), clearance_mm)
     if lead is None:
         raise TraceError("the trace cannot reach its touchpoint solid")
     horizontal = None if lead[1] is None else lead[1][::-1]
     return horizontal, lead[2]
 
 
+def _polyline(chords: list[_Chord]) -> BaseGeometry | None:
+    """The chords and their links as one line (None for no chords)."""
+    if not chords:
+        return None
+    points = np.vstack([np.vstack([c.start, c.end]) for c in chords])
+    if len(points) < 2 or np.allclose(points, points[0]):
+        return shapely.Point(points[0])
+    return shapely.LineString(points)
+
+
+def _lead_clear(lead: np.ndarray | None, chords: list[_Chord], clearance_mm: float) -> bool:
+    """A horizontal lead keeps ``clearance_mm`` from the chords it does not join."""
+    others = _polyline(chords)
+    if lead is None or others is None:
+        return True
+    return shapely.LineString(lead).distance(others) >= clearance_mm
+
+
 def _reach(solid: Callable[[int], BaseGeometry], bottom_layer: int, layers: int,
-           point: np.ndarray, inward: np.ndarray
-           ) -> tuple[float, np.ndarray | None, list[Via]] | None:
+           point: np.ndarray, inward: np.ndarray, avoid: BaseGeometry | None = None,
+           clearance_mm: float = 0.0) -> tuple[float, np.ndarray | None, list[Via]] | None:
     """The cheapest lead from a chord end to a solid: horizontal on the trace's layers, or a
     vertical via column up or down. Returns (cost in mm of trace, horizontal polyline ending at
     ``point`` or None, vias). ``inward``: unit vector from the end into its chord, where a
@@ -888,7 +913,9 @@ def _reach(solid: Callable[[int], BaseGeometry], bottom_layer: int, layers: int,
         distance = goal.distance(target)
         if distance <= MAX_LEAD_MM:
             nearest = np.asarray(shapely.shortest_line(target, goal).coords)[-1]
-            best = (distance, np.vstack([nearest, point]), [])
+            lead = np.vstack([nearest, point])
+            if avoid is None or shapely.LineString(lead).distance(avoid) >= clearance_mm:
+                best = (distance, lead, [])
     bead = np.vstack([point, point + VIA_BEAD_MM * inward])
     for direction in (1, -1):
         for k in range(1, MAX_LEAD_LAYERS + 1):
