@@ -633,6 +633,9 @@ def _snake(space: ConduitSpace, geometry: TraceGeometry, frame: _Frame,
         del states[index:]
         states.append((line, side, start_u, len(visits), len(vias)))
         current = pieces[index]
+        # A via joins different levels only: a second piece on this level is left out.
+        while index + 1 < len(pieces) and pieces[index + 1].bottom_layer == current.bottom_layer:
+            del pieces[index + 1]
         following = pieces[index + 1] if index + 1 < len(pieces) else None
         options = []
         for step in (1, -1):

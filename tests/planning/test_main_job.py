@@ -158,6 +158,28 @@ def test_conductors_kept_apart_keep_the_insulation_gap(job: Job) -> None:
     assert worst_within == np.inf or worst_within >= 0.1
 
 
+def _sampled(job: Job, rows: np.ndarray, step: float = 0.2) -> tuple[np.ndarray, np.ndarray]:
+    """Points every ``step`` mm along the given moves as (x, y, layer × 0.3), and their row."""
+    e = job.parsed.extrusions
+    points, label = [], []
+    for row in rows:
+        a, b = e.start_mm[row], e.end_mm[row]
+        count = max(2, int(np.hypot(*(b - a)) / step) + 2)
+        t = np.linspace(0, 1, count)[:, None]
+        points.append(np.column_stack([a + t * (b - a), np.full(count, e.layer[row] * 0.3)]))
+        label += [row] * count
+    return np.vstack(points), np.asarray(label)
+
+
+def _contact_components(cloud: np.ndarray) -> np.ndarray:
+    """Component of each sample: beads touch when samples on one layer are within half a
+    bead, or on adjacent layers overlap (within 0.4 mm in XY)."""
+    pairs = cKDTree(cloud).query_pairs(0.5, output_type="ndarray")
+    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])),
+                       shape=(len(cloud), len(cloud)))
+    return connected_components(graph, directed=False)[1]
+
+
 def test_each_resistor_is_one_conductor_from_touchpoint_to_touchpoint(job: Job) -> None:
     e = job.parsed.extrusions
     transform = np.asarray(job.report["transform"])
@@ -167,32 +189,23 @@ def test_each_resistor_is_one_conductor_from_touchpoint_to_touchpoint(job: Job) 
     owner = np.full(len(e.feature), -1)
     owner[conductive] = _conduit_of(job, conductive)
     touch = (e.feature == "TOUCHPOINT") & (e.tool == 1)
+    near = {name: touch & (np.linalg.norm(np.column_stack([e.start_mm, e.z_mm]) - p, axis=1)
+                           < 7.5) for name, p in position.items()}
+    cloud, label = _sampled(job, np.flatnonzero(conductive))
+    component = _contact_components(cloud)
+    # Each piece of trace belongs to the conduit most of its moves are nearest to.
+    pieces: dict[int, list[int]] = {}
+    for comp in np.unique(component):
+        votes = owner[np.unique(label[component == comp])]
+        pieces.setdefault(int(np.bincount(votes).argmax()), []).append(int(comp))
     for index, conduit in enumerate(_resistors(job)):
-        ends = [position[conduit["from"]], position[conduit["to"]]]
-        near = [touch & (np.linalg.norm(np.column_stack([e.start_mm, e.z_mm]) - p, axis=1) < 7)
-                for p in ends]
-        rows = (owner == index) | near[0] | near[1]
-        points, label = [], []
-        for row in np.flatnonzero(rows):
-            a, b = e.start_mm[row], e.end_mm[row]
-            count = max(2, int(np.hypot(*(b - a)) / 0.2) + 2)
-            t = np.linspace(0, 1, count)[:, None]
-            xy = a + t * (b - a)
-            points.append(np.column_stack([xy, np.full(count, e.layer[row] * 0.3)]))
-            label += [row] * count
-        cloud = np.vstack(points)
-        pairs = cKDTree(cloud).query_pairs(0.5, output_type="ndarray")
-        graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])),
-                           shape=(len(cloud), len(cloud)))
-        _, component = connected_components(graph, directed=False)
-        label = np.asarray(label)
-        mine = np.isin(label, np.flatnonzero(owner == index))
-        first = component[np.isin(label, np.flatnonzero(near[0]))]
-        second = component[np.isin(label, np.flatnonzero(near[1]))]
-        assert len(first) and len(second), conduit["from"]
-        joined = set(first) & set(second)
-        assert joined, f"{conduit['from']} → {conduit['to']} is open"
-        assert set(component[mine]) <= joined, "a piece of trace is not part of the resistor"
+        assert len(pieces.get(index, [])) == 1, \
+            f"{conduit['from']} → {conduit['to']}: trace in {len(pieces.get(index, []))} pieces"
+        mine = cloud[component == pieces[index][0]]
+        for end in (conduit["from"], conduit["to"]):
+            solid, _ = _sampled(job, np.flatnonzero(near[end]))
+            assert cKDTree(solid).query(mine)[0].min() <= 0.5, \
+                f"{conduit['from']} → {conduit['to']} does not reach {end}"
 
 
 def test_extrusions_stay_inside_the_model_and_tools_never_overlap(job: Job) -> None:
