@@ -19,7 +19,7 @@ from tpslice.errors import ProfileError
 from tpslice.gcode import format as fmt
 from tpslice.gcode.j1s import END_MARKER, HeaderFacts, header_lines, template_context
 from tpslice.gcode.thumbnail import render_thumbnail
-from tpslice.model.toolpath import Feature, Layer, PrintPlan, Toolpath
+from tpslice.model.toolpath import Feature, Layer, PrintPlan, Toolpath, drop_close_points
 from tpslice.profiles import Profile
 from tpslice.units import feedrate_mm_min, filament_area_mm2
 
@@ -162,7 +162,7 @@ class _Writer:
         if path.feature != self.feature:
             self.lines.append(f";TYPE:{path.feature.value}")
             self.feature = path.feature
-        points = _drop_crumbs(points)
+        points = drop_close_points(points, MIN_MOVE_MM)
         lengths = np.hypot(*np.diff(points, axis=0).T)
         targets = points[1:]
         e_values = lengths * (path.width_mm * path.height_mm / self.area_mm2)
@@ -301,19 +301,3 @@ class _Writer:
 #: Moves shorter than this are merged into the next one: at 3 decimals and with E at 5, such
 #: a move's flow is mostly rounding, mm.
 MIN_MOVE_MM = 0.05
-
-
-def _drop_crumbs(points: np.ndarray) -> np.ndarray:
-    """The polyline without vertices closer than `MIN_MOVE_MM` to the last one kept (the end
-    point is always kept)."""
-    keep = [0]
-    for i in range(1, len(points)):
-        if np.hypot(*(points[i] - points[keep[-1]])) >= MIN_MOVE_MM:
-            keep.append(i)
-    if keep[-1] != len(points) - 1:
-        if len(keep) > 1:
-            keep[-1] = len(points) - 1
-        else:
-            keep.append(len(points) - 1)
-    return points[keep]
-

@@ -94,6 +94,21 @@ class Toolpath:
         return _replace_points(self, np.vstack([rotated, rotated[:1]]))
 
 
+def drop_close_points(points: np.ndarray, min_step_mm: float) -> np.ndarray:
+    """An (n, 2) polyline without the vertices closer than ``min_step_mm`` to the last one
+    kept; the first and the last point always stay."""
+    keep = [0]
+    for i in range(1, len(points)):
+        if np.hypot(*(points[i] - points[keep[-1]])) >= min_step_mm:
+            keep.append(i)
+    if keep[-1] != len(points) - 1:
+        if len(keep) > 1:
+            keep[-1] = len(points) - 1
+        else:
+            keep.append(len(points) - 1)
+    return points[keep]
+
+
 def _replace_points(path: Toolpath, points: np.ndarray) -> Toolpath:
     return Toolpath(points, path.z_mm, path.feature, path.extruder, path.width_mm,
                     path.height_mm, path.speed_mm_s, path.closed)

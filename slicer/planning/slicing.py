@@ -122,23 +122,3 @@ def tube_section(samples_mm: np.ndarray, radius_mm: float, z_mm: float) -> BaseG
         if keep.any():
             parts.append(_disc_chain(samples_mm[run][keep, :2], radii[keep]))
     return shapely.union_all(parts) if parts else EMPTY
-
-
-def sphere_section(centre_mm: np.ndarray, radius_mm: float, z_mm: float) -> BaseGeometry:
-    """Disc where the plane ``z = z_mm`` cuts a ball."""
-    dz = z_mm - float(centre_mm[2])
-    if abs(dz) >= radius_mm:
-        return EMPTY
-    r = float(np.sqrt(radius_mm**2 - dz**2))
-    return shapely.Polygon(np.asarray(centre_mm[:2]) + r * _unit_circle())
-
-
-def slab_section(section: callable, z_low_mm: float, z_high_mm: float, step_mm: float,
-                 mode: str) -> BaseGeometry:
-    """Union (``mode="union"``) or intersection (``"intersection"``) of the sections of a solid
-    at heights from ``z_low_mm`` to ``z_high_mm`` at most ``step_mm`` apart."""
-    count = max(2, int(np.ceil((z_high_mm - z_low_mm) / step_mm)) + 1)
-    shapes = [section(float(z)) for z in np.linspace(z_low_mm, z_high_mm, count)]
-    if mode == "union":
-        return shapely.union_all(shapes)
-    return shapely.intersection_all(shapes)

@@ -31,6 +31,7 @@ from scipy.spatial import cKDTree
 from shapely import affinity
 from shapely.geometry.base import BaseGeometry
 
+from tpslice.model.toolpath import drop_close_points
 from tpslice.planning.serpentine import TraceGeometry
 
 #: Chord directions tried per conduit, degrees from +X.
@@ -300,17 +301,9 @@ def _visit_points(visit: _Visit, chords: tuple[_Chord, ...] | list[_Chord] | Non
     if visit.lead_out is not None:
         parts.append(visit.lead_out[1:])
     points = np.vstack(parts)
-    # Drop points a hair from the previous one (a chord cut to nothing): a bead that short
-    # is not printable and only adds rounding to its flow.
-    keep = [0]
-    for i in range(1, len(points)):
-        if np.hypot(*(points[i] - points[keep[-1]])) > 0.02:
-            keep.append(i)
-    if keep[-1] != len(points) - 1 and len(keep) > 1:
-        keep[-1] = len(points) - 1  # the end stays where the lead or via is
-    points = points[keep]
-    if len(points) < 2:
-        points = np.vstack([points[:1], [*points[:1], 0.001, 0.0]])
+    # A chord cut to nothing leaves points a hair apart: a bead that short is not printable
+    # and only adds rounding to its flow. The ends stay where the lead or via is.
+    points = drop_close_points(points, 0.02)
     return points
 
 
@@ -382,42 +375,35 @@ def _plan_resistor(space: ConduitSpace, geometry: TraceGeometry,
     best: ResistorTrace | None = None
     best_length = -1.0
     reasons: list[str] = []
-    best_phase: tuple[dict[int, BaseGeometry], float] | None = None
-    for phase in range(pitch_layers):
-        bottoms = list(range(first + (phase - first) % pitch_layers, last + 1, pitch_layers))
-        regions = {j: space.region(j) for j in bottoms}
-        regions = {j: r for j, r in regions.items() if not r.is_empty}
-        if not regions:
-            continue
-        found = best
-        for angle in directions_deg:
+
+    def try_directions(regions: dict[int, BaseGeometry], angles: list[float]) -> bool:
+        """Thread at every angle (each split in turn until one works); True if a new best."""
+        nonlocal best, best_length
+        improved = False
+        for angle in angles:
             for runs in splits:
                 try:
-                    trace = _thread(space, geometry, regions, runs, s, tree, float(angle))
+                    trace = _thread(space, geometry, regions, runs, s, tree, angle)
                 except TraceError as err:
                     reasons.append(str(err))
                     continue  # the next split is the fallback
                 length = trace.horizontal_mm + 4 * trace.vertical_mm
                 if length > best_length + 1e-9:
-                    best, best_length = trace, length
+                    best, best_length, improved = trace, length, True
                 break
-        if best is not found:
-            best_phase = (regions, best_length)
+        return improved
+
+    best_regions: dict[int, BaseGeometry] | None = None
+    for phase in range(pitch_layers):
+        bottoms = list(range(first + (phase - first) % pitch_layers, last + 1, pitch_layers))
+        regions = {j: space.region(j) for j in bottoms}
+        regions = {j: r for j, r in regions.items() if not r.is_empty}
+        if regions and try_directions(regions, [float(a) for a in directions_deg]):
+            best_regions = regions
     # The best phase again with the directions halfway between those tried.
-    if best_phase is not None and len(directions_deg) > 1:
-        regions = best_phase[0]
-        step = (directions_deg[1] - directions_deg[0]) / 2
-        for angle in directions_deg:
-            for runs in splits:
-                try:
-                    trace = _thread(space, geometry, regions, runs, s, tree,
-                                    float(angle) + step)
-                except TraceError:
-                    continue
-                length = trace.horizontal_mm + 4 * trace.vertical_mm
-                if length > best_length + 1e-9:
-                    best, best_length = trace, length
-                break
+    if best_regions is not None and len(directions_deg) > 1:
+        half = (directions_deg[1] - directions_deg[0]) / 2
+        try_directions(best_regions, [float(a) + half for a in directions_deg])
     if best is None:
         why = reasons[0] if reasons else "the conduit has no room for a trace"
         raise TraceError(why)
