@@ -20,7 +20,7 @@ from tpslice import __version__
 from tpslice.errors import InputError, TpsliceError
 from tpslice.progress import Progress
 
-COMMANDS = ("slice", "profile", "coupon", "calibrate", "analyze")
+COMMANDS = ("slice", "verify", "profile", "coupon", "calibrate", "analyze")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -114,6 +114,29 @@ def _build_parser() -> argparse.ArgumentParser:
                         "(prefix: printer, body-material, trace-material, board)")
     _add_profile_options(slice_)
     slice_.set_defaults(handler=_slice)
+
+    verify = commands.add_parser(
+        "verify", parents=[common], help="check a G-code file's conductors and printability",
+        description="Read a dual-extruder G-code file back and check it: the nets the "
+                    "conductive tool prints, the resistance of every conduit (from the "
+                    "deposited beads as a resistor network) against the design report, shorts, "
+                    "opens, gaps, the delay each touchpoint will give, and printer safety. "
+                    "Exit status 0 when every check passes, 1 when one fails.")
+    verify.add_argument("gcode", type=Path, help="G-code file to check")
+    verify.add_argument("--report", type=Path, help="design report (default: the G-code's "
+                        ".json beside it when there is one)")
+    verify.add_argument("--no-report", action="store_true",
+                        help="ignore any report: find the terminals as solid regions")
+    verify.add_argument("--tolerance", type=float, default=5.0, metavar="PERCENT",
+                        help="allowed resistor deviation from its target (default 5)")
+    verify.add_argument("--tool", type=int, default=1, help="conductive tool (default 1)")
+    verify.add_argument("--board", default="arduino-uno-r4",
+                        help="board profile with the electrical constants")
+    verify.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a profile value, as for slicing")
+    _add_profile_options(verify)
+    verify.add_argument("--json", action="store_true", help="print the result as JSON")
+    verify.set_defaults(handler=_verify)
 
     _add_profile_commands(commands, common)
 
@@ -343,6 +366,73 @@ def _slice(args: argparse.Namespace, progress: Progress) -> int:
     write_files_atomically(outputs)
     _print_design_summary(run, report_path, args.output if not args.design_only else None)
     return 0
+
+
+# -- verify -----------------------------------------------------------------------------------
+def _verify(args: argparse.Namespace, progress: Progress) -> int:
+    from tpslice.gcode.reader import read_gcode
+    from tpslice.profiles import load_profile
+    from tpslice.verify.check import verify
+    from tpslice.verify.report import read_report
+
+    if not (math.isfinite(args.tolerance) and 0 < args.tolerance < 100):
+        raise InputError(f"--tolerance {args.tolerance:g} must be a percentage between 0 and "
+                         "100")
+    printer, body, trace = _profiles(args)
+    try:
+        board = load_profile(args.board, "board")
+    except TpsliceError as err:
+        raise InputError(*(f"--board: {p}" for p in err.problems)) from None
+    printer, body, trace, board = _overrides(args.set, printer, body, trace, board)
+    report_path = args.report
+    if report_path is None and not args.no_report:
+        beside = args.gcode.with_suffix(".json")
+        report_path = beside if beside.is_file() else None
+    with progress.step("reading the G-code"):
+        try:
+            text = args.gcode.read_text(encoding="utf-8")
+        except FileNotFoundError:
+            raise InputError(f"{args.gcode}: no such file; give the G-code to check") from None
+        except (OSError, UnicodeDecodeError) as err:
+            raise InputError(f"{args.gcode}: cannot be read as G-code text ({err})") from None
+        parsed = read_gcode(text, source=str(args.gcode))
+    report = None if args.no_report or report_path is None else read_report(report_path)
+    with progress.step("solving the conductor network"):
+        result = verify(parsed, printer, trace, board, report, args.tolerance / 100, args.tool,
+                        str(args.gcode))
+    if args.json:
+        _print_json(result.to_dict())
+    else:
+        _print_verification(result, args.gcode, report_path if report is not None else None)
+    return 0 if result.ok else 1
+
+
+def _print_verification(result: Any, gcode: Path, report: Path | None) -> None:
+    from tpslice.electrical.e24 import format_ohm
+
+    def ohm(value: float | None) -> str:
+        return "open" if value is None else format_ohm(value)
+
+    print(f"{gcode}: {len(result.nets)} conductive nets"
+          + (f", checked against {report}" if report else ", no design report (terminals "
+             "found as solid regions)"))
+    if result.resistances:
+        print(f"  {'conduit':<28} {'measured':>10} {'target':>10}")
+        for r in result.resistances:
+            target = "" if r["target_ohm"] is None else format_ohm(r["target_ohm"])
+            print(f"  {r['from'] + ' → ' + r['to']:<28} {ohm(r['ohm']):>10} {target:>10}")
+    for t in result.touchpoints:
+        delay = "—" if t["delay_us"] is None else f"{t['delay_us']:.1f} µs"
+        print(f"  touch {t['name']:<22} {delay:>10} (designed {t['designed_delay_us']:.1f} µs)")
+    gaps = [f"{label} {value:.2f} mm" for label, value in
+            (("between nets", result.min_net_gap_mm),
+             ("between conduits", result.min_conduit_gap_mm)) if value is not None]
+    if gaps:
+        print("  least gap " + ", ".join(gaps))
+    for problem in result.problems:
+        print(f"  problem: {problem}")
+    print("ok: every check passed" if result.ok else
+          f"failed: {len(result.problems)} problem(s)")
 
 
 _OVERRIDE_PREFIXES = ("printer", "body-material", "trace-material", "board")

@@ -31,6 +31,7 @@ from scipy.spatial import cKDTree
 from shapely import affinity
 from shapely.geometry.base import BaseGeometry
 
+from tpslice.electrical.corners import effective_length_mm
 from tpslice.model.toolpath import drop_close_points
 from tpslice.planning.serpentine import TraceGeometry
 
@@ -130,6 +131,8 @@ class ResistorTrace:
         Levels in conductor order (internal; see `levels`).
     vias
         Vias and vertical leads in conductor order.
+    width_mm
+        Bead width (for what the bends take off, `effective_mm`).
     """
 
     from_name: str
@@ -138,6 +141,7 @@ class ResistorTrace:
     layer_height_mm: float
     visits: tuple[_Visit, ...]
     vias: tuple[Via, ...]
+    width_mm: float
 
     @property
     def levels(self) -> tuple[TraceLevel, ...]:
@@ -150,14 +154,20 @@ class ResistorTrace:
         return sum(level.length_mm for level in self.levels)
 
     @property
+    def effective_mm(self) -> float:
+        """Horizontal length less what the bends take off (`tpslice.electrical.corners`): the
+        length of straight trace with the same resistance, mm."""
+        return sum(effective_length_mm(level.points_mm, self.width_mm) for level in self.levels)
+
+    @property
     def vertical_mm(self) -> float:
         """Height of the vias (vertical leads included), mm."""
         return sum(len(via.layers) for via in self.vias) * self.layer_height_mm
 
     def resistance_ohm(self, rho_xy_ohm_per_mm: float, rho_z_ohm_per_mm: float,
                        contact_ohm: float = 0.0) -> float:
-        """ρ_xy × horizontal length + ρ_z × via height + contact, Ω."""
-        return (rho_xy_ohm_per_mm * self.horizontal_mm + rho_z_ohm_per_mm * self.vertical_mm
+        """ρ_xy × effective horizontal length + ρ_z × via height + contact, Ω."""
+        return (rho_xy_ohm_per_mm * self.effective_mm + rho_z_ohm_per_mm * self.vertical_mm
                 + contact_ohm)
 
     def cut_to(self, target_ohm: float, rho_xy_ohm_per_mm: float, rho_z_ohm_per_mm: float,
@@ -176,25 +186,25 @@ class ResistorTrace:
         """
         fixed = rho_z_ohm_per_mm * self.vertical_mm + contact_ohm
         need_mm = (target_ohm - fixed) / rho_xy_ohm_per_mm
-        full = self.horizontal_mm
+        full = self.effective_mm
         if need_mm > full + 1e-6:
             held = self.resistance_ohm(rho_xy_ohm_per_mm, rho_z_ohm_per_mm, contact_ohm)
             raise TraceError(f"needs {target_ohm:.0f} Ω but holds {held:.0f} Ω")
         longest = max(_chord_length(c) for v in self.visits for c in v.chords)
         shortest = self.shortest
-        if need_mm < shortest.horizontal_mm - 1e-6:
+        if need_mm < shortest.effective_mm - 1e-6:
             least = shortest.resistance_ohm(rho_xy_ohm_per_mm, rho_z_ohm_per_mm, contact_ohm)
             raise TraceError(f"needs only {target_ohm:.0f} Ω but the shortest conductor "
                              f"that joins its ends is {least:.0f} Ω")
         low, high = 0.0, longest
         for _ in range(50):
             middle = (low + high) / 2
-            if self._trimmed(middle).horizontal_mm > need_mm:
+            if self._trimmed(middle).effective_mm > need_mm:
                 low = middle
             else:
                 high = middle
         trimmed = self._trimmed(low)
-        return trimmed._shorten_last(trimmed.horizontal_mm - need_mm)
+        return trimmed._shorten_last(trimmed.effective_mm - need_mm)
 
     @property
     def shortest(self) -> ResistorTrace:
@@ -213,10 +223,10 @@ class ResistorTrace:
         for vi in range(len(visits) - 1, -1, -1):
             for ci in range(len(visits[vi]) - 1, -1, -1):
                 chord = visits[vi][ci]
-                before = _visit_length(self.visits[vi], visits[vi])
+                before = _visit_length(self.visits[vi], visits[vi], self.width_mm)
                 candidate = _trim_one_side(chord, excess_mm)
                 trial = [*visits[vi][:ci], candidate, *visits[vi][ci + 1:]]
-                saved = before - _visit_length(self.visits[vi], trial)
+                saved = before - _visit_length(self.visits[vi], trial, self.width_mm)
                 if saved <= 1e-12:
                     continue
                 if saved > excess_mm:
@@ -226,13 +236,14 @@ class ResistorTrace:
                         mid = (low + high) / 2
                         probe = [*visits[vi][:ci], _trim_one_side(chord, mid),
                                  *visits[vi][ci + 1:]]
-                        if before - _visit_length(self.visits[vi], probe) > excess_mm:
+                        after = _visit_length(self.visits[vi], probe, self.width_mm)
+                        if before - after > excess_mm:
                             high = mid
                         else:
                             low = mid
                     candidate = _trim_one_side(chord, low)
                     trial = [*visits[vi][:ci], candidate, *visits[vi][ci + 1:]]
-                    saved = before - _visit_length(self.visits[vi], trial)
+                    saved = before - _visit_length(self.visits[vi], trial, self.width_mm)
                 visits[vi] = trial
                 excess_mm -= saved
                 if excess_mm <= 1e-9:
@@ -307,9 +318,9 @@ def _visit_points(visit: _Visit, chords: tuple[_Chord, ...] | list[_Chord] | Non
     return points
 
 
-def _visit_length(visit: _Visit, chords: list[_Chord]) -> float:
-    points = _visit_points(visit, chords)
-    return float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
+def _visit_length(visit: _Visit, chords: list[_Chord], width_mm: float) -> float:
+    """Effective length (bends counted as they conduct) of a visit with these chords."""
+    return effective_length_mm(_visit_points(visit, chords), width_mm)
 
 
 # -- planning ---------------------------------------------------------------------------------
@@ -723,7 +734,7 @@ def _snake(space: ConduitSpace, geometry: TraceGeometry, frame: _Frame,
             vias.append(Via(via_layers, bead))
         line, start_u, side = stop, u_next, next_side
     return ResistorTrace(space.from_name, space.to_name, layers, geometry.layer_height_mm,
-                         tuple(visits), tuple(vias))
+                         tuple(visits), tuple(vias), geometry.width_mm)
 
 
 def _choose_blocks(levels: list[list[_Piece]]) -> list[_Piece]:

@@ -1,0 +1,1 @@
+"""Independent electrical and printability check of a G-code file (``tpslice verify``)."""

@@ -1,0 +1,337 @@
+"""What one tool deposits: its beads cut into short elements, and which elements touch.
+
+Takes the extrusions read back from a G-code file; returns the tool's beads as elements (pieces
+of at most `ELEMENT_MM` along a bead, with their footprints), and every contact between them
+as a conductance from the material's volume resistivities: along a bead, side by side on one
+layer, and through the overlap of footprints on adjacent layers.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+from scipy.spatial import cKDTree
+
+from tpslice.electrical.corners import corner_saving_mm
+from tpslice.gcode.reader import Extrusions
+
+#: Longest element a bead is cut into, mm.
+ELEMENT_MM = 1.0
+#: Beads whose outlines are closer than this touch (coordinates carry 3 decimals), mm.
+TOUCH_MM = 0.02
+#: An element no longer than this many widths (a via bead) has no direction of its own.
+COMPACT = 0.51
+#: |cos| of the angle between two beads that counts as running the same way.
+ALIGNED_COS = 0.9
+#: Z difference that makes two z values one layer, mm.
+Z_RESOLUTION_MM = 1e-3
+
+
+@dataclass(frozen=True)
+class Elements:
+    """The deposited beads of one tool, cut into elements (k of them).
+
+    Attributes
+    ----------
+    start_mm, end_mm
+        (k, 2) XY of each element's ends, mm.
+    z_mm
+        (k,) nozzle height of its layer, mm.
+    width_mm, height_mm
+        (k,) bead width and height, mm.
+    layer
+        (k,) rank of its z among the tool's distinct z values.
+    move
+        (k,) row of the extrusion it is cut from, in the `Extrusions` given.
+    chain
+        (k,) chain: moves that follow each other end to start on one layer.
+    along_mm
+        (k,) distance of the element's middle from its chain's start, mm.
+    end_turn_rad
+        (k,) turn of the chain where the element ends (0 inside a move and at a chain's end).
+    footprints
+        (k,) shapely polygons: the bead's outline (round at chain ends, flat where the element
+        continues into the next).
+    layer_z_mm
+        Distinct z of the layers, ascending, mm.
+    """
+
+    start_mm: np.ndarray
+    end_mm: np.ndarray
+    z_mm: np.ndarray
+    width_mm: np.ndarray
+    height_mm: np.ndarray
+    layer: np.ndarray
+    move: np.ndarray
+    chain: np.ndarray
+    along_mm: np.ndarray
+    end_turn_rad: np.ndarray
+    footprints: np.ndarray
+    layer_z_mm: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.z_mm)
+
+    @property
+    def length_mm(self) -> np.ndarray:
+        """(k,) element lengths, mm."""
+        return np.hypot(*(self.end_mm - self.start_mm).T)
+
+    @property
+    def centre_mm(self) -> np.ndarray:
+        """(k, 3) middle of each element at half its bead's height, mm."""
+        middle = (self.start_mm + self.end_mm) / 2
+        return np.column_stack([middle, self.z_mm - self.height_mm / 2])
+
+
+@dataclass(frozen=True)
+class Contacts:
+    """Conductances between elements (m contacts).
+
+    Attributes
+    ----------
+    a, b
+        (m,) element indices, a < b.
+    siemens
+        (m,) conductance, S.
+    """
+
+    a: np.ndarray
+    b: np.ndarray
+    siemens: np.ndarray
+
+
+def elements_of(extrusions: Extrusions, tool: int) -> Elements:
+    """The beads ``tool`` deposits, cut into elements of at most `ELEMENT_MM`.
+
+    Parameters
+    ----------
+    extrusions
+        Every extrusion of the file (the reader's output).
+    tool
+        The tool whose beads to take.
+    """
+    rows = np.flatnonzero((extrusions.tool == tool) & np.isfinite(extrusions.width_mm)
+                          & (extrusions.width_mm > 0) & (extrusions.height_mm > 0))
+    start, end = extrusions.start_mm[rows], extrusions.end_mm[rows]
+    z = extrusions.z_mm[rows]
+    layer_z, layer = _layers(z)
+    length = np.hypot(*(end - start).T)
+    follows = np.zeros(len(rows), bool)
+    if len(rows) > 1:
+        follows[1:] = ((layer[1:] == layer[:-1])
+                       & (np.hypot(*(start[1:] - end[:-1]).T) < Z_RESOLUTION_MM))
+    chain_of_move = np.cumsum(~follows) - 1
+    ends_chain = np.append(~follows[1:], True)
+    # Distance from the chain's start to each move's start.
+    total = np.cumsum(length)
+    chain_first = np.flatnonzero(~follows)
+    chain_base = (total - length)[chain_first][chain_of_move]
+    move_along = total - length - chain_base
+
+    pieces = np.maximum(1, np.ceil(length / ELEMENT_MM - 1e-9).astype(int))
+    owner = np.repeat(np.arange(len(rows)), pieces)
+    index = np.arange(len(owner)) - np.repeat(np.cumsum(pieces) - pieces, pieces)
+    t0 = (index / pieces[owner])[:, None]
+    t1 = ((index + 1) / pieces[owner])[:, None]
+    direction = (end - start)[owner]
+    el_start = start[owner] + t0 * direction
+    el_end = start[owner] + t1 * direction
+    along = move_along[owner] + (t0[:, 0] + t1[:, 0]) / 2 * length[owner]
+    width = extrusions.width_mm[rows][owner]
+    height = extrusions.height_mm[rows][owner]
+    at_chain_end = (((index == 0) & ~follows[owner])
+                    | ((index == pieces[owner] - 1) & ends_chain[owner]))
+    turn = np.zeros(len(rows))
+    joined = np.flatnonzero(follows)
+    if len(joined):
+        turn[joined - 1] = turning_angles_rad_pairs(end - start, joined)
+    end_turn = np.where(index == pieces[owner] - 1, turn[owner], 0.0)
+    lines = shapely.linestrings(np.stack([el_start, el_end], axis=1))
+    footprints = np.empty(len(owner), dtype=object)
+    for cap, mask in (("round", at_chain_end), ("flat", ~at_chain_end)):
+        if mask.any():
+            footprints[mask] = shapely.buffer(lines[mask], width[mask] / 2, quad_segs=4,
+                                              cap_style=cap)
+    return Elements(el_start, el_end, z[owner], width, height, layer[owner], rows[owner],
+                    chain_of_move[owner], along, end_turn, footprints, layer_z)
+
+
+def turning_angles_rad_pairs(steps: np.ndarray, following: np.ndarray) -> np.ndarray:
+    """Turn from move ``following − 1`` to move ``following`` (rows of (m, 2) ``steps``)."""
+    a, b = steps[following - 1], steps[following]
+    cross = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return np.abs(np.arctan2(cross, np.einsum("ij,ij->i", a, b)))
+
+
+def near_pairs(elements: Elements, first: np.ndarray, second: np.ndarray, reach_mm: float
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pairs of elements (one from each index set) whose outlines come within ``reach_mm``.
+
+    Returns
+    -------
+    a, b, gap_mm
+        Indices (from ``first`` and ``second``; a < b when both sets are the same) and the
+        edge-to-edge gap of each pair (negative where the beads overlap), mm.
+    """
+    e = elements
+    if len(first) == 0 or len(second) == 0:
+        empty = np.zeros(0, int)
+        return empty, empty, np.zeros(0)
+    centre = (e.start_mm + e.end_mm) / 2
+    half_length = e.length_mm / 2
+    same = first is second
+    radius = 2 * float(max(half_length[first].max(), half_length[second].max())) + float(
+        max(e.width_mm[first].max(), e.width_mm[second].max())) + reach_mm
+    tree_first = cKDTree(centre[first])
+    if same:
+        pairs = tree_first.query_pairs(radius, output_type="ndarray")
+        a, b = first[pairs[:, 0]], first[pairs[:, 1]]
+        swap = a > b
+        a, b = np.where(swap, b, a), np.where(swap, a, b)
+    else:
+        hits = tree_first.query_ball_tree(cKDTree(centre[second]), radius)
+        counts = np.fromiter((len(h) for h in hits), int, len(hits))
+        a = np.repeat(first, counts)
+        b = second[np.fromiter((j for h in hits for j in h), int, int(counts.sum()))]
+    gap = (segment_distance_mm(e.start_mm[a], e.end_mm[a], e.start_mm[b], e.end_mm[b])
+           - (e.width_mm[a] + e.width_mm[b]) / 2)
+    close = gap <= reach_mm
+    return a[close], b[close], gap[close]
+
+
+def segment_distance_mm(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.ndarray
+                        ) -> np.ndarray:
+    """Distance between 2-D segments p0–p1 and q0–q1, row by row ((m, 2) each → (m,)).
+
+    Written out in numpy because building millions of shapely lines to ask them the same
+    costs ten times as long.
+    """
+    def to_segment(point: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        ab = b - a
+        t = np.einsum("ij,ij->i", point - a, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab),
+                                                               1e-18)
+        nearest = a + np.clip(t, 0.0, 1.0)[:, None] * ab
+        return np.hypot(*(point - nearest).T)
+
+    def side(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+        return np.sign((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1])
+                       - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0]))
+
+    crossing = ((side(p0, p1, q0) * side(p0, p1, q1) < 0)
+                & (side(q0, q1, p0) * side(q0, q1, p1) < 0))
+    ends = np.minimum(np.minimum(to_segment(p0, q0, q1), to_segment(p1, q0, q1)),
+                      np.minimum(to_segment(q0, p0, p1), to_segment(q1, p0, p1)))
+    return np.where(crossing, 0.0, ends)
+
+
+def _aligned(direction: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.abs(np.einsum("ij,ij->i", direction[a], direction[b])) >= ALIGNED_COS
+
+
+def _layers(z_mm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Distinct z values (within `Z_RESOLUTION_MM`) and each value's rank."""
+    if len(z_mm) == 0:
+        return np.zeros(0), np.zeros(0, int)
+    keys = np.round(z_mm / Z_RESOLUTION_MM).astype(np.int64)
+    distinct, rank = np.unique(keys, return_inverse=True)
+    return distinct * Z_RESOLUTION_MM, rank
+
+
+def layer_groups(elements: Elements) -> list[np.ndarray]:
+    """Element indices of each layer, by layer rank."""
+    order = np.argsort(elements.layer, kind="stable")
+    bounds = np.searchsorted(elements.layer[order], np.arange(len(elements.layer_z_mm) + 1))
+    return [order[bounds[i]:bounds[i + 1]] for i in range(len(elements.layer_z_mm))]
+
+
+def stacked(elements: Elements, lower: int) -> bool:
+    """Whether layer ``lower + 1`` rests on layer ``lower`` (no empty layer between)."""
+    z = elements.layer_z_mm
+    if lower + 1 >= len(z):
+        return False
+    on_upper = elements.height_mm[elements.layer == lower + 1]
+    height = float(on_upper.max()) if len(on_upper) else 0.0
+    return z[lower + 1] - z[lower] <= 1.5 * height + Z_RESOLUTION_MM
+
+
+def contacts(elements: Elements, xy_ohm_mm: float, z_ohm_mm: float) -> Contacts:
+    """Every conductance between touching elements.
+
+    Parameters
+    ----------
+    elements
+        From `elements_of`.
+    xy_ohm_mm
+        Volume resistivity along a layer, Ω·mm (ρ_xy per mm × the calibrated trace section).
+    z_ohm_mm
+        Volume resistivity across layers, Ω·mm (ρ_z per mm × the calibrated via footprint).
+
+    Returns
+    -------
+    Contacts
+        Along a chain: the two half-elements in series. Side by side on one layer: a block of
+        the bead height and the shorter element's length across the distance between their
+        centrelines. Between adjacent layers: the footprints' overlap area over the mean bead
+        height.
+    """
+    e = elements
+    length = e.length_mm
+    groups = layer_groups(e)
+    centre = (e.start_mm + e.end_mm) / 2
+    direction_of = (e.end_mm - e.start_mm) / np.maximum(length, 1e-12)[:, None]
+    half = length / (2 * e.width_mm * e.height_mm)  # along-bead resistance of half, per Ω·mm
+    found_a, found_b, found_g = [], [], []
+    for rank, members in enumerate(groups):
+        if len(members) == 0:
+            continue
+        a, b, _ = near_pairs(e, members, members, TOUCH_MM)
+        series = (e.chain[a] == e.chain[b]) & (b == a + 1)
+        # Along one chain, touching elements are a shortcut only where the way round is at
+        # least a bead width longer than the way across (a hairpin, not a bend or a curve).
+        across_mm = np.hypot(*(centre[a] - centre[b]).T)
+        close_along = ((e.chain[a] == e.chain[b]) & ~series
+                       & (np.abs(e.along_mm[a] - e.along_mm[b]) - across_mm
+                          < np.maximum(e.width_mm[a], e.width_mm[b])))
+        a, b, series = a[~close_along], b[~close_along], series[~close_along]
+        g = np.empty(len(a))
+        sa, sb = a[series], b[series]
+        saving = np.minimum(corner_saving_mm(e.end_turn_rad[sa], e.width_mm[sa]),
+                            np.minimum(length[sa], length[sb]) / 2)
+        g[series] = 1.0 / (xy_ohm_mm * (half[sa] + half[sb]
+                                        - saving / (e.width_mm[sa] * e.height_mm[sa])))
+        side = ~series
+        if side.any():
+            sa, sb = a[side], b[side]
+            gap = segment_distance_mm(e.start_mm[sa], e.end_mm[sa], e.start_mm[sb],
+                                      e.end_mm[sb])  # centreline to centreline
+            across = np.maximum(gap, (e.width_mm[sa] + e.width_mm[sb]) / 4)
+            contact = np.minimum(length[sa], length[sb])
+            height = np.minimum(e.height_mm[sa], e.height_mm[sb])
+            g[side] = height * np.maximum(contact, 0.1 * e.width_mm[sa]) / (xy_ohm_mm * across)
+        found_a.append(a)
+        found_b.append(b)
+        found_g.append(g)
+        if stacked(e, rank) and len(groups[rank + 1]):
+            ua, lb, _ = near_pairs(e, groups[rank + 1], members, 0.0)
+            area = shapely.area(shapely.intersection(e.footprints[ua], e.footprints[lb]))
+            touching = area > 1e-6
+            ua, lb, area = ua[touching], lb[touching], area[touching]
+            # Where beads are stacked copies, current goes up through the copy; the corner
+            # where a bead meets the next one's copy is already counted by the corner rule.
+            aligned = (_aligned(direction_of, ua, lb)
+                       | (length[ua] <= COMPACT * e.width_mm[ua])
+                       | (length[lb] <= COMPACT * e.width_mm[lb]))
+            copied = np.union1d(ua[aligned], lb[aligned])
+            counted = aligned | ~(np.isin(ua, copied) | np.isin(lb, copied))
+            ua, lb, area = ua[counted], lb[counted], area[counted]
+            g = area / (z_ohm_mm * (e.height_mm[ua] + e.height_mm[lb]) / 2)
+            found_a.append(np.minimum(ua, lb))
+            found_b.append(np.maximum(ua, lb))
+            found_g.append(g)
+    if not found_a:
+        empty = np.zeros(0, int)
+        return Contacts(empty, empty, np.zeros(0))
+    return Contacts(np.concatenate(found_a), np.concatenate(found_b), np.concatenate(found_g))
