@@ -49,3 +49,33 @@ def default_coupons(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Par
 def small_coupons(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, ParsedGcode]:
     """A quick coupon file: two lengths of each kind, two samples."""
     return _coupons(tmp_path_factory, "small", *SMALL_COUPONS)
+
+
+class MainJobs:
+    """Main-command runs made once per test session and shared by the modules that check
+    them (a run takes tens of seconds)."""
+
+    def __init__(self, factory: pytest.TempPathFactory) -> None:
+        self.factory = factory
+        self.done: dict[tuple[str, str, str | None], Path] = {}
+
+    def gcode(self, model: Path, points: Path, wiring: str | None = None) -> Path:
+        """The G-code of ``tpslice MODEL POINTS -o out.gcode [--wiring W]`` (its report is
+        ``out.json`` beside it)."""
+        key = (str(model), str(points), wiring)
+        if key not in self.done:
+            out = self.factory.mktemp("job") / "out.gcode"
+            args = [str(model), str(points), "-o", str(out), "-q"]
+            if wiring:
+                args += ["--wiring", wiring]
+            with pytest.MonkeyPatch.context() as patch:
+                patch.setenv("TPSLICE_CONFIG_DIR", str(out.parent / "config"))
+                assert run_cli(*args) == 0
+            self.done[key] = out
+        return self.done[key]
+
+
+@pytest.fixture(scope="session")
+def main_jobs(tmp_path_factory: pytest.TempPathFactory) -> MainJobs:
+    """Shared main-command runs."""
+    return MainJobs(tmp_path_factory)

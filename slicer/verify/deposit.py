@@ -142,19 +142,20 @@ def elements_of(extrusions: Extrusions, tool: int) -> Elements:
     along = move_along[owner] + (t0[:, 0] + t1[:, 0]) / 2 * length[owner]
     width = extrusions.width_mm[rows][owner]
     height = extrusions.height_mm[rows][owner]
-    at_chain_end = (((index == 0) & ~follows[owner])
-                    | ((index == pieces[owner] - 1) & ends_chain[owner]))
+    starts_chain = (index == 0) & ~follows[owner]
+    ends_a_chain = (index == pieces[owner] - 1) & ends_chain[owner]
     turn = np.zeros(len(rows))
     joined = np.flatnonzero(follows)
     if len(joined):
         turn[joined - 1] = turning_angles_rad_pairs(end - start, joined)
     end_turn = np.where(index == pieces[owner] - 1, turn[owner], 0.0)
     lines = shapely.linestrings(np.stack([el_start, el_end], axis=1))
-    footprints = np.empty(len(owner), dtype=object)
-    for cap, mask in (("round", at_chain_end), ("flat", ~at_chain_end)):
+    footprints = shapely.buffer(lines, width / 2, quad_segs=4, cap_style="flat")
+    # A bead is round where it starts and stops, flat where it goes on.
+    for mask, ends in ((starts_chain, el_start), (ends_a_chain, el_end)):
         if mask.any():
-            footprints[mask] = shapely.buffer(lines[mask], width[mask] / 2, quad_segs=4,
-                                              cap_style=cap)
+            discs = shapely.buffer(shapely.points(ends[mask]), width[mask] / 2, quad_segs=8)
+            footprints[mask] = shapely.union(footprints[mask], discs)
     return Elements(el_start, el_end, z[owner], width, height, layer[owner], rows[owner],
                     chain_of_move[owner], along, end_turn, footprints, layer_z)
 

@@ -13,9 +13,11 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from tests.conftest import run_cli
+from tests.conftest import MainJobs, run_cli
+from tpslice.electrical.corners import effective_length_mm
 from tpslice.gcode.reader import ParsedGcode, read_gcode
 from tpslice.profiles import load_profile
+from tpslice.verify.check import verify
 
 ROOT = Path(__file__).resolve().parents[2]
 SHARED = ROOT.parent / "shared" / "models"
@@ -34,12 +36,8 @@ CASES = [
 class Job:
     """One main-command run and its parsed output."""
 
-    def __init__(self, model: Path, points: Path, wiring: str | None, folder: Path) -> None:
-        self.model, self.out = model, folder / "out.gcode"
-        args = [str(model), str(points), "-o", str(self.out), "-q"]
-        if wiring:
-            args += ["--wiring", wiring]
-        assert run_cli(*args) == 0
+    def __init__(self, model: Path, out: Path) -> None:
+        self.model, self.out = model, out
         self.text = self.out.read_text()
         self.report = json.loads(self.out.with_suffix(".json").read_text())
         self.parsed: ParsedGcode = read_gcode(self.text)
@@ -49,9 +47,9 @@ class Job:
 
 
 @pytest.fixture(scope="module", params=CASES)
-def job(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Job:
+def job(request: pytest.FixtureRequest, main_jobs: MainJobs) -> Job:
     model, points, wiring = request.param
-    return Job(model, points, wiring, tmp_path_factory.mktemp("job"))
+    return Job(model, main_jobs.gcode(model, points, wiring))
 
 
 def _resistors(job: Job) -> list[dict]:
@@ -97,9 +95,19 @@ def test_each_resistor_has_its_designed_resistance(job: Job) -> None:
     rho_xy = job.trace["resistivity.xy_ohm_per_mm"]
     rho_z = job.trace["resistivity.z_ohm_per_mm"]
     h = job.printer["layer.height_mm"]
+    width = job.trace["trace.width_mm"]
+    layer = e.layer[conductive]
+    starts, ends = e.start_mm[conductive], e.end_mm[conductive]
     for index, conduit in enumerate(_resistors(job)):
         mine = owner == index
-        horizontal = lengths[mine & ~is_via].sum() / job.trace["trace.layers"]
+        # Bends conduct better than their centreline (tpslice.electrical.corners).
+        horizontal = sum(effective_length_mm(chain, width)
+                         for z in np.unique(layer[mine & ~is_via])
+                         for chain in _chains(starts[mine & ~is_via & (layer == z)],
+                                              ends[mine & ~is_via & (layer == z)])
+                         ) / job.trace["trace.layers"]
+        assert lengths[mine & ~is_via].sum() / job.trace["trace.layers"] == pytest.approx(
+            conduit["trace_length_mm"], rel=0.02)
         vertical = np.count_nonzero(mine & is_via) * h
         ohm = rho_xy * horizontal + rho_z * vertical
         assert ohm == pytest.approx(conduit["planned_ohm"], rel=0.02)
@@ -262,10 +270,29 @@ def test_every_tool_is_hot_before_it_extrudes_and_the_header_is_complete(job: Jo
 def test_the_same_command_gives_byte_identical_output(job: Job, tmp_path: Path) -> None:
     if job.model.parent.name != "keypad-4":
         pytest.skip("checked on one example")
-    again = Job(job.model, job.model.parent / "points.json", None, tmp_path)
-    assert again.text == job.text
-    assert again.out.with_suffix(".json").read_bytes() == \
-        job.out.with_suffix(".json").read_bytes()
+    out = tmp_path / "again.gcode"
+    assert run_cli(str(job.model), str(job.model.parent / "points.json"), "-o", str(out),
+                   "-q") == 0
+    assert out.read_text() == job.text
+    assert out.with_suffix(".json").read_bytes() == job.out.with_suffix(".json").read_bytes()
+
+
+def test_verify_passes_and_its_network_agrees_with_the_planner(job: Job) -> None:
+    board = load_profile("arduino-uno-r4", "board")
+    result = verify(job.parsed, job.printer, job.trace, board, job.report)
+    assert result.ok, result.problems
+    assert not result.shorts and not result.opens
+    planned = {(c["from"], c["to"]): c for c in _resistors(job)}
+    checked = [r for r in result.resistances if r["kind"] == "resistor"]
+    assert len(checked) == len(planned)
+    for entry in checked:
+        assert entry["ohm"] == pytest.approx(planned[entry["from"], entry["to"]]["planned_ohm"],
+                                             rel=0.05)
+    # One net joins every terminal of the design.
+    named = [n for n in result.nets if n["terminals"]]
+    assert len(named) == 1
+    assert len(named[0]["terminals"]) == len(job.report["touchpoints"]) + len(
+        job.report["connections"])
 
 
 def test_a_failed_run_leaves_no_file(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:

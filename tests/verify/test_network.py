@@ -1,0 +1,136 @@
+"""The deposit as a resistor network against hand formulas, on G-code written here."""
+
+from __future__ import annotations
+
+import itertools
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tests.conftest import run_cli
+from tpslice.gcode.reader import read_gcode
+from tpslice.profiles import load_profile
+from tpslice.verify.check import verify, volume_resistivities
+from tpslice.verify.deposit import contacts, elements_of
+from tpslice.verify.network import terminal_resistances
+
+TRACE = load_profile("protopasta-cdp", "material")
+PRINTER = load_profile("snapmaker-j1s", "printer")
+BOARD = load_profile("arduino-uno-r4", "board")
+RHO_XY = TRACE["resistivity.xy_ohm_per_mm"]
+RHO_Z = TRACE["resistivity.z_ohm_per_mm"]
+H = 0.24
+FILAMENT = math.pi * 1.75 ** 2 / 4
+
+
+def gcode(layers: list[list[np.ndarray]], width: float = 0.8) -> str:
+    """T1 G-code printing each layer's polylines (printer mm) at 0.24 mm layers."""
+    lines = ["M83", "T1", "M109 T1 S220"]
+    for index, paths in enumerate(layers):
+        z = (index + 1) * H
+        lines += [f";LAYER:{index}", f";Z:{z:.3f}", f"G0 Z{z:.3f}"]
+        for path in paths:
+            lines.append(f"G0 X{path[0][0]:.3f} Y{path[0][1]:.3f}")
+            for a, b in itertools.pairwise(path):
+                e = width * H * float(np.hypot(*(b - a))) / FILAMENT
+                lines.append(f"G1 X{b[0]:.3f} Y{b[1]:.3f} E{e:.5f}")
+    return "\n".join(lines) + "\n"
+
+
+def network_ohm(text: str, first: callable, second: callable) -> float:
+    """Resistance between the elements whose centres satisfy ``first`` and ``second``."""
+    elements = elements_of(read_gcode(text).extrusions, 1)
+    xy, z = volume_resistivities(TRACE)
+    touching = contacts(elements, xy, z)
+    centre = elements.centre_mm
+    ends = [np.flatnonzero(first(centre)), np.flatnonzero(second(centre))]
+    return float(terminal_resistances(len(elements), touching, ends)[0, 1])
+
+
+def line(x0: float, x1: float, y: float) -> np.ndarray:
+    return np.array([[x0, y], [x1, y]])
+
+
+def test_a_straight_trace_is_rho_times_its_length() -> None:
+    length = 50.0
+    text = gcode([[line(100, 100 + length, 50)]] * 3)  # the calibrated 3-layer trace
+    ohm = network_ohm(text, lambda c: c[:, 0] < 101, lambda c: c[:, 0] > 99 + length)
+    # Terminals are the first and last 1 mm element: their centres are 1 mm less apart.
+    assert ohm == pytest.approx(RHO_XY * (length - 1.0), rel=0.01)
+
+
+def test_a_single_layer_bead_has_three_times_the_resistance_of_the_three_layer_trace() -> None:
+    text = gcode([[line(100, 140, 50)]])
+    ohm = network_ohm(text, lambda c: c[:, 0] < 101, lambda c: c[:, 0] > 139)
+    assert ohm == pytest.approx(3 * RHO_XY * 39.0, rel=0.01)
+
+
+def test_two_traces_in_parallel_halve_the_resistance() -> None:
+    one = gcode([[line(100, 140, 50)]] * 3)
+    two = gcode([[line(100, 140, 50), line(100, 140, 53)]] * 3)
+    single = network_ohm(one, lambda c: c[:, 0] < 101, lambda c: c[:, 0] > 139)
+    double = network_ohm(two, lambda c: c[:, 0] < 101, lambda c: c[:, 0] > 139)
+    assert double == pytest.approx(single / 2, rel=0.01)
+
+
+def test_a_via_column_is_rho_z_times_its_height() -> None:
+    bead = line(100, 100 + TRACE["trace.via_size_mm"] - TRACE["trace.width_mm"], 50)
+    count = 20
+    text = gcode([[bead]] * count)
+    ohm = network_ohm(text, lambda c: c[:, 2] < H, lambda c: c[:, 2] > (count - 1) * H)
+    assert ohm == pytest.approx(RHO_Z * H * (count - 1), rel=0.01)
+
+
+def test_a_square_bend_conducts_as_the_corner_rule_says() -> None:
+    bent = np.array([[100.0, 50.0], [120.0, 50.0], [120.0, 70.0]])
+    text = gcode([[bent]] * 3)
+    ohm = network_ohm(text, lambda c: c[:, 0] < 101,
+                      lambda c: (c[:, 1] > 69) & (c[:, 0] > 119))
+    assert ohm == pytest.approx(RHO_XY * (40.0 - 1.0 - 0.44 * 0.8), rel=0.01)
+
+
+def _pad(x: float, y: float, size: float = 6.0) -> list[np.ndarray]:
+    """A solid square of lines 0.8 mm apart (a probe pad)."""
+    return [line(x, x + size, y + k * 0.8) for k in range(int(size / 0.8))]
+
+
+def test_without_a_report_solid_regions_are_the_terminals() -> None:
+    layer = [*_pad(100, 50), line(106, 146, 52.4), *_pad(146, 50)]
+    parsed = read_gcode(gcode([layer] * 3))
+    result = verify(parsed, PRINTER, TRACE, BOARD, None)
+    assert [n["terminals"] for n in result.nets] == [["S1", "S2"]]
+    (pair,) = result.resistances
+    # 40 mm of trace between the pads, less where its round ends overlap them.
+    assert RHO_XY * 38 < pair["ohm"] < RHO_XY * 40
+
+
+def test_beads_closer_than_the_gap_are_reported() -> None:
+    near = [line(100, 140, 50), line(100, 140, 51.0)]  # 0.2 mm edge to edge
+    parsed = read_gcode(gcode([near]))
+    result = verify(parsed, PRINTER, TRACE, BOARD, None)
+    assert result.min_net_gap_mm == pytest.approx(0.2, abs=0.01)
+    assert any("0.20 mm" in p for p in result.problems)
+
+
+def test_verify_rejects_unusable_input_in_one_line(tmp_path: Path,
+                                                   capsys: pytest.CaptureFixture) -> None:
+    assert run_cli("verify", str(tmp_path / "missing.gcode")) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "missing.gcode: no such file" in err[0]
+
+    no_t1 = tmp_path / "body.gcode"
+    no_t1.write_text("M83\nT0\nM109 S210\nG1 X100 Y100 E1\nG1 X120 Y100 E1\n")
+    assert run_cli("verify", str(no_t1), "-q") == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no extrusions by T1" in err[0]
+
+    good = tmp_path / "trace.gcode"
+    good.write_text(gcode([[line(100, 140, 50)]]))
+    bad_report = tmp_path / "trace.json"
+    bad_report.write_text('{"version": 1, "wiring": "triple"}')
+    assert run_cli("verify", str(good), "-q") == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err and all(e.startswith("tpslice: error: ") and "trace.json" in e for e in err)
+    assert any("wiring 'triple'" in e for e in err)
