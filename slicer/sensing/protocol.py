@@ -1,0 +1,118 @@
+"""The tpsense line protocol (``firmware/PROTOCOL.md``): a pure parser and the framing.
+
+``parse_line`` turns one line into a message, or None for a line that is not one (cut, noise,
+wrong checksum); a line of another protocol version raises `ProtocolError`.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from functools import reduce
+
+from tpslice.errors import TpsliceError
+
+PROTOCOL_VERSION = 1
+_FRAME = re.compile(r"^\$(TP,(\d+),(\d+),([RTEI])(?:,([^*]*))?)\*([0-9A-F]{2})$")
+
+
+class ProtocolError(TpsliceError):
+    """The board speaks another protocol version."""
+
+
+@dataclass(frozen=True)
+class Reading:
+    """One reading: ``total_ticks`` over ``cycles`` charges."""
+
+    sequence: int
+    total_ticks: int
+    cycles: int
+
+    def delay_us(self, unit_ns: float) -> float:
+        """Mean charging delay, µs."""
+        return self.total_ticks / self.cycles * unit_ns / 1000.0
+
+
+@dataclass(frozen=True)
+class Timeout:
+    """A charge did not reach the threshold within ``limit_ticks``."""
+
+    sequence: int
+    limit_ticks: int
+
+
+@dataclass(frozen=True)
+class DeviceError:
+    """An error the board reports (``STUCK_HIGH``, ``BAD_COMMAND``, …)."""
+
+    sequence: int
+    code: str
+
+
+@dataclass(frozen=True)
+class Info:
+    """The info reply: board, firmware, tick length and settings."""
+
+    sequence: int
+    fields: dict[str, str]
+
+    @property
+    def unit_ns(self) -> float:
+        """One tick, ns."""
+        return float(self.fields["unit_ns"])
+
+    @property
+    def board(self) -> str:
+        """Board name."""
+        return self.fields.get("board", "?")
+
+
+Message = Reading | Timeout | DeviceError | Info
+
+
+def checksum(text: str) -> int:
+    """XOR of the characters (between ``$`` and ``*``)."""
+    return reduce(lambda total, char: total ^ ord(char), text, 0)
+
+
+def frame(sequence: int, body: str) -> str:
+    """The line the board sends for ``body`` (``R,123,16``, …), newline included."""
+    inner = f"TP,{PROTOCOL_VERSION},{sequence},{body}"
+    return f"${inner}*{checksum(inner):02X}\n"
+
+
+def parse_line(line: str | bytes) -> Message | None:
+    """One line from the board as a message; None when it is not a valid line.
+
+    Raises
+    ------
+    ProtocolError
+        A valid line of another protocol version.
+    """
+    if isinstance(line, bytes):
+        line = line.decode("ascii", errors="replace")
+    match = _FRAME.match(line.strip())
+    if match is None:
+        return None
+    inner, version, sequence, kind, fields, check = match.groups()
+    if checksum(inner) != int(check, 16):
+        return None
+    if int(version) != PROTOCOL_VERSION:
+        raise ProtocolError(f"the board speaks tpsense protocol version {version}, this "
+                            f"tpslice reads version {PROTOCOL_VERSION}; update the firmware "
+                            "or tpslice so both match")
+    seq = int(sequence)
+    parts = fields.split(",") if fields else []
+    try:
+        if kind == "R":
+            total, cycles = int(parts[0]), int(parts[1])
+            return Reading(seq, total, cycles) if len(parts) == 2 and cycles > 0 else None
+        if kind == "T":
+            return Timeout(seq, int(parts[0])) if len(parts) == 1 else None
+        if kind == "E":
+            return DeviceError(seq, parts[0]) if len(parts) == 1 else None
+        pairs = dict(part.split("=", 1) for part in parts)
+        float(pairs["unit_ns"])
+        return Info(seq, pairs)
+    except (IndexError, ValueError, KeyError):
+        return None
