@@ -20,7 +20,7 @@ from tpslice import __version__
 from tpslice.errors import InputError, TpsliceError
 from tpslice.progress import Progress
 
-COMMANDS = ("slice", "verify", "sense", "profile", "coupon", "calibrate", "analyze")
+COMMANDS = ("slice", "verify", "sense", "pick", "profile", "coupon", "calibrate", "analyze")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -137,6 +137,24 @@ def _build_parser() -> argparse.ArgumentParser:
     _add_profile_options(verify)
     verify.add_argument("--json", action="store_true", help="print the result as JSON")
     verify.set_defaults(handler=_verify)
+
+    pick = commands.add_parser(
+        "pick", parents=[common], help="choose touchpoints and wiring points on a web page",
+        description="Open a local page showing MODEL: click to place touchpoints, shift-click "
+                    "for wiring points, name and order them, check the routing, save "
+                    "points.json. The server listens on 127.0.0.1 only and needs the token in "
+                    "the URL it prints.")
+    pick.add_argument("model", type=Path, help="closed 3D model (STL), mm")
+    pick.add_argument("-o", "--output", type=Path, default=Path("points.json"),
+                      help="points.json to write (loaded for editing when it exists)")
+    pick.add_argument("--wiring", choices=("single", "double"),
+                      help="one wire or two (default: the file's, else single)")
+    pick.add_argument("--port", type=int, default=0, help="port (default: any free one)")
+    pick.add_argument("--no-browser", action="store_true", help="only print the URL")
+    pick.add_argument("--board", default="arduino-uno-r4",
+                      help="board profile for the check's design")
+    _add_profile_options(pick)
+    pick.set_defaults(handler=_pick)
 
     _add_profile_commands(commands, common)
     _add_sense_commands(commands, common)
@@ -434,6 +452,43 @@ def _print_verification(result: Any, gcode: Path, report: Path | None) -> None:
         print(f"  problem: {problem}")
     print("ok: every check passed" if result.ok else
           f"failed: {len(result.problems)} problem(s)")
+
+
+# -- pick -------------------------------------------------------------------------------------
+def _pick(args: argparse.Namespace, progress: Progress) -> int:
+    import webbrowser
+
+    from tpslice.io.mesh import load_model
+    from tpslice.pick.server import PickSession, serve
+    from tpslice.profiles import load_profile
+
+    if not 0 <= args.port <= 65535:
+        raise InputError(f"--port {args.port} must be 0 (any free port) to 65535")
+    printer, _body, trace = _profiles(args)
+    try:
+        board = load_profile(args.board, "board")
+    except TpsliceError as err:
+        raise InputError(*(f"--board: {p}" for p in err.problems)) from None
+    with progress.step("reading the model"):
+        model = load_model(args.model, printer)
+    session = PickSession(model, args.model, args.output, args.wiring or "single", printer,
+                          trace, board)
+    if args.wiring:
+        session.wiring = args.wiring
+
+    def ready(url: str) -> None:
+        print(f"tpslice pick: {url}  (Ctrl-C or 'done' on the page to stop)", flush=True)
+        if not args.no_browser:
+            webbrowser.open(url)
+
+    try:
+        serve(session, args.port, ready)
+    except OSError as err:
+        raise InputError(f"--port {args.port}: cannot listen ({err.strerror}); give another "
+                         "port or 0") from None
+    except KeyboardInterrupt:
+        print("tpslice pick: stopped", file=sys.stderr)
+    return 0
 
 
 # -- sense ------------------------------------------------------------------------------------

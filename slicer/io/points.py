@@ -122,6 +122,40 @@ def read_points(path: Path, model: Model, printer: Profile,
     return check_on_model(points, model, printer)
 
 
+def points_from_document(document: Any, source: Path, wiring: Wiring | None = None) -> Points:
+    """A ``points.json`` v1 document (already parsed) as points, checked field by field but not
+    against a model.
+
+    Raises
+    ------
+    InputError
+        Every problem found, naming ``source``.
+    """
+    return _from_v1(Path(source), document, wiring)
+
+
+def load_points_v1(path: Path, wiring: Wiring | None = None) -> Points:
+    """Read a ``points.json`` v1 file without checking it against a model."""
+    return _from_v1(Path(path), _load_json(Path(path)), wiring)
+
+
+def points_document(points: Points) -> dict[str, Any]:
+    """The ``points.json`` v1 document of ``points``."""
+    def entry(point: Point, kind: str) -> dict[str, Any]:
+        item: dict[str, Any] = {"name": point.name,
+                                "position": [round(float(v), 4) for v in point.position_mm]}
+        if kind == "connections" and point.normal is not None:
+            item["normal"] = [round(float(v), 6) for v in point.normal]
+        if kind == "touchpoints" and point.radius_mm is not None:
+            item["radius_mm"] = point.radius_mm
+        return item
+
+    return {"version": 1, "wiring": points.wiring,
+            "connections": [entry(p, "connections") for p in points.connections],
+            "touchpoints": [entry(p, "touchpoints") for p in points.touchpoints],
+            "order": points.order}
+
+
 def _load_json(path: Path) -> Any:
     if not path.is_file():
         raise InputError(f"{path}: the points file does not exist; check the path")

@@ -1,0 +1,1 @@
+"""``tpslice pick``: a local web page to place touchpoints and wiring points on a model."""
