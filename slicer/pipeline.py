@@ -39,11 +39,14 @@ from tpslice.errors import InputError, TpsliceError
 from tpslice.gcode.writer import RenderedGcode, render_gcode
 from tpslice.io.mesh import Model, load_model
 from tpslice.io.points import Points, Wiring, read_points
-from tpslice.planning.plan import BODY, CONDUCTIVE, plan_print, plan_traces, slice_model
+from tpslice.planning.conductive import SweptSolid
+from tpslice.planning.plan import BODY, CONDUCTIVE, Slices, plan_print, plan_traces, slice_model
 from tpslice.planning.serpentine import TraceGeometry
+from tpslice.planning.trace_network import cut_to_network, network_ohm
 from tpslice.planning.traces import ResistorTrace, TraceError
 from tpslice.profiles import Profile
 from tpslice.routing.template import CircuitTemplate, build_template
+from tpslice.verify.deposit import volume_resistivities
 
 Step = Callable[[str], AbstractContextManager[None]]
 
@@ -185,6 +188,7 @@ def run_print(model_path: Path, points_path: Path, printer: Profile, body: Profi
     """
     rho_xy, rho_z = trace["resistivity.xy_ohm_per_mm"], trace["resistivity.z_ohm_per_mm"]
     contact = trace["calibration.xy_contact_ohm"]
+    xy_ohm_mm, z_ohm_mm = volume_resistivities(trace)
     prepared = _prepare(model_path, points_path, printer, trace, board, wiring, scale,
                         keep_position, seed, step)
     margin = LENGTH_MARGIN
@@ -212,9 +216,14 @@ def run_print(model_path: Path, points_path: Path, printer: Profile, body: Profi
                 slices = slice_model(prepared.template, printer)
             with step("threading the serpentines"):
                 full = plan_traces(slices, prepared.geometry)
-            capacity = [t.resistance_ohm(rho_xy, rho_z, contact) for t in full]
-            # A little above the shortest cut, so bisection always finds the target.
-            least = [1.001 * t.shortest.resistance_ohm(rho_xy, rho_z, contact) for t in full]
+            # What each conduit holds and the least it can be cut to, measured as the
+            # network their beads make (as verify measures the G-code).
+            with step("measuring the serpentines"):
+                capacity = [network_ohm(t, _ends(slices, t), xy_ohm_mm, z_ohm_mm, contact)
+                            for t in full]
+                # A little above the shortest cut, so the cut always finds the target.
+                least = [1.01 * network_ohm(t.shortest, _ends(slices, t), xy_ohm_mm,
+                                            z_ohm_mm, contact) for t in full]
             with step("designing the resistances"):
                 design = design_circuit(_request(prepared, printer, trace, capacity, least),
                                         prepared.params, seed=seed)
@@ -229,24 +238,27 @@ def run_print(model_path: Path, points_path: Path, printer: Profile, body: Profi
             margin *= min(MAX_MARGIN_STEP, max(growth, 1.05))
     targets = [d.target_ohm for d in design.conduits if d.kind == "resistor"]
     try:
-        traces = tuple(t.cut_to(min(target, held), rho_xy, rho_z, contact)
-                       for t, target, held in zip(full, targets, capacity, strict=True))
+        with step("cutting the serpentines to their resistance"):
+            cuts = [cut_to_network(t, min(target, held), _ends(slices, t), rho_xy, rho_z,
+                                   contact, xy_ohm_mm, z_ohm_mm)
+                    for t, target, held in zip(full, targets, capacity, strict=True)]
     except TraceError as err:
         raise InputError(f"{points_path}: a resistor {err}; route a shorter conduit by "
                          "moving its touchpoints closer") from None
+    traces = tuple(trace for trace, _ in cuts)
     title = f"tpslice {prepared.model.path.name} {len(prepared.points.touchpoints)} touchpoints"
     with step("planning the layers"):
         plan = plan_print(slices, traces, printer, body, trace, title)
     with step("writing the G-code"):
         gcode = render_gcode(plan, printer, {BODY: body, CONDUCTIVE: trace})
     report = design_report(prepared.points, prepared.template, design)
-    planned = iter(traces)
+    planned = iter(cuts)
     for entry in report["conduits"]:
         if entry["kind"] != "resistor":
             entry["planned_ohm"] = entry["target_ohm"]
             continue
-        resistor = next(planned)
-        entry["planned_ohm"] = round(resistor.resistance_ohm(rho_xy, rho_z, contact), 3)
+        resistor, ohm = next(planned)
+        entry["planned_ohm"] = round(ohm, 3)
         entry["trace_length_mm"] = round(resistor.horizontal_mm, 3)
         entry["via_height_mm"] = round(resistor.vertical_mm, 3)
     report["print"] = {"layers": len(plan.layers), "tool_changes": gcode.tool_changes,
@@ -255,6 +267,11 @@ def run_print(model_path: Path, points_path: Path, printer: Profile, body: Profi
                                        for tool, mm in sorted(gcode.filament_mm.items())}}
     design_run = DesignRun(prepared.model, prepared.points, prepared.template, design, report)
     return PrintRun(design_run, traces, gcode, report)
+
+
+def _ends(slices: Slices, trace: ResistorTrace) -> tuple[SweptSolid, SweptSolid]:
+    """The touchpoint solids a resistor joins."""
+    return slices.solids.point(trace.from_name), slices.solids.point(trace.to_name)
 
 
 def design_report(points: Points, template: CircuitTemplate,

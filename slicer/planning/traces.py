@@ -204,7 +204,7 @@ class ResistorTrace:
             else:
                 high = middle
         trimmed = self._trimmed(low)
-        return trimmed._shorten_last(trimmed.effective_mm - need_mm)
+        return trimmed.shorten_end(trimmed.effective_mm - need_mm)
 
     @property
     def shortest(self) -> ResistorTrace:
@@ -215,8 +215,15 @@ class ResistorTrace:
         visits = tuple(replace(v, chords=_trim_links(v.chords, amount_mm)) for v in self.visits)
         return replace(self, visits=visits)
 
-    def _shorten_last(self, excess_mm: float) -> ResistorTrace:
-        """Take ``excess_mm`` off the free end of chords, last chord first."""
+    def shorten_end(self, excess_mm: float) -> ResistorTrace:
+        """Take ``excess_mm`` of effective length off the free ends of chords, last chord
+        first.
+
+        Raises
+        ------
+        TraceError
+            When the chords cannot give that much.
+        """
         if excess_mm <= 1e-12:
             return self
         visits = [list(v.chords) for v in self.visits]
@@ -828,7 +835,7 @@ def _via_line(current: _Piece, following: _Piece, line: int, far: int, step: int
     count = abs(far - line) + 1
     for k in range(count):
         n = far - k * step
-        if n not in following.chords:
+        if n not in following.chords or n not in current.chords:
             continue
         c0, c1 = current.chords[n]
         b0, b1 = following.chords[n]

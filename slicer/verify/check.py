@@ -31,6 +31,7 @@ from tpslice.verify.deposit import (
     layer_groups,
     near_pairs,
     stacked,
+    volume_resistivities,
 )
 from tpslice.verify.network import nets, terminal_resistances
 from tpslice.verify.printer_checks import printer_problems
@@ -66,20 +67,6 @@ class Verification:
                 "opens": self.opens, "min_net_gap_mm": self.min_net_gap_mm,
                 "min_conduit_gap_mm": self.min_conduit_gap_mm,
                 "touchpoints": self.touchpoints, "problems": self.problems, "ok": self.ok}
-
-
-def volume_resistivities(trace: Profile) -> tuple[float, float]:
-    """ρ_xy and ρ_z of the material as volume resistivities, Ω·mm.
-
-    ρ_xy (Ω/mm) was measured on a trace of the calibrated width × height; ρ_z on a via column
-    whose footprint is a bead of the via size (``via_size − width`` long, round ends).
-    """
-    width = trace["calibration.trace_width_mm"]
-    section = width * trace["calibration.trace_height_mm"]
-    via = trace["calibration.via_size_mm"]
-    footprint = max(via - width, 0.0) * width + math.pi * width ** 2 / 4
-    return (trace["resistivity.xy_ohm_per_mm"] * section,
-            trace["resistivity.z_ohm_per_mm"] * footprint)
 
 
 def verify(parsed: ParsedGcode, printer: Profile, trace: Profile, board: Profile,

@@ -8,6 +8,7 @@ layer, and through the overlap of footprints on adjacent layers.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -16,6 +17,7 @@ from scipy.spatial import cKDTree
 
 from tpslice.electrical.corners import corner_saving_mm
 from tpslice.gcode.reader import Extrusions
+from tpslice.profiles import Profile
 
 #: Longest element a bead is cut into, mm.
 ELEMENT_MM = 1.0
@@ -103,6 +105,20 @@ class Contacts:
     siemens: np.ndarray
 
 
+def volume_resistivities(trace: Profile) -> tuple[float, float]:
+    """ρ_xy and ρ_z of the material as volume resistivities, Ω·mm.
+
+    ρ_xy (Ω/mm) was measured on a trace of the calibrated width × height; ρ_z on a via column
+    whose footprint is a bead of the via size (``via_size − width`` long, round ends).
+    """
+    width = trace["calibration.trace_width_mm"]
+    section = width * trace["calibration.trace_height_mm"]
+    via = trace["calibration.via_size_mm"]
+    footprint = max(via - width, 0.0) * width + math.pi * width ** 2 / 4
+    return (trace["resistivity.xy_ohm_per_mm"] * section,
+            trace["resistivity.z_ohm_per_mm"] * footprint)
+
+
 def elements_of(extrusions: Extrusions, tool: int) -> Elements:
     """The beads ``tool`` deposits, cut into elements of at most `ELEMENT_MM`.
 
@@ -115,8 +131,29 @@ def elements_of(extrusions: Extrusions, tool: int) -> Elements:
     """
     rows = np.flatnonzero((extrusions.tool == tool) & np.isfinite(extrusions.width_mm)
                           & (extrusions.width_mm > 0) & (extrusions.height_mm > 0))
-    start, end = extrusions.start_mm[rows], extrusions.end_mm[rows]
-    z = extrusions.z_mm[rows]
+    return bead_elements(extrusions.start_mm[rows], extrusions.end_mm[rows],
+                         extrusions.z_mm[rows], extrusions.width_mm[rows],
+                         extrusions.height_mm[rows], rows)
+
+
+def bead_elements(start_mm: np.ndarray, end_mm: np.ndarray, z_mm: np.ndarray,
+                  width_mm: np.ndarray, height_mm: np.ndarray,
+                  rows: np.ndarray | None = None) -> Elements:
+    """Beads in print order, cut into elements of at most `ELEMENT_MM`.
+
+    Parameters
+    ----------
+    start_mm, end_mm
+        (m, 2) bead ends, mm; a bead that starts where the one before ended on the same layer
+        continues its chain.
+    z_mm, width_mm, height_mm
+        (m,) nozzle height, width and height of each bead, mm.
+    rows
+        (m,) what `Elements.move` reports for each bead (default 0 … m − 1).
+    """
+    start, end = np.asarray(start_mm, float), np.asarray(end_mm, float)
+    z = np.asarray(z_mm, float)
+    rows = np.arange(len(z)) if rows is None else np.asarray(rows)
     layer_z, layer = _layers(z)
     length = np.hypot(*(end - start).T)
     follows = np.zeros(len(rows), bool)
@@ -140,8 +177,8 @@ def elements_of(extrusions: Extrusions, tool: int) -> Elements:
     el_start = start[owner] + t0 * direction
     el_end = start[owner] + t1 * direction
     along = move_along[owner] + (t0[:, 0] + t1[:, 0]) / 2 * length[owner]
-    width = extrusions.width_mm[rows][owner]
-    height = extrusions.height_mm[rows][owner]
+    width = np.asarray(width_mm, float)[owner]
+    height = np.asarray(height_mm, float)[owner]
     starts_chain = (index == 0) & ~follows[owner]
     ends_a_chain = (index == pieces[owner] - 1) & ends_chain[owner]
     turn = np.zeros(len(rows))

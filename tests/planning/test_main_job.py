@@ -14,7 +14,6 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from tests.conftest import MainJobs, run_cli
-from tpslice.electrical.corners import effective_length_mm
 from tpslice.gcode.reader import ParsedGcode, read_gcode
 from tpslice.profiles import load_profile
 from tpslice.verify.check import verify
@@ -86,35 +85,26 @@ def test_traces_are_the_designed_width(job: Job) -> None:
     assert np.all(np.abs(e.height_mm[traces] - job.printer["layer.height_mm"]) < 1e-6)
 
 
-def test_each_resistor_has_its_designed_resistance(job: Job) -> None:
+def test_each_resistor_prints_its_planned_trace_at_its_designed_resistance(job: Job) -> None:
     e = job.parsed.extrusions
     conductive = ((e.feature == "TRACE") | (e.feature == "VIA")) & (e.tool == 1)
     owner = _conduit_of(job, conductive)
     lengths = np.hypot(*(e.end_mm[conductive] - e.start_mm[conductive]).T)
     is_via = e.feature[conductive] == "VIA"
-    rho_xy = job.trace["resistivity.xy_ohm_per_mm"]
-    rho_z = job.trace["resistivity.z_ohm_per_mm"]
     h = job.printer["layer.height_mm"]
-    width = job.trace["trace.width_mm"]
-    layer = e.layer[conductive]
-    starts, ends = e.start_mm[conductive], e.end_mm[conductive]
     for index, conduit in enumerate(_resistors(job)):
         mine = owner == index
-        # Bends conduct better than their centreline (tpslice.electrical.corners).
-        horizontal = sum(effective_length_mm(chain, width)
-                         for z in np.unique(layer[mine & ~is_via])
-                         for chain in _chains(starts[mine & ~is_via & (layer == z)],
-                                              ends[mine & ~is_via & (layer == z)])
-                         ) / job.trace["trace.layers"]
+        # The G-code prints the planned trace: its length on every trace layer, its vias.
         assert lengths[mine & ~is_via].sum() / job.trace["trace.layers"] == pytest.approx(
             conduit["trace_length_mm"], rel=0.02)
-        vertical = np.count_nonzero(mine & is_via) * h
-        ohm = rho_xy * horizontal + rho_z * vertical
-        assert ohm == pytest.approx(conduit["planned_ohm"], rel=0.02)
+        assert np.count_nonzero(mine & is_via) * h == pytest.approx(conduit["via_height_mm"],
+                                                                    abs=1e-6)
+        # Planned as the resistor network its beads make (verify measures it independently
+        # from the G-code in test_verify_passes_and_its_network_agrees_with_the_planner).
         if job.report["wiring"] == "single":
-            assert ohm == pytest.approx(conduit["target_ohm"], rel=0.02)
+            assert conduit["planned_ohm"] == pytest.approx(conduit["target_ohm"], rel=0.01)
         else:
-            assert ohm >= conduit["min_ohm"] * 0.98
+            assert conduit["planned_ohm"] >= conduit["min_ohm"] * 0.99
 
 
 def _chains(starts: np.ndarray, ends: np.ndarray) -> list[np.ndarray]:
@@ -286,8 +276,9 @@ def test_verify_passes_and_its_network_agrees_with_the_planner(job: Job) -> None
     checked = [r for r in result.resistances if r["kind"] == "resistor"]
     assert len(checked) == len(planned)
     for entry in checked:
-        assert entry["ohm"] == pytest.approx(planned[entry["from"], entry["to"]]["planned_ohm"],
-                                             rel=0.05)
+        conduit = planned[entry["from"], entry["to"]]
+        assert entry["ohm"] == pytest.approx(conduit["planned_ohm"], rel=0.05)
+        assert entry["ohm"] == pytest.approx(conduit["target_ohm"], rel=0.05)
     # One net joins every terminal of the design.
     named = [n for n in result.nets if n["terminals"]]
     assert len(named) == 1

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from tests.conftest import MainJobs, run_cli
+from tpslice import pipeline
 from tpslice.gcode.reader import read_gcode
 from tpslice.planning.traces import ResistorTrace
 from tpslice.profiles import load_profile
@@ -115,12 +116,12 @@ def test_a_line_across_two_conduits_is_a_short(good: tuple[list[str], dict]) -> 
 
 def test_a_trace_a_fifth_longer_is_off_its_resistance(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    original = ResistorTrace.cut_to
+    original = pipeline.cut_to_network
 
-    def longer(self: ResistorTrace, target: float, *args: float) -> ResistorTrace:
-        return original(self, target * 1.2 if self.from_name == "two" else target, *args)
+    def longer(full: ResistorTrace, target: float, *args: Any) -> tuple[ResistorTrace, float]:
+        return original(full, target * 1.2 if full.from_name == "two" else target, *args)
 
-    monkeypatch.setattr(ResistorTrace, "cut_to", longer)
+    monkeypatch.setattr(pipeline, "cut_to_network", longer)
     out = tmp_path / "long.gcode"
     assert run_cli(str(KEYPAD / "model.stl"), str(KEYPAD / "points.json"), "-o", str(out),
                    "-q") == 0

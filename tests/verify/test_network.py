@@ -12,8 +12,8 @@ import pytest
 from tests.conftest import run_cli
 from tpslice.gcode.reader import read_gcode
 from tpslice.profiles import load_profile
-from tpslice.verify.check import verify, volume_resistivities
-from tpslice.verify.deposit import contacts, elements_of
+from tpslice.verify.check import verify
+from tpslice.verify.deposit import contacts, elements_of, volume_resistivities
 from tpslice.verify.network import terminal_resistances
 
 TRACE = load_profile("protopasta-cdp", "material")
