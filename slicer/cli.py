@@ -557,7 +557,10 @@ def _add_sense_commands(commands: Any, common: argparse.ArgumentParser) -> None:
 def _device(args: argparse.Namespace) -> Any:
     from tpslice.sensing.port import Device, pick_port
 
-    return Device(args.port or pick_port())
+    def notify(message: str) -> None:
+        print(f"\ntpslice: {message}", file=sys.stderr, flush=True)
+
+    return Device(args.port or pick_port(), notify=notify)
 
 
 def _sense_ports(args: argparse.Namespace, progress: Progress) -> int:
@@ -672,6 +675,9 @@ def _sense_run(args: argparse.Namespace, progress: Progress) -> int:
         device.close()
     if not args.jsonl:
         print()
+    if device.skipped:
+        print(f"tpslice: skipped {device.skipped} line(s) that were not tpsense messages",
+              file=sys.stderr)
     return 0
 
 

@@ -100,13 +100,25 @@ class Device:
         Opens a port (for tests); default `open_port`.
     reconnect_s
         How long to keep trying to reopen the same port after it fails.
+    notify
+        Told, in one sentence, when the board goes away and when it is back.
+
+    Attributes
+    ----------
+    skipped
+        Lines that were not valid messages (noise, lines cut by opening or unplugging).
+    reconnects
+        Times the port was reopened.
     """
 
     def __init__(self, url: str, opener: Callable[[str], serial.SerialBase] | None = None,
-                 reconnect_s: float = RECONNECT_S) -> None:
+                 reconnect_s: float = RECONNECT_S,
+                 notify: Callable[[str], None] | None = None) -> None:
         self.url = url
         self.opener = opener or open_port
         self.reconnect_s = reconnect_s
+        self.notify = notify or (lambda message: None)
+        self.skipped = 0
         self.port = self.opener(url)
         # After a replug the same board may come back under another name: know it by its
         # USB serial number.
@@ -144,6 +156,8 @@ class Device:
                 self.info = message
             if message is not None:
                 found.append(message)
+            elif line.strip():
+                self.skipped += 1
         return found
 
     def request_info(self, attempts: int = 10) -> Info:
@@ -175,6 +189,8 @@ class Device:
         """The board went away: reopen the same port until it is back."""
         with contextlib.suppress(serial.SerialException, OSError):
             self.port.close()
+        self.notify(f"{self.url}: the board went away; waiting up to {self.reconnect_s:g} s "
+                    "for it to come back")
         deadline = time.monotonic() + self.reconnect_s
         while True:
             url = next((p.device for p in ports()
@@ -183,7 +199,10 @@ class Device:
             try:
                 self.port = self.opener(url)
                 self.reconnects += 1
+                if self._partial.strip():
+                    self.skipped += 1  # the line the unplug cut
                 self._partial = b""
+                self.notify(f"{self.url}: the board is back")
                 return
             except InputError:
                 if time.monotonic() >= deadline:

@@ -2,10 +2,11 @@
 
 Each reading goes into a moving average; the average's nearest class (by delay) is a vote; a
 class is accepted when it has at least `ACCEPT` of the recent window's votes, otherwise the
-previous state holds. Beyond the paper: capacitance drift (humidity, a different hand) scales
-every touch delay together, so a scale is tracked from confident recognitions and the baseline
-from confident no-touch, and the classes are compared at the current scale; ``adaptive=False``
-turns that off.
+previous state holds. Beyond the paper: a different finger capacitance (another hand,
+humidity) scales every touch delay together, so a scale is tracked from confident recognitions
+of the touches that no such drift can confuse (their delay stands `SEPARATION` apart from every
+other's), the baseline from confident no-touch, and the classes are compared at the current
+scale; ``adaptive=False`` turns that off.
 """
 
 from __future__ import annotations
@@ -23,6 +24,9 @@ WINDOW = 10
 AVERAGE = 3
 #: How fast the drift estimates follow confident recognitions (per reading).
 FOLLOW = 0.05
+#: The scale is learnt only from touches whose delay stands this much (as a ratio) from every
+#: other touch's: a drift of a few percent can flip close classes, not these.
+SEPARATION = 0.12
 
 
 @dataclass(frozen=True)
@@ -49,6 +53,12 @@ class Recognizer:
         self.recent = deque(maxlen=average)
         self.votes: deque[int] = deque(maxlen=window)
         self.state = self.names.index(NO_TOUCH)
+        touch_means = self.means[self.is_touch]
+        ratios = touch_means[None, :] / touch_means[:, None]
+        np.fill_diagonal(ratios, np.inf)
+        apart = np.min(np.abs(np.log(ratios)), axis=1) >= np.log1p(SEPARATION)
+        self.teaches = np.zeros(len(self.names), bool)
+        self.teaches[np.flatnonzero(self.is_touch)[apart]] = True
         self.scale = 1.0            # touch delays now / at calibration
         self.baseline_shift = 0.0   # no-touch delay now − at calibration, µs
 
@@ -77,9 +87,9 @@ class Recognizer:
                      self.state != before)
 
     def _follow(self, index: int, average: float) -> None:
-        if self.is_touch[index]:
+        if self.teaches[index]:
             ratio = average / self.means[index]
             self.scale += FOLLOW * (ratio - self.scale)
-        else:
+        elif not self.is_touch[index]:
             shift = average - self.means[index]
             self.baseline_shift += FOLLOW * (shift - self.baseline_shift)

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 import os
+import threading
+import time
 from pathlib import Path
 
 import numpy as np
@@ -240,3 +242,50 @@ def test_sense_errors_are_one_line(tmp_path: Path, capsys: pytest.CaptureFixture
     assert run_cli("sense", "info", "--port", "sim://?delays=abc") == 2
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "delays='abc' is not a number" in err
+
+
+def test_calibrate_run_and_snr_through_a_pty_with_an_unplug(tmp_path: Path) -> None:
+    from tests.sensing.pty_board import PtyBoard
+
+    board = board_from_url(sim("rate=200&noise=0.2&touch=1,3,2,4,2&hold=0.8&gap=0.6"))
+    pty = PtyBoard(tmp_path, board)
+    notices: list[str] = []
+    try:
+        device = Device(str(pty.path), notify=notices.append, reconnect_s=10)
+        names = ["a", "b", "c", "d"]
+
+        def touch(name: str, left: float) -> None:
+            board.forced = ["none", *names].index(name)  # the user does as told
+
+        calibration = calibrate(device, names, seconds=1.0, settle_s=0.3, prompt=touch)
+        assert [round(c.mean_us) for c in calibration.touchpoints] == [6, 12, 18, 24]
+        assert snr_matrix(calibration).minimum > 15
+        # Now the scripted session, from the start of the script.
+        board.forced = None
+        pty.started = time.monotonic()
+        board.next_reading_s = 0.0
+        recognizer = Recognizer(calibration)
+        states: list[str | None] = [None]
+        unit = calibration.unit_ns
+        start = time.monotonic()
+        phase = "before"
+        while time.monotonic() - start < 7.6:
+            if phase == "before" and time.monotonic() - start > 3.0:
+                # Noise and a line cut short by pulling the cable for half a second.
+                pty.extra = b"garbage\n\x00\xff\n$TP,1,99,R,12"
+                phase = "noise"
+            if phase == "noise" and device.skipped >= 2:
+                pty.unplug()
+                threading.Timer(0.5, pty.plug).start()
+                phase = "unplugged"
+            for message in device.messages():
+                if isinstance(message, Reading):
+                    state = recognizer.feed(message.delay_us(unit))
+                    if state.changed:
+                        states.append(state.touchpoint)
+        device.close()
+    finally:
+        pty.stop()
+    assert states == [None, "a", None, "c", None, "b", None, "d", None, "b", None]
+    assert len(notices) == 2 and "went away" in notices[0] and "is back" in notices[1]
+    assert device.reconnects == 1 and device.skipped == 3
