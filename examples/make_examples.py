@@ -6,7 +6,7 @@ can be regenerated and checked:
 - ``keypad-4``: a 80 × 80 × 16 mm plate with four 12 mm key bumps, single wire on its front;
 - ``pebble``: a smooth freeform pebble (a superellipsoid, 150 × 100 × 36 mm) with 6
   touchpoints around its top, double wire on its flat underside;
-- ``dome``: a 150 × 150 × 45 mm dome with 12 touchpoints in two rings, double wire on its rim.
+- ``dome``: a 160 × 160 × 60 mm dome with 12 touchpoints in two rings, double wire on its rim.
 """
 
 from __future__ import annotations
@@ -85,7 +85,7 @@ def dome() -> tuple[trimesh.Trimesh, dict]:
     sphere = trimesh.creation.icosphere(subdivisions=4)
     v = sphere.vertices.copy()
     v[:, 2] = np.maximum(v[:, 2], 0.0)  # the lower half flattened into a base
-    mesh = trimesh.Trimesh(v * np.array([75.0, 75.0, 45.0]), sphere.faces, process=True)
+    mesh = trimesh.Trimesh(v * np.array([80.0, 80.0, 60.0]), sphere.faces, process=True)
     mesh.merge_vertices()
     mesh.update_faces(mesh.nondegenerate_faces())
     mesh.remove_unreferenced_vertices()

@@ -288,7 +288,8 @@ def design_report(points: Points, template: CircuitTemplate,
         "wiring": design.wiring,
         "external_resistor_ohm": design.external_resistor_ohm,
         "transform": np.round(template.model.transform, 9).tolist(),
-        "connections": [{"name": p.name, "position_mm": list(p.position_mm)}
+        "connections": [{"name": p.name, "position_mm": list(p.position_mm),
+                         "normal": [round(float(v), 6) for v in p.normal] if p.normal else None}
                         for p in points.connections],
         "touchpoints": [{"name": p.name, "position_mm": list(p.position_mm),
                          "predicted_delay_us": round(touch[p.name].delay_us, 6),

@@ -105,6 +105,7 @@ def verify(parsed: ParsedGcode, printer: Profile, trace: Profile, board: Profile
     label = nets(len(elements), touching)
     if report is not None:
         terminals = report_terminals(report, elements, printer["template.touchpoint_diameter_mm"],
+                                     printer["template.wiring_diameter_mm"],
                                      printer["template.wiring_length_mm"])
     else:
         terminals = solid_terminals(elements, touching)
@@ -223,6 +224,21 @@ def _shorts(result: Verification, report: dict[str, Any], elements: Elements,
     free_end = np.where(in_terminal[a[boundary]] < 0, a[boundary], b[boundary])
     term_end = np.where(in_terminal[a[boundary]] < 0, in_terminal[b[boundary]],
                         in_terminal[a[boundary]])
+    # Two terminals that touch directly, with no conductor conduit of the design between them.
+    joined = {frozenset((c["from"], c["to"])) for c in conduits if c["kind"] == "conductor"}
+    direct = (in_terminal[a] >= 0) & (in_terminal[b] >= 0) & (in_terminal[a] != in_terminal[b])
+    for pair in sorted({tuple(sorted((int(x), int(y))))
+                        for x, y in zip(in_terminal[a[direct]], in_terminal[b[direct]],
+                                        strict=True)}):
+        names = [terminals[pair[0]].name, terminals[pair[1]].name]
+        if frozenset(names) in joined:
+            continue
+        k = np.flatnonzero(direct & (np.minimum(in_terminal[a], in_terminal[b]) == pair[0])
+                           & (np.maximum(in_terminal[a], in_terminal[b]) == pair[1]))[0]
+        point = [round(float(v), 2) for v in elements.centre_mm[a[k]]]
+        result.shorts.append({"between": names, "at_mm": point})
+        result.problems.append(f"short: {names[0]} and {names[1]} touch near "
+                               f"({point[0]:g}, {point[1]:g}, {point[2]:g}) mm")
     reaches: dict[int, set[int]] = {}
     for p, t in zip(piece[free_end], term_end, strict=True):
         reaches.setdefault(int(p), set()).add(int(t))

@@ -1,7 +1,7 @@
 """Terminals: where a finger or a wire meets the deposit.
 
 From a design report, each touchpoint is the ball of the touchpoint diameter around its
-position and each wiring point the ball of half the wiring length (the stub) around its own.
+position and each wiring point its stub (the wiring cylinder along the point's normal).
 Without a report, terminals are the large solid regions of the deposit: elements that touch a
 neighbour side by side (a solid fill, not a trace), grouped into connected regions of at least
 `MIN_SOLID_MM3`.
@@ -48,17 +48,35 @@ class Terminal:
 
 
 def report_terminals(report: dict[str, Any], elements: Elements, touchpoint_diameter_mm: float,
-                     wiring_length_mm: float) -> list[Terminal]:
-    """The report's touchpoints then wiring points, as balls in printer coordinates."""
+                     wiring_diameter_mm: float, wiring_length_mm: float) -> list[Terminal]:
+    """The report's touchpoints then wiring points, in printer coordinates.
+
+    A touchpoint is its ball; a wiring point the stub the wire is fixed to: the wiring
+    cylinder along the report's normal (a ball of the cylinder's radius without one), with
+    elements whose outline reaches into it.
+    """
     transform = np.asarray(report["transform"], float)
     centre = elements.centre_mm
+    reach = elements.width_mm / 2
     found = []
-    for kind, key, radius in (("touchpoint", "touchpoints", touchpoint_diameter_mm / 2),
-                              ("wiring", "connections", wiring_length_mm / 2)):
-        for entry in report[key]:
-            at = (transform @ [*entry["position_mm"], 1.0])[:3]
-            inside = np.flatnonzero(np.linalg.norm(centre - at, axis=1) <= radius)
-            found.append(Terminal(entry["name"], kind, at, radius, inside))
+    radius = touchpoint_diameter_mm / 2
+    for entry in report["touchpoints"]:
+        at = (transform @ [*entry["position_mm"], 1.0])[:3]
+        inside = np.flatnonzero(np.linalg.norm(centre - at, axis=1) <= radius)
+        found.append(Terminal(entry["name"], "touchpoint", at, radius, inside))
+    stub = wiring_diameter_mm / 2
+    for entry in report["connections"]:
+        at = (transform @ [*entry["position_mm"], 1.0])[:3]
+        normal = entry.get("normal")
+        if normal:
+            axis = transform[:3, :3] @ np.asarray(normal, float)
+            axis /= np.linalg.norm(axis)
+            along = np.clip((centre - at) @ axis, -wiring_length_mm / 2, wiring_length_mm / 2)
+            distance = np.linalg.norm(centre - at - along[:, None] * axis, axis=1)
+        else:
+            distance = np.linalg.norm(centre - at, axis=1)
+        inside = np.flatnonzero(distance <= stub + reach)
+        found.append(Terminal(entry["name"], "wiring", at, stub, inside))
     return found
 
 
