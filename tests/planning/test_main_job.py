@@ -22,12 +22,15 @@ ROOT = Path(__file__).resolve().parents[2]
 SHARED = ROOT.parent / "shared" / "models"
 EXAMPLES = ROOT / "examples"
 
+# Each case's tests run on one xdist worker (its run is made once per worker).
 CASES = [
     *(pytest.param((EXAMPLES / name / "model.stl", EXAMPLES / name / "points.json", None),
-                   id=f"example-{name}") for name in ("keypad-4", "pebble", "dome")),
+                   id=f"example-{name}", marks=pytest.mark.xdist_group(f"example-{name}"))
+      for name in ("keypad-4", "pebble", "dome")),
     *(pytest.param((SHARED / f"{name}.stl", SHARED / f"selection_{name}.json", wiring),
                    id=f"{name}-{wiring}",
-                   marks=pytest.mark.skipif(not SHARED.exists(), reason="../shared absent"))
+                   marks=[pytest.mark.skipif(not SHARED.exists(), reason="../shared absent"),
+                          pytest.mark.xdist_group(f"{name}-{wiring}")])
       for name in ("keypad_4", "keypad_9") for wiring in ("single", "double")),
 ]
 

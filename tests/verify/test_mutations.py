@@ -25,6 +25,8 @@ PRINTER = load_profile("snapmaker-j1s", "printer")
 TRACE = load_profile("protopasta-cdp", "material")
 BOARD = load_profile("arduino-uno-r4", "board")
 FILAMENT = math.pi * 1.75 ** 2 / 4
+# With the main-job tests of the same example, so its run is shared.
+pytestmark = pytest.mark.xdist_group("example-keypad-4")
 MOVE = re.compile(r"^G1 X(?P<x>[-\d.]+) Y(?P<y>[-\d.]+) E(?P<e>[\d.]+)")
 XY = re.compile(r"^G[01] .*X(?P<x>[-\d.]+) Y(?P<y>[-\d.]+)")
 
