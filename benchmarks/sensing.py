@@ -1,8 +1,8 @@
 """The paper's user study, simulated: recognition accuracy against finger-capacitance shift.
 
 Run from the repository's root: ``python benchmarks/sensing.py``. A 16-touchpoint double-wire
-design (conduits that can hold 1.5 MΩ; the paper's equal resistors, then our per-conduit
-optimisation) gives each touchpoint's delay at
+design (conduits that hold 120 kΩ, as printed ones do; the paper's equal resistors, then our
+per-conduit optimisation) gives each touchpoint's delay at
 c = 100 pF. 100 participants each get a capacitance shift ε ~ N(0, σ) that holds for their
 session; each calibrates at the nominal delays (no touch and every touchpoint, as a
 calibration at c = 100 pF gives), then touches every point 3 times in random order (0.8 s per
@@ -31,6 +31,8 @@ RATE_HZ = 50
 HOLD_S, GAP_S = 0.8, 0.4
 NOISE_US = 0.3
 SIGMAS_PF = (0, 1, 2, 3, 4, 5)
+#: What a printed conduit holds (the examples' hold 70–170 kΩ).
+CAPACITY_OHM = 120e3
 
 
 def designs() -> tuple[DesignParams, dict[str, np.ndarray], float, float]:
@@ -38,7 +40,8 @@ def designs() -> tuple[DesignParams, dict[str, np.ndarray], float, float]:
     the lead and tail conductors, Ω."""
     names = tuple(f"tp{i}" for i in range(1, POINTS + 1))
     conduits = [ConduitRequest("wire-in", names[0], "conductor", 300.0)]
-    conduits += [ConduitRequest(a, b, "resistor", 1.5e6) for a, b in itertools.pairwise(names)]
+    conduits += [ConduitRequest(a, b, "resistor", CAPACITY_OHM)
+                 for a, b in itertools.pairwise(names)]
     conduits.append(ConduitRequest(names[-1], "wire-out", "conductor", 300.0))
     request = CircuitRequest("double", names, tuple(conduits))
     params = DesignParams.from_board(load_profile("arduino-uno-r4"))
