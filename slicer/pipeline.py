@@ -52,6 +52,10 @@ Step = Callable[[str], AbstractContextManager[None]]
 
 #: Routing aims this much above the length the minimum resistance needs.
 LENGTH_MARGIN = 1.2
+#: Planned serpentines, measured as the network their beads make, hold about this share of
+#: the straight-tube estimate (0.5–0.94 on the examples, most near 0.77): bends, folds and via
+#: interfaces the estimate does not see. Routing and the design-only estimate use it.
+MEASURED_SHARE = 0.8
 #: Times routing is redone with longer conduits when the planned serpentines fall short.
 REROUTE_ATTEMPTS = 4
 #: Each reroute asks for conduits at most this much longer.
@@ -107,7 +111,8 @@ def _prepare(model_path: Path, points_path: Path, printer: Profile, trace: Profi
         found = minimum_single_wire_r(n, params.constants, params.limits)
         needed = found[0] if found else 0.0  # the design step explains an infeasible case
     with step("rating conduit capacity"):
-        rate = BEND_FACTOR * rate_ohm_per_mm(45.0, diameter, geometry, rho_xy, rho_z)
+        rate = (MEASURED_SHARE * BEND_FACTOR
+                * rate_ohm_per_mm(45.0, diameter, geometry, rho_xy, rho_z))
         for angle in range(0, 91, 15):  # the slopes routed conduits are rated at, cached
             rate_ohm_per_mm(float(angle), diameter, geometry, rho_xy, rho_z)
     min_length = margin * needed / rate if rate > 0 else 0.0
@@ -134,8 +139,8 @@ def _request(prepared: _Prepared, printer: Profile, trace: Profile,
         elif resistor_capacity_ohm is not None:
             ohm = next(capacities)
         else:
-            ohm = routed_conduit_capacity_ohm(conduit.centreline_mm, diameter, geometry,
-                                              rho_xy, rho_z)
+            ohm = MEASURED_SHARE * routed_conduit_capacity_ohm(conduit.centreline_mm, diameter,
+                                                               geometry, rho_xy, rho_z)
         least = next(minima, 0.0) if conduit.kind == "resistor" else 0.0
         conduits.append(ConduitRequest(conduit.from_name, conduit.to_name, conduit.kind, ohm,
                                        least))
@@ -240,7 +245,7 @@ def run_print(model_path: Path, points_path: Path, printer: Profile, body: Profi
     try:
         with step("cutting the serpentines to their resistance"):
             cuts = [cut_to_network(t, min(target, held), _ends(slices, t), rho_xy, rho_z,
-                                   contact, xy_ohm_mm, z_ohm_mm)
+                                   contact, xy_ohm_mm, z_ohm_mm, held)
                     for t, target, held in zip(full, targets, capacity, strict=True)]
     except TraceError as err:
         raise InputError(f"{points_path}: a resistor {err}; route a shorter conduit by "

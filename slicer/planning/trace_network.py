@@ -72,21 +72,24 @@ def network_ohm(trace: ResistorTrace, ends: tuple[SweptSolid, SweptSolid], xy_oh
 
 def cut_to_network(full: ResistorTrace, target_ohm: float, ends: tuple[SweptSolid, SweptSolid],
                    rho_xy: float, rho_z: float, contact_ohm: float, xy_ohm_mm: float,
-                   z_ohm_mm: float) -> tuple[ResistorTrace, float]:
+                   z_ohm_mm: float, full_ohm: float | None = None
+                   ) -> tuple[ResistorTrace, float]:
     """The conductor cut so that its network resistance is ``target_ohm``.
 
     The cut is set by the formula's target (`ResistorTrace.cut_to`); the network result is not
     a smooth function of it (shortening every chord changes where the serpentine folds), so the
     formula's target is searched: scaled by target / result until the target is bracketed,
     then by false position alternating with bisection. Never beyond what the full conductor
-    holds or below its shortest cut. Returns the closest cut found and its network resistance.
+    holds or below its shortest cut. ``full_ohm``, the full conductor's network resistance
+    when known, sets the first guess. Returns the closest cut found and its network
+    resistance.
     """
     held = full.resistance_ohm(rho_xy, rho_z, contact_ohm)
     least = 1.001 * full.shortest.resistance_ohm(rho_xy, rho_z, contact_ohm)
     below: tuple[float, float] | None = None   # (formula aim, network) under the target
     above: tuple[float, float] | None = None
     best: tuple[float, ResistorTrace, float] | None = None
-    aim = target_ohm
+    aim = target_ohm * held / full_ohm if full_ohm else target_ohm
     for round_ in range(CUT_ROUNDS):
         aim = min(max(aim, least), held)
         cut = full.cut_to(aim, rho_xy, rho_z, contact_ohm) if aim < held else full
