@@ -54,7 +54,8 @@ Step = Callable[[str], AbstractContextManager[None]]
 LENGTH_MARGIN = 1.2
 #: Planned serpentines, measured as the network their beads make, hold about this share of
 #: the straight-tube estimate (0.5–0.94 on the examples, most near 0.77): bends, folds and via
-#: interfaces the estimate does not see. Routing and the design-only estimate use it.
+#: interfaces the estimate does not see. Routing aims at it (falling back to the plain
+#: estimate where conduits that long do not fit).
 MEASURED_SHARE = 0.8
 #: Times routing is redone with longer conduits when the planned serpentines fall short.
 REROUTE_ATTEMPTS = 4
@@ -117,8 +118,14 @@ def _prepare(model_path: Path, points_path: Path, printer: Profile, trace: Profi
             rate_ohm_per_mm(float(angle), diameter, geometry, rho_xy, rho_z)
     min_length = margin * needed / rate if rate > 0 else 0.0
     with step("routing the conduits"):
-        template = build_template(model, points, printer, min_length,
-                                  trace["trace.insulation_gap_mm"], seed)
+        try:
+            template = build_template(model, points, printer, min_length,
+                                      trace["trace.insulation_gap_mm"], seed)
+        except InputError:
+            if margin != LENGTH_MARGIN:
+                raise
+            template = build_template(model, points, printer, min_length * MEASURED_SHARE,
+                                      trace["trace.insulation_gap_mm"], seed)
     return _Prepared(model, points, template, geometry, params, needed)
 
 
@@ -139,8 +146,8 @@ def _request(prepared: _Prepared, printer: Profile, trace: Profile,
         elif resistor_capacity_ohm is not None:
             ohm = next(capacities)
         else:
-            ohm = MEASURED_SHARE * routed_conduit_capacity_ohm(conduit.centreline_mm, diameter,
-                                                               geometry, rho_xy, rho_z)
+            ohm = routed_conduit_capacity_ohm(conduit.centreline_mm, diameter, geometry,
+                                              rho_xy, rho_z)
         least = next(minima, 0.0) if conduit.kind == "resistor" else 0.0
         conduits.append(ConduitRequest(conduit.from_name, conduit.to_name, conduit.kind, ohm,
                                        least))
