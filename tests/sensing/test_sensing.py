@@ -288,4 +288,5 @@ def test_calibrate_run_and_snr_through_a_pty_with_an_unplug(tmp_path: Path) -> N
         pty.stop()
     assert states == [None, "a", None, "c", None, "b", None, "d", None, "b", None]
     assert len(notices) == 2 and "went away" in notices[0] and "is back" in notices[1]
-    assert device.reconnects == 1 and device.skipped == 3
+    # The two noise lines and the cut one; pulling the cable may cut one more in flight.
+    assert device.reconnects == 1 and 3 <= device.skipped <= 4
