@@ -348,7 +348,6 @@ def _print_json(data: Any) -> None:
 def _slice(args: argparse.Namespace, progress: Progress) -> int:
     from tpslice.io.atomic import write_files_atomically
     from tpslice.pipeline import run_design, run_print
-    from tpslice.profiles import load_profile
 
     if not (math.isfinite(args.scale) and args.scale > 0):
         raise InputError(f"--scale {args.scale:g} must be a positive number")
@@ -360,10 +359,7 @@ def _slice(args: argparse.Namespace, progress: Progress) -> int:
     if args.output is not None and report_path == args.output:
         raise InputError(f"--report {report_path} is the G-code file; give another name")
     printer, body, trace = _profiles(args)
-    try:
-        board = load_profile(args.board, "board")
-    except TpsliceError as err:
-        raise InputError(*(f"--board: {p}" for p in err.problems)) from None
+    board = _board(args.board)
     printer, body, trace, board = _overrides(args.set, printer, body, trace, board)
     if args.design_only:
         run = run_design(args.model, args.points, printer, trace, board, args.wiring,
@@ -390,7 +386,6 @@ def _slice(args: argparse.Namespace, progress: Progress) -> int:
 # -- verify -----------------------------------------------------------------------------------
 def _verify(args: argparse.Namespace, progress: Progress) -> int:
     from tpslice.gcode.reader import read_gcode
-    from tpslice.profiles import load_profile
     from tpslice.verify.check import verify
     from tpslice.verify.report import read_report
 
@@ -398,10 +393,7 @@ def _verify(args: argparse.Namespace, progress: Progress) -> int:
         raise InputError(f"--tolerance {args.tolerance:g} must be a percentage between 0 and "
                          "100")
     printer, body, trace = _profiles(args)
-    try:
-        board = load_profile(args.board, "board")
-    except TpsliceError as err:
-        raise InputError(*(f"--board: {p}" for p in err.problems)) from None
+    board = _board(args.board)
     printer, body, trace, board = _overrides(args.set, printer, body, trace, board)
     report_path = args.report
     if report_path is None and not args.no_report:
@@ -460,15 +452,11 @@ def _pick(args: argparse.Namespace, progress: Progress) -> int:
 
     from tpslice.io.mesh import load_model
     from tpslice.pick.server import PickSession, serve
-    from tpslice.profiles import load_profile
 
     if not 0 <= args.port <= 65535:
         raise InputError(f"--port {args.port} must be 0 (any free port) to 65535")
     printer, _body, trace = _profiles(args)
-    try:
-        board = load_profile(args.board, "board")
-    except TpsliceError as err:
-        raise InputError(*(f"--board: {p}" for p in err.problems)) from None
+    board = _board(args.board)
     with progress.step("reading the model"):
         model = load_model(args.model, printer)
     session = PickSession(model, args.model, args.output, args.wiring or "single", printer,
@@ -940,6 +928,16 @@ def _duration(seconds: float) -> str:
     return f"{minutes // 60} h {minutes % 60:02d} min" if minutes >= 60 else f"{minutes} min"
 
 
+def _board(name: str) -> Any:
+    """The ``--board`` profile, its problems named as the option's."""
+    from tpslice.profiles import load_profile
+
+    try:
+        return load_profile(name, "board")
+    except TpsliceError as err:
+        raise InputError(*(f"--board: {p}" for p in err.problems)) from None
+
+
 def _profiles(args: argparse.Namespace) -> tuple[Any, Any, Any]:
     from tpslice.profiles import load_profile
 
@@ -1004,12 +1002,8 @@ def _calibrate(args: argparse.Namespace, progress: Progress) -> int:
 # -- analyze ----------------------------------------------------------------------------------
 def _board_params(args: argparse.Namespace) -> Any:
     from tpslice.electrical.design import DesignParams
-    from tpslice.profiles import load_profile
 
-    try:
-        board = load_profile(args.board, "board")
-    except TpsliceError as err:
-        raise InputError(*(f"--board: {p}" for p in err.problems)) from None
+    board = _board(args.board)
     return DesignParams.from_board(board)
 
 

@@ -291,12 +291,11 @@ def _min_gap(elements: Elements, label: np.ndarray) -> float | None:
     groups = [g[keep[g]] for g in layer_groups(elements)]
     for rank, members in enumerate(groups):
         partners = [members]
-        if stacked(elements, rank):
-            partners.append(groups[rank + 1])
+        upper = groups[rank + 1] if rank + 1 < len(groups) else members[:0]
+        if stacked(elements, rank, upper):
+            partners.append(upper)
         for other in partners:
-            same = other is members
-            a, b, gap = near_pairs(elements, members, members if same else other,
-                                   GAP_SEARCH_MM)
+            a, b, gap = near_pairs(elements, members, other, GAP_SEARCH_MM)
             apart = label[a] != label[b]
             if apart.any():
                 best = min(best, float(gap[apart].min()))

@@ -218,19 +218,23 @@ def near_pairs(elements: Elements, first: np.ndarray, second: np.ndarray, reach_
     if len(first) == 0 or len(second) == 0:
         empty = np.zeros(0, int)
         return empty, empty, np.zeros(0)
-    centre = (e.start_mm + e.end_mm) / 2
-    half_length = e.length_mm / 2
+    def centre(rows: np.ndarray) -> np.ndarray:
+        return (e.start_mm[rows] + e.end_mm[rows]) / 2
+
+    def longest(rows: np.ndarray) -> float:
+        return float(np.hypot(*(e.end_mm[rows] - e.start_mm[rows]).T).max())
+
     same = first is second
-    radius = 2 * float(max(half_length[first].max(), half_length[second].max())) + float(
-        max(e.width_mm[first].max(), e.width_mm[second].max())) + reach_mm
-    tree_first = cKDTree(centre[first])
+    radius = (longest(first) / 2 + longest(second) / 2 + reach_mm
+              + float(max(e.width_mm[first].max(), e.width_mm[second].max())))
+    tree_first = cKDTree(centre(first))
     if same:
         pairs = tree_first.query_pairs(radius, output_type="ndarray")
         a, b = first[pairs[:, 0]], first[pairs[:, 1]]
         swap = a > b
         a, b = np.where(swap, b, a), np.where(swap, a, b)
     else:
-        hits = tree_first.query_ball_tree(cKDTree(centre[second]), radius)
+        hits = tree_first.query_ball_tree(cKDTree(centre(second)), radius)
         counts = np.fromiter((len(h) for h in hits), int, len(hits))
         a = np.repeat(first, counts)
         b = second[np.fromiter((j for h in hits for j in h), int, int(counts.sum()))]
@@ -285,13 +289,13 @@ def layer_groups(elements: Elements) -> list[np.ndarray]:
     return [order[bounds[i]:bounds[i + 1]] for i in range(len(elements.layer_z_mm))]
 
 
-def stacked(elements: Elements, lower: int) -> bool:
-    """Whether layer ``lower + 1`` rests on layer ``lower`` (no empty layer between)."""
+def stacked(elements: Elements, lower: int, upper: np.ndarray) -> bool:
+    """Whether layer ``lower + 1`` (its elements: ``upper``) rests on layer ``lower`` (no
+    empty layer between)."""
     z = elements.layer_z_mm
-    if lower + 1 >= len(z):
+    if lower + 1 >= len(z) or len(upper) == 0:
         return False
-    on_upper = elements.height_mm[elements.layer == lower + 1]
-    height = float(on_upper.max()) if len(on_upper) else 0.0
+    height = float(elements.height_mm[upper].max())
     return z[lower + 1] - z[lower] <= 1.5 * height + Z_RESOLUTION_MM
 
 
@@ -352,8 +356,9 @@ def contacts(elements: Elements, xy_ohm_mm: float, z_ohm_mm: float) -> Contacts:
         found_a.append(a)
         found_b.append(b)
         found_g.append(g)
-        if stacked(e, rank) and len(groups[rank + 1]):
-            ua, lb, _ = near_pairs(e, groups[rank + 1], members, 0.0)
+        upper = groups[rank + 1] if rank + 1 < len(groups) else members[:0]
+        if stacked(e, rank, upper):
+            ua, lb, _ = near_pairs(e, upper, members, 0.0)
             area = shapely.area(shapely.intersection(e.footprints[ua], e.footprints[lb]))
             touching = area > 1e-6
             ua, lb, area = ua[touching], lb[touching], area[touching]

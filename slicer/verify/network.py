@@ -11,7 +11,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.sparse import coo_matrix, csc_matrix
+from scipy.sparse import coo_matrix, csc_matrix, diags
 from scipy.sparse.csgraph import connected_components
 from scipy.sparse.linalg import splu
 
@@ -76,7 +76,7 @@ def terminal_resistances(count: int, contacts: Contacts,
         ground = position[terminal_node[inside[0]]]
         keep_rows = np.delete(np.arange(len(members)), ground)
         sub = adjacency[members][:, members]
-        reduced = (-sub + _diagonal(degree[members]))[keep_rows][:, keep_rows]
+        reduced = (diags(degree[members]) - sub).tocsr()[keep_rows][:, keep_rows]
         solve = splu(csc_matrix(reduced))
         others = inside[1:]
         rows = np.searchsorted(keep_rows, position[terminal_node[others]])
@@ -90,7 +90,3 @@ def terminal_resistances(count: int, contacts: Contacts,
                 resistance[a, b] = resistance[b, a] = z[i, i] + z[j, j] - 2 * z[i, j]
     return resistance
 
-
-def _diagonal(values: np.ndarray) -> csc_matrix:
-    size = len(values)
-    return csc_matrix((values, (np.arange(size), np.arange(size))), shape=(size, size))
