@@ -39,8 +39,17 @@ from tpslice.errors import InputError, TpsliceError
 from tpslice.gcode.writer import RenderedGcode, render_gcode
 from tpslice.io.mesh import Model, load_model
 from tpslice.io.points import Points, Wiring, read_points
+from tpslice.parallel import parallel_map
 from tpslice.planning.conductive import SweptSolid
-from tpslice.planning.plan import BODY, CONDUCTIVE, Slices, plan_print, plan_traces, slice_model
+from tpslice.planning.plan import (
+    BODY,
+    CONDUCTIVE,
+    Slices,
+    conduit_key,
+    plan_print,
+    plan_traces,
+    slice_model,
+)
 from tpslice.planning.serpentine import TraceGeometry
 from tpslice.planning.trace_network import cut_to_network, network_ohm
 from tpslice.planning.traces import ResistorTrace, TraceError
@@ -90,10 +99,13 @@ class _Prepared:
 
 def _prepare(model_path: Path, points_path: Path, printer: Profile, trace: Profile,
              board: Profile, wiring: Wiring | None, scale: float, keep_position: bool,
-             seed: int, step: Step, margin: float = LENGTH_MARGIN,
-             loaded: tuple[Model, Points] | None = None) -> _Prepared:
-    """Read and check the inputs and route the conduits ``margin`` times longer than the
-    minimum resistance needs at the estimated capacity per mm."""
+             seed: int, step: Step, margin: float | np.ndarray = LENGTH_MARGIN,
+             loaded: tuple[Model, Points] | None = None,
+             earlier: CircuitTemplate | None = None) -> _Prepared:
+    """Read and check the inputs and route the conduits ``margin`` (one for all, or one per
+    resistor conduit) times longer than the minimum resistance needs at the estimated
+    capacity per mm. ``earlier``: the template of an earlier routing of the same inputs, whose
+    conduits are reused up to the first whose length changes."""
     if loaded is None:
         with step("reading the model"):
             model = load_model(model_path, printer, scale, keep_position)
@@ -116,13 +128,13 @@ def _prepare(model_path: Path, points_path: Path, printer: Profile, trace: Profi
                 * rate_ohm_per_mm(45.0, diameter, geometry, rho_xy, rho_z))
         for angle in range(0, 91, 15):  # the slopes routed conduits are rated at, cached
             rate_ohm_per_mm(float(angle), diameter, geometry, rho_xy, rho_z)
-    min_length = margin * needed / rate if rate > 0 else 0.0
+    min_length = margin * needed / rate if rate > 0 else 0.0 * margin
     with step("routing the conduits"):
         try:
             template = build_template(model, points, printer, min_length,
-                                      trace["trace.insulation_gap_mm"], seed)
+                                      trace["trace.insulation_gap_mm"], seed, earlier)
         except InputError:
-            if margin != LENGTH_MARGIN:
+            if not np.isscalar(margin):
                 raise
             template = build_template(model, points, printer, min_length * MEASURED_SHARE,
                                       trace["trace.insulation_gap_mm"], seed)
@@ -203,39 +215,57 @@ def run_print(model_path: Path, points_path: Path, printer: Profile, body: Profi
     xy_ohm_mm, z_ohm_mm = volume_resistivities(trace)
     prepared = _prepare(model_path, points_path, printer, trace, board, wiring, scale,
                         keep_position, seed, step)
-    margin = LENGTH_MARGIN
+    resistors = max(len(prepared.points.touchpoints) - 1, 0)
+    # Per resistor conduit: how much longer than the minimum resistance needs it is routed.
+    margin = np.full(resistors, LENGTH_MARGIN)
+    routed_margin = margin.copy()
     first_error: TpsliceError | None = None
     capacity: list[float] = []
-    routed_margin = margin
+    # Conduits that a reroute leaves as they were are not threaded or measured again.
+    threaded: dict[bytes, ResistorTrace] = {}
+    measured: dict[bytes, tuple[float, float]] = {}
+    sections = None
     for attempt in range(REROUTE_ATTEMPTS + 1):
         if attempt:
-            # Route again with longer conduits (a little at a time: much longer ones may not
-            # fit the model): the planned serpentines held too little, or one could not be
-            # threaded through its conduit's shape. Where the longer ones do not fit, try
-            # half as much longer.
+            # Route again with the conduits that held too little longer (a little at a
+            # time: much longer ones may not fit the model), or all of them when one could
+            # not be threaded through its conduit's shape. Where the longer ones do not
+            # fit, try half as much longer.
             try:
                 prepared = _prepare(model_path, points_path, printer, trace, board, wiring,
                                     scale, keep_position, seed, step, margin,
-                                    (prepared.model, prepared.points))
-                routed_margin = margin
+                                    (prepared.model, prepared.points), prepared.template)
+                routed_margin = margin.copy()
             except InputError:
-                if attempt == REROUTE_ATTEMPTS or margin - routed_margin < 0.02:
+                if attempt == REROUTE_ATTEMPTS or np.max(margin - routed_margin) < 0.02:
                     raise first_error from None
                 margin = (margin + routed_margin) / 2
                 continue
         try:
             with step("slicing the model"):
-                slices = slice_model(prepared.template, printer)
+                slices = slice_model(prepared.template, printer, sections)
+                sections = slices.sections
             with step("threading the serpentines"):
-                full = plan_traces(slices, prepared.geometry)
+                full = plan_traces(slices, prepared.geometry, threaded)
             # What each conduit holds and the least it can be cut to, measured as the
             # network their beads make (as verify measures the G-code).
             with step("measuring the serpentines"):
-                capacity = [network_ohm(t, _ends(slices, t), xy_ohm_mm, z_ohm_mm, contact)
-                            for t in full]
-                # A little above the shortest cut, so the cut always finds the target.
-                least = [1.01 * network_ohm(t.shortest, _ends(slices, t), xy_ohm_mm,
-                                            z_ohm_mm, contact) for t in full]
+                keys = [conduit_key(slices, conduit, prepared.geometry)
+                        for conduit in slices.solids.resistors]
+                new = {key: t for key, t in zip(keys, full, strict=True)
+                       if key not in measured}
+
+                def measure(t: ResistorTrace, slices: Slices = slices) -> tuple[float, float]:
+                    # The least: a little above the shortest cut, so the cut always finds
+                    # the target.
+                    ends = _ends(slices, t)
+                    return (network_ohm(t, ends, xy_ohm_mm, z_ohm_mm, contact),
+                            1.01 * network_ohm(t.shortest, ends, xy_ohm_mm, z_ohm_mm, contact))
+
+                measured.update(zip(new, parallel_map(measure, list(new.values())),
+                                    strict=True))
+                capacity = [measured[key][0] for key in keys]
+                least = [measured[key][1] for key in keys]
             with step("designing the resistances"):
                 design = design_circuit(_request(prepared, printer, trace, capacity, least),
                                         prepared.params, seed=seed)
@@ -244,16 +274,23 @@ def run_print(model_path: Path, points_path: Path, printer: Profile, body: Profi
             first_error = first_error or error
             if attempt == REROUTE_ATTEMPTS:
                 raise first_error from None
-            weakest = min(capacity, default=0.0) if isinstance(error, DesignError) else 0.0
-            growth = (1.05 * prepared.needed_ohm / weakest
-                      if 0 < weakest < prepared.needed_ohm else 1.1)
-            margin *= min(MAX_MARGIN_STEP, max(growth, 1.05))
+            held = np.array(capacity) if isinstance(error, DesignError) else np.zeros(0)
+            short = held < prepared.needed_ohm
+            if len(held) == resistors and short.any():
+                growth = np.where(short, 1.05 * prepared.needed_ohm / np.maximum(held, 1e-9),
+                                  1.0)
+                margin = margin * np.clip(growth, np.where(short, 1.05, 1.0), MAX_MARGIN_STEP)
+            else:
+                margin = margin * 1.1
     targets = [d.target_ohm for d in design.conduits if d.kind == "resistor"]
     try:
         with step("cutting the serpentines to their resistance"):
-            cuts = [cut_to_network(t, min(target, held), _ends(slices, t), rho_xy, rho_z,
-                                   contact, xy_ohm_mm, z_ohm_mm, held)
-                    for t, target, held in zip(full, targets, capacity, strict=True)]
+            def cut(job: tuple[ResistorTrace, float, float]) -> tuple[ResistorTrace, float]:
+                t, target, held = job
+                return cut_to_network(t, min(target, held), _ends(slices, t), rho_xy, rho_z,
+                                      contact, xy_ohm_mm, z_ohm_mm, held)
+
+            cuts = parallel_map(cut, list(zip(full, targets, capacity, strict=True)))
     except TraceError as err:
         raise InputError(f"{points_path}: a resistor {err}; route a shorter conduit by "
                          "moving its touchpoints closer") from None

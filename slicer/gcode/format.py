@@ -34,18 +34,18 @@ def number(value: float | int) -> str:
     return f"{value:g}"
 
 
-def _fixed_many(values: np.ndarray, decimals: int) -> list[str]:
+def _no_negative_zero(values: np.ndarray, decimals: int) -> np.ndarray:
     # Values that print as zero are written as +0, so no "-0.000" appears.
-    tiny = 0.5 * 10.0**-decimals
-    return [f"{0.0 if -tiny < v < tiny else v:.{decimals}f}"
-            for v in np.asarray(values, dtype=float).ravel().tolist()]
+    values = np.asarray(values, dtype=float).ravel()
+    return np.where(np.abs(values) < 0.5 * 10.0**-decimals, 0.0, values)
 
 
-def coords(values_mm: np.ndarray) -> list[str]:
-    """`coord` for an array of values."""
-    return _fixed_many(values_mm, 3)
+def _fixed_many(values: np.ndarray, decimals: int) -> list[str]:
+    return [f"{v:.{decimals}f}" for v in _no_negative_zero(values, decimals).tolist()]
 
 
-def extrusions(values_mm: np.ndarray) -> list[str]:
-    """`extrusion` for an array of values."""
-    return _fixed_many(values_mm, 5)
+def moves(x_mm: np.ndarray, y_mm: np.ndarray, e_mm: np.ndarray) -> list[str]:
+    """``" X… Y… E…"`` words of extrusion moves (`coord` and `extrusion` formats)."""
+    rows = zip(_no_negative_zero(x_mm, 3).tolist(), _no_negative_zero(y_mm, 3).tolist(),
+               _no_negative_zero(e_mm, 5).tolist(), strict=True)
+    return [f" X{x:.3f} Y{y:.3f} E{e:.5f}" for x, y, e in rows]

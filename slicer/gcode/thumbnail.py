@@ -46,7 +46,10 @@ def render_thumbnail(segments_mm: np.ndarray, tools: np.ndarray, width_px: int,
         pixels[:, 4] = np.asarray(tools) % len(_TOOL_COLOURS)
         # Many layers repeat the same pixels: draw each pixel segment once, at its last (top)
         # occurrence, in print order so that upper layers hide lower ones.
-        _, last_from_end = np.unique(pixels[::-1], axis=0, return_index=True)
+        # (One integer per row: np.unique on rows sorts a structured view, far slower.)
+        low_px = pixels.min(axis=0)
+        rows = np.ravel_multi_index((pixels - low_px).T, pixels.max(axis=0) - low_px + 1)
+        _, last_from_end = np.unique(rows[::-1], return_index=True)
         keep = np.sort(len(pixels) - 1 - last_from_end)
         line_px = max(1, round(0.5 * scale))
         for x0, y0, x1, y1, colour in pixels[keep].tolist():

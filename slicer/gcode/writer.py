@@ -167,9 +167,7 @@ class _Writer:
         targets = points[1:]
         e_values = lengths * (path.width_mm * path.height_mm / self.area_mm2)
         feed = feedrate_mm_min(path.speed_mm_s)
-        words = [f" X{x} Y{y} E{e}" for x, y, e in zip(
-            fmt.coords(targets[:, 0]), fmt.coords(targets[:, 1]), fmt.extrusions(e_values),
-            strict=True)]
+        words = fmt.moves(targets[:, 0], targets[:, 1], e_values)
         if words:
             if self.feed != feed:
                 words[0] += f" F{fmt.feedrate(feed)}"

@@ -97,15 +97,27 @@ class Toolpath:
 def drop_close_points(points: np.ndarray, min_step_mm: float) -> np.ndarray:
     """An (n, 2) polyline without the vertices closer than ``min_step_mm`` to the last one
     kept; the first and the last point always stay."""
+    steps = np.hypot(*np.diff(points, axis=0).T)
+    short = np.flatnonzero(steps < min_step_mm)
+    if len(short) == 0:
+        return points
     keep = [0]
-    for i in range(1, len(points)):
+    i, n = 1, len(points)
+    while i < n:
+        if keep[-1] == i - 1 and steps[i - 1] >= min_step_mm:
+            # From a kept vertex, every vertex up to the next short step is kept.
+            j = short[np.searchsorted(short, i - 1)] if short[-1] >= i - 1 else n - 1
+            keep.extend(range(i, j + 1))
+            i = j + 1
+            continue
         if np.hypot(*(points[i] - points[keep[-1]])) >= min_step_mm:
             keep.append(i)
-    if keep[-1] != len(points) - 1:
+        i += 1
+    if keep[-1] != n - 1:
         if len(keep) > 1:
-            keep[-1] = len(points) - 1
+            keep[-1] = n - 1
         else:
-            keep.append(len(points) - 1)
+            keep.append(n - 1)
     return points[keep]
 
 

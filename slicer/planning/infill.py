@@ -66,7 +66,7 @@ def gyroid_lines(region: BaseGeometry, z_mm: float, line_width_mm: float,
         return []
     clipped = shapely.intersection(MultiLineString(lines), region)
     out = []
-    for part in shapely.get_parts(shapely.simplify(clipped, 0.05)):
+    for part in shapely.get_parts(shapely.simplify(clipped, 0.05, preserve_topology=False)):
         if isinstance(part, shapely.LineString) and part.length > line_width_mm:
             out.append(np.asarray(part.coords))
     return out

@@ -12,8 +12,8 @@ G-code.
 from __future__ import annotations
 
 import functools
+import hashlib
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -22,6 +22,7 @@ from shapely.geometry.base import BaseGeometry
 
 from tpslice.errors import InputError
 from tpslice.model.toolpath import Feature, PrintPlan, Toolpath
+from tpslice.parallel import parallel_map
 from tpslice.planning.conductive import (
     CircuitSolids,
     SweptSolid,
@@ -113,24 +114,47 @@ class Slices:
         return cache[key]
 
 
-def slice_model(template: CircuitTemplate, printer: Profile) -> Slices:
-    """Section the model on the printer's layer grid and describe the circuit's solids."""
+def slice_model(template: CircuitTemplate, printer: Profile,
+                sections: tuple[BaseGeometry, ...] | None = None) -> Slices:
+    """Section the model on the printer's layer grid and describe the circuit's solids.
+
+    ``sections``, the model's sections from an earlier `Slices` of the same model (a template
+    routed again), are reused rather than cut again.
+    """
     h = printer["layer.height_mm"]
-    mesh = template.model.mesh
-    count = layer_count(float(mesh.bounds[1, 2]), h)
-    sections = mesh_sections(mesh, layer_middles_mm(count, h))
+    if sections is None:
+        mesh = template.model.mesh
+        count = layer_count(float(mesh.bounds[1, 2]), h)
+        sections = tuple(mesh_sections(mesh, layer_middles_mm(count, h)))
     solids = circuit_solids(template, printer["template.wiring_diameter_mm"],
                             printer["template.wiring_length_mm"])
     return Slices(h, tuple(sections), solids)
 
 
 # -- traces -----------------------------------------------------------------------------------
+def _near_solids(slices: Slices, conduit: SweptSolid, gap_mm: float) -> list[SweptSolid]:
+    """The other solids whose grown outline may reach the conduit's (by bounding boxes)."""
+    others = [s for s in slices.solids.points + slices.solids.conduits if s is not conduit]
+    box = shapely.box(*conduit.xy_bounds(gap_mm))
+    return [s for s in others if shapely.box(*s.xy_bounds(gap_mm)).intersects(box)]
+
+
+def conduit_key(slices: Slices, conduit: SweptSolid, geometry: TraceGeometry) -> bytes:
+    """A digest of everything a conduit's planned trace depends on (its tube, its ends'
+    solids, the solids near it, the layer grid): equal keys give the same trace."""
+    digest = hashlib.sha256(repr((slices.count, slices.layer_height_mm, geometry)).encode())
+    ends = [slices.solids.point(name) for name in conduit.ends]
+    for solid in [conduit, *ends, *_near_solids(slices, conduit, geometry.insulation_gap_mm)]:
+        digest.update(solid.kind.encode())
+        digest.update(np.float64(solid.radius_mm).tobytes())
+        digest.update(np.ascontiguousarray(solid.samples_mm, np.float64).tobytes())
+    return digest.digest()
+
+
 def conduit_space(slices: Slices, conduit: SweptSolid, geometry: TraceGeometry) -> ConduitSpace:
     """Where the trace of one resistor conduit may run (see `ConduitSpace`)."""
     h, gap, width = geometry.layer_height_mm, geometry.insulation_gap_mm, geometry.width_mm
-    others = [s for s in slices.solids.points + slices.solids.conduits if s is not conduit]
-    box = shapely.box(*conduit.xy_bounds(gap))
-    near = [s for s in others if shapely.box(*s.xy_bounds(gap)).intersects(box)]
+    near = _near_solids(slices, conduit, gap)
 
     def region(j: int) -> BaseGeometry:
         z_low, z_high = j * h, (j + geometry.layers) * h
@@ -159,22 +183,34 @@ def conduit_space(slices: Slices, conduit: SweptSolid, geometry: TraceGeometry) 
                         lambda layer: slices.printed_solid(end, layer), (first, last))
 
 
-def plan_traces(slices: Slices, geometry: TraceGeometry) -> tuple[ResistorTrace, ...]:
+def plan_traces(slices: Slices, geometry: TraceGeometry,
+                cache: dict[bytes, ResistorTrace] | None = None) -> tuple[ResistorTrace, ...]:
     """The longest conductor found in every resistor conduit, in series order (uncut).
+
+    ``cache`` (by `conduit_key`) keeps the traces of earlier calls: a conduit that routing
+    left as it was, among neighbours left as they were, is not threaded again.
 
     Raises
     ------
     InputError
         When a conduit's shape leaves no continuous serpentine, naming it.
     """
-    traces = []
-    for conduit in slices.solids.resistors:
+    cache = {} if cache is None else cache
+    conduits = {conduit_key(slices, conduit, geometry): conduit
+                for conduit in slices.solids.resistors}
+
+    def thread(conduit: SweptSolid) -> ResistorTrace:
         try:
-            traces.append(plan_resistor(conduit_space(slices, conduit, geometry), geometry))
+            return plan_resistor(conduit_space(slices, conduit, geometry), geometry)
         except TraceError as err:
             raise InputError(f"conduit {conduit.name}: {err}; move the touchpoints apart or "
                              "choose another order") from None
-    return tuple(traces)
+
+    missing = [key for key in conduits if key not in cache]
+    cache.update(zip(missing, parallel_map(thread, [conduits[key] for key in missing]),
+                     strict=True))
+    return tuple(cache[conduit_key(slices, conduit, geometry)]
+                 for conduit in slices.solids.resistors)
 
 
 # -- the plan ---------------------------------------------------------------------------------
@@ -188,8 +224,7 @@ class _Speeds:
 
 
 def plan_print(slices: Slices, traces: tuple[ResistorTrace, ...], printer: Profile,
-               body: Profile, trace: Profile, title: str = "",
-               progress: Callable[[int, int], None] | None = None) -> PrintPlan:
+               body: Profile, trace: Profile, title: str = "") -> PrintPlan:
     """Per-layer toolpaths of the whole object (see the module docstring).
 
     Parameters
@@ -202,8 +237,6 @@ def plan_print(slices: Slices, traces: tuple[ResistorTrace, ...], printer: Profi
         Printer profile, body (T0) material and conductive (T1) material.
     title
         Comment for the G-code.
-    progress
-        Called with (layers done, layer count).
     """
     geometry = TraceGeometry.from_profiles(printer, trace)
     h = slices.layer_height_mm
@@ -220,8 +253,8 @@ def plan_print(slices: Slices, traces: tuple[ResistorTrace, ...], printer: Profi
     beads = _trace_beads(traces, geometry)
     conductive = slices.solids.conductive
     resistors = slices.solids.resistors
-    layer_paths: list[list[Toolpath]] = []
-    for layer in range(slices.count):
+
+    def paths_of(layer: int) -> list[Toolpath]:
         z_top, z_mid = (layer + 1) * h, slices.z_middle(layer)
         section = slices.sections[layer]
         first = layer == 0
@@ -256,9 +289,10 @@ def plan_print(slices: Slices, traces: tuple[ResistorTrace, ...], printer: Profi
         body_region = section.difference(shapely.union_all([solid, tubes, bead_area]))
         paths += _body_paths(body_region, interior[layer], layer, z_top, h, walls, body_width,
                              speeds, first, pattern, density)
-        layer_paths.append(paths)
-        if progress is not None:
-            progress(layer + 1, slices.count)
+        return paths
+
+    # Layers are independent given the traces: planned on every CPU, in order.
+    layer_paths = parallel_map(paths_of, range(slices.count))
     while layer_paths and not layer_paths[-1]:
         layer_paths.pop()
     count = len(layer_paths)

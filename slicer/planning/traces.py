@@ -476,11 +476,12 @@ def _thread(space: ConduitSpace, geometry: TraceGeometry, regions: dict[int, Bas
     frame = _Frame(cos_a, sin_a)
     segments = {j: _scan(region, angle_deg, pitch) for j, region in regions.items()}
 
-    arcs: dict[int, list[tuple[int, np.ndarray, np.ndarray]]] = {}
+    samples: dict[int, _LevelSamples | None] = {}
 
-    def sampled(j: int) -> list[tuple[int, np.ndarray, np.ndarray]]:
-        """Per chord: its line, u samples and the arc length of the nearest centreline point."""
-        if j not in arcs:
+    def sampled(j: int) -> _LevelSamples | None:
+        """The level's chords sampled every 0.1 mm, with the arc length of the nearest
+        centreline point at each sample."""
+        if j not in samples:
             z = (j + geometry.layers / 2) * h
             rows = [(n, np.linspace(u0, u1, max(2, math.ceil((u1 - u0) / 0.1) + 1)))
                     for n, u0, u1 in segments[j]]
@@ -489,19 +490,17 @@ def _thread(space: ConduitSpace, geometry: TraceGeometry, regions: dict[int, Bas
                 v_all = np.concatenate([np.full(len(u), n * pitch) for n, u in rows])
                 xy = frame.xy(u_all, v_all)
                 nearest = tree.query(np.column_stack([xy, np.full(len(u_all), z)]))[1]
-                split = np.cumsum([len(u) for _, u in rows])[:-1]
-                arcs[j] = [(n, u, a) for (n, u), a in zip(rows, np.split(s[nearest], split),
-                                                          strict=True)]
+                counts = np.array([len(u) for _, u in rows])
+                samples[j] = _LevelSamples(np.repeat([n for n, _ in rows], counts), u_all,
+                                           s[nearest], np.cumsum(counts) - counts,
+                                           np.cumsum(counts) - 1)
             else:
-                arcs[j] = []
-        return arcs[j]
+                samples[j] = None
+        return samples[j]
 
     def piece(j: int, s_low: float, s_high: float) -> list[_Piece] | None:
-        chords: dict[int, tuple[float, float]] = {}
-        for n, u, arc in sampled(j):
-            for a, b in _split_by_arc(u, arc, s_low, s_high, separation):
-                if n not in chords or b - a > chords[n][1] - chords[n][0]:
-                    chords[n] = (a, b)
+        level = sampled(j)
+        chords = level.chords_between(s_low, s_high, separation) if level else {}
         if not chords:
             return None
         # Blocks of consecutive chord lines; `_choose_blocks` picks one per level.
@@ -592,27 +591,51 @@ def _scan(region: BaseGeometry, angle_deg: float, pitch_mm: float
     return out
 
 
-def _split_by_arc(u: np.ndarray, arc: np.ndarray, s_low: float, s_high: float,
-                  separation_mm: float) -> list[tuple[float, float]]:
-    """Parts of a chord (sampled at ``u``) whose nearest centreline point lies in
-    [s_low, s_high), each kept half the separation away from where the chord leaves it."""
-    inside = (arc >= s_low) & (arc < s_high)
-    if inside.all():
-        return [(float(u[0]), float(u[-1]))]
-    index = np.flatnonzero(inside)
-    if len(index) == 0:
-        return []
-    parts = []
-    breaks = np.flatnonzero(np.diff(index) > 1) + 1
-    for run in np.split(index, breaks):
-        a, b = u[run[0]], u[run[-1]]
-        if run[0] > 0:
-            a += separation_mm / 2
-        if run[-1] < len(u) - 1:
-            b -= separation_mm / 2
-        if b - a > 1e-3:
-            parts.append((float(a), float(b)))
-    return parts
+@dataclass(frozen=True)
+class _LevelSamples:
+    """A level's chord pieces sampled along u, all in one array.
+
+    Attributes
+    ----------
+    line
+        (k,) chord line of each sample.
+    u
+        (k,) position along the line, mm.
+    arc
+        (k,) arc length of the centreline point nearest each sample, mm.
+    first, last
+        (c,) index of each chord piece's first and last sample.
+    """
+
+    line: np.ndarray
+    u: np.ndarray
+    arc: np.ndarray
+    first: np.ndarray
+    last: np.ndarray
+
+    def chords_between(self, s_low: float, s_high: float, separation_mm: float
+                       ) -> dict[int, tuple[float, float]]:
+        """Per chord line, the longest part of its chords whose nearest centreline point
+        lies in [s_low, s_high), kept half the separation away from where a chord leaves
+        that stretch (line → (u_low, u_high))."""
+        inside = (self.arc >= s_low) & (self.arc < s_high)
+        chord_start = np.zeros(len(inside), bool)
+        chord_start[self.first] = True
+        chord_end = np.zeros(len(inside), bool)
+        chord_end[self.last] = True
+        before = np.concatenate([[False], inside[:-1]]) & ~chord_start
+        after = np.concatenate([inside[1:], [False]]) & ~chord_end
+        starts = np.flatnonzero(inside & ~before)
+        ends = np.flatnonzero(inside & ~after)
+        low = self.u[starts] + np.where(chord_start[starts], 0.0, separation_mm / 2)
+        high = self.u[ends] - np.where(chord_end[ends], 0.0, separation_mm / 2)
+        keep = (high - low > 1e-3) | (chord_start[starts] & chord_end[ends])
+        lines, low, high = self.line[starts][keep], low[keep], high[keep]
+        # The longest part per line; of equal ones the first.
+        order = np.lexsort((np.arange(len(lines)), -(high - low), lines))
+        best = order[np.concatenate([[True], lines[order][1:] != lines[order][:-1]])] \
+            if len(order) else order
+        return {int(lines[i]): (float(low[i]), float(high[i])) for i in best}
 
 
 def _snake(space: ConduitSpace, geometry: TraceGeometry, frame: _Frame,

@@ -51,8 +51,9 @@ class RoutingError(Exception):
 
 
 def route_chain(graph: RoutingGraph, grid: VoxelGrid, endpoints: list[Endpoint],
-                min_lengths_mm: list[float], spacing_mm: float,
-                keep_out_mm: float) -> list[np.ndarray]:
+                min_lengths_mm: list[float], spacing_mm: float, keep_out_mm: float,
+                earlier: tuple[list[float], list[np.ndarray]] | None = None
+                ) -> list[np.ndarray]:
     """Route conduits between consecutive endpoints.
 
     Parameters
@@ -67,6 +68,10 @@ def route_chain(graph: RoutingGraph, grid: VoxelGrid, endpoints: list[Endpoint],
         Centre-to-centre distance later conduits keep from earlier ones.
     keep_out_mm
         Depth the smoothed centrelines keep (within one voxel).
+    earlier
+        The minimum lengths and centrelines of an earlier call with the same graph and
+        endpoints: the conduits before the first whose minimum length changed come out the
+        same, so they are taken from it rather than routed again.
 
     Returns
     -------
@@ -81,58 +86,72 @@ def route_chain(graph: RoutingGraph, grid: VoxelGrid, endpoints: list[Endpoint],
     penalised = np.zeros(len(positions), bool)
     lines: list[np.ndarray] = []
     for k, (a, b) in enumerate(itertools.pairwise(endpoints)):
-        blocked = np.zeros(len(positions), bool)
-        for other in endpoints:
-            if other is not a and other is not b:
-                near = graph.tree.query_ball_point(other.target_mm, other.keep_clear_mm)
-                blocked[near] = True
-        # Sources are picked clear of earlier conduits, so the penalty holds everywhere.
-        penalty = penalised
-        sources = _candidates(graph, a, blocked)
-        if lines:
-            # Leave a shared touchpoint from a node clear of the conduit that arrived there,
-            # so the two part inside the touchpoint's solid.
-            arrived = lines[-1]
-            from_arrival = cKDTree(arrived).query(positions[sources])[0]
-            clear = from_arrival >= spacing_mm + graph.step_mm
-            sources = sources[clear] if clear.any() else sources[
-                from_arrival >= np.quantile(from_arrival, 0.8)]
-        targets = _candidates(graph, b, blocked)
-        if (~penalised[targets]).any():
-            targets = targets[~penalised[targets]]
-        # Keep clear of earlier conduits if the model has room (their band blocked); else
-        # cross it at the +300 mm penalty.
-        hard = blocked | penalised
-        path = _shortest_between(graph, sources, targets, hard, penalty)
-        if path is not None:
-            blocked = hard
+        if earlier is not None and k < len(earlier[1]) and \
+                list(earlier[0][:k + 1]) == list(min_lengths_mm[:k + 1]):
+            line = earlier[1][k]
         else:
-            path = _shortest_between(graph, sources, targets, blocked, penalty)
-        if path is None:
-            raise RoutingError(f"no conduit fits between {a.name!r} and {b.name!r}: the model "
-                               f"has no path {keep_out_mm:g} mm inside its surface that "
-                               "stays clear of the other points")
-        first, last = path[0], path[-1]
-        line = _smooth(positions[path], grid, keep_out_mm)
-        needed = min_lengths_mm[k]
-        # Smoothing shortens a path a little: lengthen with a growing margin until the
-        # smoothed centreline is long enough.
-        for aim in (1.1, 1.25, 1.5):
-            if needed <= 0 or _length(line) >= needed:
-                break
-            longer = _lengthen(graph, first, last, blocked, penalty, needed * aim,
-                               spacing_mm)
-            if longer is not None:
-                line = _smooth(positions[longer], grid, keep_out_mm)
-        if needed > 0 and _length(line) < needed:
-            raise RoutingError(
-                f"the longest conduit found between {a.name!r} and {b.name!r} is "
-                f"{_length(line):.1f} mm but its resistor needs {needed:.1f} mm; move "
-                "the two touchpoints farther apart, use fewer touchpoints, or use double-wire")
+            line = _route_one(graph, grid, endpoints, a, b, lines, penalised,
+                              min_lengths_mm[k], spacing_mm, keep_out_mm)
         lines.append(line)
         for index in graph.tree.query_ball_point(line, spacing_mm + graph.step_mm / 2):
             penalised[index] = True
     return lines
+
+
+def _route_one(graph: RoutingGraph, grid: VoxelGrid, endpoints: list[Endpoint], a: Endpoint,
+               b: Endpoint, lines: list[np.ndarray], penalised: np.ndarray, needed: float,
+               spacing_mm: float, keep_out_mm: float) -> np.ndarray:
+    """The centreline of one conduit from ``a`` to ``b``, clear of the earlier ``lines``
+    (whose band is ``penalised``), at least ``needed`` mm long."""
+    positions = graph.positions_mm
+    blocked = np.zeros(len(positions), bool)
+    for other in endpoints:
+        if other is not a and other is not b:
+            near = graph.tree.query_ball_point(other.target_mm, other.keep_clear_mm)
+            blocked[near] = True
+    # Sources are picked clear of earlier conduits, so the penalty holds everywhere.
+    penalty = penalised
+    sources = _candidates(graph, a, blocked)
+    if lines:
+        # Leave a shared touchpoint from a node clear of the conduit that arrived there,
+        # so the two part inside the touchpoint's solid.
+        arrived = lines[-1]
+        from_arrival = cKDTree(arrived).query(positions[sources])[0]
+        clear = from_arrival >= spacing_mm + graph.step_mm
+        sources = sources[clear] if clear.any() else sources[
+            from_arrival >= np.quantile(from_arrival, 0.8)]
+    targets = _candidates(graph, b, blocked)
+    if (~penalised[targets]).any():
+        targets = targets[~penalised[targets]]
+    # Keep clear of earlier conduits if the model has room (their band blocked); else
+    # cross it at the +300 mm penalty.
+    hard = blocked | penalised
+    path = _shortest_between(graph, sources, targets, hard, penalty)
+    if path is not None:
+        blocked = hard
+    else:
+        path = _shortest_between(graph, sources, targets, blocked, penalty)
+    if path is None:
+        raise RoutingError(f"no conduit fits between {a.name!r} and {b.name!r}: the model "
+                           f"has no path {keep_out_mm:g} mm inside its surface that "
+                           "stays clear of the other points")
+    first, last = path[0], path[-1]
+    line = _smooth(positions[path], grid, keep_out_mm)
+    # Smoothing shortens a path a little: lengthen with a growing margin until the
+    # smoothed centreline is long enough.
+    for aim in (1.1, 1.25, 1.5):
+        if needed <= 0 or _length(line) >= needed:
+            break
+        longer = _lengthen(graph, first, last, blocked, penalty, needed * aim,
+                           spacing_mm)
+        if longer is not None:
+            line = _smooth(positions[longer], grid, keep_out_mm)
+    if needed > 0 and _length(line) < needed:
+        raise RoutingError(
+            f"the longest conduit found between {a.name!r} and {b.name!r} is "
+            f"{_length(line):.1f} mm but its resistor needs {needed:.1f} mm; move "
+            "the two touchpoints farther apart, use fewer touchpoints, or use double-wire")
+    return line
 
 
 def _candidates(graph: RoutingGraph, endpoint: Endpoint, blocked: np.ndarray) -> np.ndarray:

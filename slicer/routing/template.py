@@ -9,6 +9,7 @@ and writes no files.
 from __future__ import annotations
 
 import functools
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -95,6 +96,8 @@ class CircuitTemplate:
         Tube diameter.
     voxel_mm
         Routing voxel size.
+    min_lengths_mm
+        Per conduit, the length routing was asked to reach (0 for a conductor), mm.
     """
 
     model: Model
@@ -104,6 +107,7 @@ class CircuitTemplate:
     conduits: tuple[ConduitPath, ...]
     conduit_diameter_mm: float
     voxel_mm: float
+    min_lengths_mm: tuple[float, ...] = ()
 
     def conduit_mesh(self, index: int) -> trimesh.Trimesh:
         """The tube of conduit ``index`` (swept circle)."""
@@ -126,8 +130,10 @@ def series_order(points: Points) -> Points:
 
 
 def build_template(model: Model, points: Points, printer: Profile,
-                   resistor_min_length_mm: float = 0.0, insulation_gap_mm: float = 0.4,
-                   seed: int = 0) -> CircuitTemplate:
+                   resistor_min_length_mm: float | Sequence[float] = 0.0,
+                   insulation_gap_mm: float = 0.4,
+                   seed: int = 0, earlier: CircuitTemplate | None = None
+                   ) -> CircuitTemplate:
     """Place the point solids and route the conduits.
 
     Parameters
@@ -139,12 +145,17 @@ def build_template(model: Model, points: Points, printer: Profile,
     printer
         Printer profile (the ``template.*`` sizes).
     resistor_min_length_mm
-        Length every resistor conduit must reach (from the electrical design).
+        Length every resistor conduit must reach (from the electrical design), mm; or one
+        length per resistor conduit in series order.
     insulation_gap_mm
         PLA between conductors; conduits keep diameter + 2 gaps centre to centre.
     seed
         With ``"order": "auto"``, seeds the other orders tried when the nearest-neighbour
         chain cannot be routed.
+    earlier
+        A template of the same model and points routed with other lengths: where its
+        touchpoint order is tried again, the conduits before the first whose length changed
+        are taken from it.
 
     Raises
     ------
@@ -205,9 +216,15 @@ def build_template(model: Model, points: Points, printer: Profile,
         kinds = ["conductor"] + ["resistor"] * (len(order) - 1)
         if points.wiring == "double":
             kinds.append("conductor")
-        minimum = [resistor_min_length_mm if k == "resistor" else 0.0 for k in kinds]
+        lengths = iter(np.broadcast_to(np.asarray(resistor_min_length_mm, float),
+                                       (len(order) - 1,)).tolist())
+        minimum = [next(lengths) if k == "resistor" else 0.0 for k in kinds]
+        names = tuple(touchpoints[i].name for i in order)
+        reuse = None
+        if earlier is not None and tuple(t.name for t in earlier.touchpoints) == names:
+            reuse = (list(earlier.min_lengths_mm), [c.centreline_mm for c in earlier.conduits])
         try:
-            lines = route_chain(graph, grid, chain, minimum, spacing, keep_out)
+            lines = route_chain(graph, grid, chain, minimum, spacing, keep_out, reuse)
             conduits = tuple(ConduitPath(a.name, b.name, kind, line) for a, b, kind, line
                              in zip(chain, chain[1:], kinds, lines, strict=False))
             _check_spacing(conduits, {e.name: np.array(e.target_mm) for e in chain}, spacing,
@@ -216,7 +233,8 @@ def build_template(model: Model, points: Points, printer: Profile,
             failures.append(str(failure))
             continue
         return CircuitTemplate(model, points.wiring, tuple(connections),
-                               tuple(touchpoints[i] for i in order), conduits, diameter, pitch)
+                               tuple(touchpoints[i] for i in order), conduits, diameter, pitch,
+                               tuple(minimum))
     tried = f" (tried {len(orders)} touchpoint orders)" if len(orders) > 1 else ""
     raise InputError(f"{points.source}: {failures[0]}{tried}")
 

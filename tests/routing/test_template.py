@@ -125,9 +125,18 @@ def test_examples_are_what_the_script_makes(tmp_path: Path) -> None:
     spec.loader.exec_module(module)
     for name in module.EXAMPLES:
         module.build(tmp_path / name, name)
-        for file in ("model.stl", "points.json"):
-            assert (tmp_path / name / file).read_bytes() == \
-                (ROOT / "examples" / name / file).read_bytes(), (name, file)
+        assert (tmp_path / name / "points.json").read_bytes() == \
+            (ROOT / "examples" / name / "points.json").read_bytes(), name
+        # The same solid, not the same bytes: manifold3d releases triangulate a boolean's
+        # result differently.
+        made = trimesh.load_mesh(tmp_path / name / "model.stl")
+        kept = trimesh.load_mesh(ROOT / "examples" / name / "model.stl")
+        assert made.is_watertight, name
+        assert made.volume == pytest.approx(kept.volume, rel=1e-9), name
+        assert np.allclose(made.bounds, kept.bounds, atol=1e-6), name
+        for one, other in ((made, kept), (kept, made)):
+            samples = trimesh.sample.sample_surface_even(one, 2000, seed=0)[0]
+            assert trimesh.proximity.closest_point(other, samples)[1].max() < 1e-4, name
 
 
 def test_design_only_writes_report_and_preview(tmp_path: Path,

@@ -1,0 +1,83 @@
+"""Independent pieces of work spread over the CPUs this process may use.
+
+The planner's per-conduit and per-layer work shares large read-only state (sections, solids,
+closures over them) that is costly or impossible to pickle, so workers are forked: they inherit
+that state, only an index goes to them and only the result comes back. Results come back in
+input order, so the output does not depend on how many workers ran. Where forking is not
+available, or with one CPU or one item, the work runs in this process.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import signal
+from collections.abc import Callable, Sequence
+from typing import TypeVar
+
+Item = TypeVar("Item")
+Result = TypeVar("Result")
+
+#: Set to a whole number to cap the workers (1 runs everything in this process).
+JOBS_VARIABLE = "TPSLICE_JOBS"
+
+# The work of the current `parallel_map` call, inherited by its forked workers.
+_work: tuple[Callable, Sequence] | None = None
+
+
+def available_jobs() -> int:
+    """Workers to use: the CPUs this process may run on, capped by ``TPSLICE_JOBS``."""
+    try:
+        cpus = len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        cpus = os.cpu_count() or 1
+    cap = os.environ.get(JOBS_VARIABLE, "").strip()
+    return max(1, min(cpus, int(cap))) if cap.isdigit() else cpus
+
+
+def parallel_map(function: Callable[[Item], Result], items: Sequence[Item],
+                 jobs: int | None = None) -> list[Result]:
+    """``[function(item) for item in items]``, computed by forked workers.
+
+    Parameters
+    ----------
+    function
+        Any callable (closures too: it is inherited, not pickled); its results must pickle.
+    items
+        The inputs, in order.
+    jobs
+        Workers; default `available_jobs`.
+
+    Raises
+    ------
+    Exception
+        The first exception ``function`` raised, in input order (pickled back: it must be
+        rebuildable from its message, as `tpslice.errors.TpsliceError` is).
+    """
+    jobs = min(available_jobs() if jobs is None else jobs, len(items))
+    if jobs <= 1 or "fork" not in multiprocessing.get_all_start_methods():
+        return [function(item) for item in items]
+    global _work
+    _work = (function, items)
+    pool = multiprocessing.get_context("fork").Pool(jobs, initializer=_ignore_interrupts)
+    try:
+        results = list(pool.imap(_run, range(len(items))))
+        pool.close()
+        return results
+    except BaseException:
+        pool.terminate()  # Ctrl-C or a failure: stop the workers now
+        raise
+    finally:
+        pool.join()
+        _work = None
+
+
+def _ignore_interrupts() -> None:
+    # Ctrl-C goes to the whole process group: the parent stops the workers itself.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _run(index: int) -> object:
+    assert _work is not None
+    function, items = _work
+    return function(items[index])
