@@ -23,6 +23,8 @@ JOBS_VARIABLE = "TPSLICE_JOBS"
 
 # The work of the current `parallel_map` call, inherited by its forked workers.
 _work: tuple[Callable, Sequence] | None = None
+# True in a worker: work it maps runs in it (pool workers cannot have workers of their own).
+_in_worker = False
 
 
 def available_jobs() -> int:
@@ -55,11 +57,11 @@ def parallel_map(function: Callable[[Item], Result], items: Sequence[Item],
         rebuildable from its message, as `tpslice.errors.TpsliceError` is).
     """
     jobs = min(available_jobs() if jobs is None else jobs, len(items))
-    if jobs <= 1 or "fork" not in multiprocessing.get_all_start_methods():
+    if jobs <= 1 or _in_worker or "fork" not in multiprocessing.get_all_start_methods():
         return [function(item) for item in items]
     global _work
     _work = (function, items)
-    pool = multiprocessing.get_context("fork").Pool(jobs, initializer=_ignore_interrupts)
+    pool = multiprocessing.get_context("fork").Pool(jobs, initializer=_start_worker)
     try:
         results = list(pool.imap(_run, range(len(items))))
         pool.close()
@@ -72,7 +74,9 @@ def parallel_map(function: Callable[[Item], Result], items: Sequence[Item],
         _work = None
 
 
-def _ignore_interrupts() -> None:
+def _start_worker() -> None:
+    global _in_worker
+    _in_worker = True
     # Ctrl-C goes to the whole process group: the parent stops the workers itself.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 

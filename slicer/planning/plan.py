@@ -11,9 +11,11 @@ G-code.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import hashlib
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -44,11 +46,15 @@ from tpslice.planning.slicing import (
     resample,
 )
 from tpslice.planning.traces import (
+    DIRECTIONS_DEG,
     MAX_LINK_SLANT_MM,
     ConduitSpace,
     ResistorTrace,
     TraceError,
-    plan_resistor,
+    Trial,
+    best_trial,
+    level_phases,
+    thread_phase,
 )
 from tpslice.profiles import Profile
 from tpslice.routing.template import CircuitTemplate
@@ -183,6 +189,12 @@ def conduit_space(slices: Slices, conduit: SweptSolid, geometry: TraceGeometry) 
                         lambda layer: slices.printed_solid(end, layer), (first, last))
 
 
+def _known(regions: dict[int, BaseGeometry], region: Callable[[int], BaseGeometry]
+           ) -> Callable[[int], BaseGeometry]:
+    """``region`` answered from ``regions`` where they hold the layer."""
+    return lambda j: regions[j] if j in regions else region(j)
+
+
 def plan_traces(slices: Slices, geometry: TraceGeometry,
                 cache: dict[bytes, ResistorTrace] | None = None) -> tuple[ResistorTrace, ...]:
     """The longest conductor found in every resistor conduit, in series order (uncut).
@@ -198,19 +210,44 @@ def plan_traces(slices: Slices, geometry: TraceGeometry,
     cache = {} if cache is None else cache
     conduits = {conduit_key(slices, conduit, geometry): conduit
                 for conduit in slices.solids.resistors}
+    spaces = {key: conduit_space(slices, conduit, geometry)
+              for key, conduit in conduits.items() if key not in cache}
 
-    def thread(conduit: SweptSolid) -> ResistorTrace:
+    def regions_of(key: bytes) -> dict[int, BaseGeometry]:
+        first, last = spaces[key].layers
+        return {j: spaces[key].region(j) for j in range(first, last + 1)}
+
+    # Each conduit's regions once (they share the sections of their neighbours), so the
+    # phases, threaded in other workers, need not section anything again.
+    for key, regions in zip(list(spaces), parallel_map(regions_of, list(spaces)), strict=True):
+        spaces[key] = dataclasses.replace(spaces[key], region=_known(regions, spaces[key].region))
+
+    def thread(job: tuple[bytes, int, tuple[float, ...]]) -> Trial:
+        key, phase, angles = job
+        return thread_phase(spaces[key], geometry, phase, angles)
+
+    # Every conduit's phases, then its best phase at the directions in between (as
+    # `plan_resistor` does), spread over the CPUs.
+    jobs = [(key, phase, DIRECTIONS_DEG) for key in spaces
+            for phase in range(level_phases(geometry))]
+    trials: dict[bytes, list[Trial]] = {key: [] for key in spaces}
+    for (key, _, _), trial in zip(jobs, parallel_map(thread, jobs), strict=True):
+        trials[key].append(trial)
+    half = (DIRECTIONS_DEG[1] - DIRECTIONS_DEG[0]) / 2
+    between = tuple(a + half for a in DIRECTIONS_DEG)
+    jobs = [(key, best.phase, between) for key in spaces
+            if (best := best_trial(trials[key])).trace is not None]
+    for (key, _, _), trial in zip(jobs, parallel_map(thread, jobs), strict=True):
+        trials[key].append(trial)
+    for key, conduit in conduits.items():
+        if key in cache:
+            continue
         try:
-            return plan_resistor(conduit_space(slices, conduit, geometry), geometry)
+            cache[key] = best_trial(trials[key]).result()
         except TraceError as err:
             raise InputError(f"conduit {conduit.name}: {err}; move the touchpoints apart or "
                              "choose another order") from None
-
-    missing = [key for key in conduits if key not in cache]
-    cache.update(zip(missing, parallel_map(thread, [conduits[key] for key in missing]),
-                     strict=True))
-    return tuple(cache[conduit_key(slices, conduit, geometry)]
-                 for conduit in slices.solids.resistors)
+    return tuple(cache[key] for key in conduits)
 
 
 # -- the plan ---------------------------------------------------------------------------------

@@ -359,28 +359,58 @@ class ConduitSpace:
     layers: tuple[int, int]
 
 
-def plan_resistor(space: ConduitSpace, geometry: TraceGeometry,
-                  directions_deg: tuple[float, ...] = DIRECTIONS_DEG) -> ResistorTrace:
-    """The longest continuous conductor this planner finds in a conduit (uncut).
+@dataclass(frozen=True)
+class Trial:
+    """The longest conductor found at one level phase (``trace`` None if none), its
+    length score, and why the directions that failed did.
 
-    Tries every level phase and chord direction and keeps the one with the most trace.
-
-    Raises
-    ------
-    TraceError
-        When no phase and direction gives a conductor joining both touchpoints.
+    A conduit's conductor is the best trial over every phase (`level_phases`) at the chord
+    directions `DIRECTIONS_DEG`, and then at the best phase with the directions halfway
+    between (see `tpslice.planning.plan.plan_traces`).
     """
+
+    phase: int
+    trace: ResistorTrace | None
+    score: float
+    reasons: tuple[str, ...]
+
+    def result(self) -> ResistorTrace:
+        """The trace, or the first reason none was found as a `TraceError`."""
+        if self.trace is None:
+            raise TraceError(self.reasons[0] if self.reasons
+                             else "the conduit has no room for a trace")
+        return self.trace
+
+
+def level_phases(geometry: TraceGeometry) -> int:
+    """How many level phases (bottom layers modulo the level pitch) there are to try."""
+    return max(geometry.layers + 1, round(geometry.level_pitch_mm / geometry.layer_height_mm))
+
+
+def best_trial(trials: list[Trial]) -> Trial:
+    """The first trial with the most trace (all their reasons kept, in order)."""
+    reasons = tuple(r for t in trials for r in t.reasons)
+    best: Trial | None = None
+    for trial in trials:
+        if trial.trace is not None and (best is None or trial.score > best.score + 1e-9):
+            best = trial
+    return replace(best or trials[0], reasons=reasons) if trials else \
+        Trial(0, None, -1.0, reasons)
+
+
+def thread_phase(space: ConduitSpace, geometry: TraceGeometry, phase: int,
+                 angles_deg: tuple[float, ...]) -> Trial:
+    """The longest conductor with its levels at one phase, over the chord directions."""
     _GOALS.clear()  # keyed by the identity of this space's solid functions
     try:
-        return _plan_resistor(space, geometry, directions_deg)
+        return _thread_phase(space, geometry, phase, angles_deg)
     finally:
         _GOALS.clear()
 
 
-def _plan_resistor(space: ConduitSpace, geometry: TraceGeometry,
-                   directions_deg: tuple[float, ...]) -> ResistorTrace:
-    h = geometry.layer_height_mm
-    pitch_layers = max(geometry.layers + 1, round(geometry.level_pitch_mm / h))
+def _thread_phase(space: ConduitSpace, geometry: TraceGeometry, phase: int,
+                  angles_deg: tuple[float, ...]) -> Trial:
+    pitch_layers = level_phases(geometry)
     s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(space.samples_mm, axis=0),
                                                         axis=1))])
     # Two ways to split the conduit into stretches filled one after the other: where it
@@ -390,42 +420,24 @@ def _plan_resistor(space: ConduitSpace, geometry: TraceGeometry,
               _stretches(float(s[-1]), STRETCH_MM))
     tree = cKDTree(space.samples_mm)
     first, last = space.layers
+    bottoms = range(first + (phase - first) % pitch_layers, last + 1, pitch_layers)
+    regions = {j: space.region(j) for j in bottoms}
+    regions = {j: r for j, r in regions.items() if not r.is_empty}
     best: ResistorTrace | None = None
-    best_length = -1.0
+    best_score = -1.0
     reasons: list[str] = []
-
-    def try_directions(regions: dict[int, BaseGeometry], angles: list[float]) -> bool:
-        """Thread at every angle (each split in turn until one works); True if a new best."""
-        nonlocal best, best_length
-        improved = False
-        for angle in angles:
-            for runs in splits:
-                try:
-                    trace = _thread(space, geometry, regions, runs, s, tree, angle)
-                except TraceError as err:
-                    reasons.append(str(err))
-                    continue  # the next split is the fallback
-                length = trace.horizontal_mm + 4 * trace.vertical_mm
-                if length > best_length + 1e-9:
-                    best, best_length, improved = trace, length, True
-                break
-        return improved
-
-    best_regions: dict[int, BaseGeometry] | None = None
-    for phase in range(pitch_layers):
-        bottoms = list(range(first + (phase - first) % pitch_layers, last + 1, pitch_layers))
-        regions = {j: space.region(j) for j in bottoms}
-        regions = {j: r for j, r in regions.items() if not r.is_empty}
-        if regions and try_directions(regions, [float(a) for a in directions_deg]):
-            best_regions = regions
-    # The best phase again with the directions halfway between those tried.
-    if best_regions is not None and len(directions_deg) > 1:
-        half = (directions_deg[1] - directions_deg[0]) / 2
-        try_directions(best_regions, [float(a) + half for a in directions_deg])
-    if best is None:
-        why = reasons[0] if reasons else "the conduit has no room for a trace"
-        raise TraceError(why)
-    return best
+    for angle in angles_deg if regions else ():
+        for runs in splits:
+            try:
+                trace = _thread(space, geometry, regions, runs, s, tree, float(angle))
+            except TraceError as err:
+                reasons.append(str(err))
+                continue  # the next split is the fallback
+            score = trace.horizontal_mm + 4 * trace.vertical_mm
+            if score > best_score + 1e-9:
+                best, best_score = trace, score
+            break
+    return Trial(phase, best, best_score, tuple(reasons))
 
 
 def _monotone_runs(z: np.ndarray, s: np.ndarray, hysteresis_mm: float
