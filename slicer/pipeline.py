@@ -23,6 +23,7 @@ import numpy as np
 from tpslice.electrical.capacity import (
     BEND_FACTOR,
     conductor_resistance_ohm,
+    rate_all_slopes,
     rate_ohm_per_mm,
     routed_conduit_capacity_ohm,
 )
@@ -124,10 +125,9 @@ def _prepare(model_path: Path, points_path: Path, printer: Profile, trace: Profi
         found = minimum_single_wire_r(n, params.constants, params.limits)
         needed = found[0] if found else 0.0  # the design step explains an infeasible case
     with step("rating conduit capacity"):
+        rate_all_slopes(diameter, geometry, rho_xy, rho_z)
         rate = (MEASURED_SHARE * BEND_FACTOR
                 * rate_ohm_per_mm(45.0, diameter, geometry, rho_xy, rho_z))
-        for angle in range(0, 91, 15):  # the slopes routed conduits are rated at, cached
-            rate_ohm_per_mm(float(angle), diameter, geometry, rho_xy, rho_z)
     min_length = margin * needed / rate if rate > 0 else 0.0 * margin
     with step("routing the conduits"):
         try:

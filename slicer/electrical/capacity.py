@@ -18,6 +18,7 @@ import shapely
 from shapely import affinity
 from shapely.geometry import Point, Polygon, box
 
+from tpslice.parallel import parallel_map
 from tpslice.planning.serpentine import TraceGeometry, polyline_length, serpentine
 
 # A tube's sections are symmetric about the tube's plane: the best chords run along, across or
@@ -99,14 +100,26 @@ def straight_conduit_resistance_ohm(length_mm: float, angle_deg: float, diameter
     return best
 
 
-@functools.lru_cache(maxsize=256)
+#: Slopes straight conduits are rated at (routed segments interpolate between them), °.
+RATED_SLOPES_DEG = tuple(range(0, 91, 15))
+_known_lines: dict[tuple, tuple[float, float]] = {}
+
+
 def capacity_line(angle_deg: float, diameter_mm: float, geometry: TraceGeometry,
                   rho_xy_ohm_per_mm: float, rho_z_ohm_per_mm: float) -> tuple[float, float]:
-    """(Ω held at 0 mm, Ω per mm) of a straight conduit's capacity.
+    """(Ω held at 0 mm, Ω per mm) of a straight conduit's capacity (cached).
 
     Past its ends a straight tube's capacity grows linearly with its length, so it is measured
     at two lengths and the line through them is returned.
     """
+    key = (float(angle_deg), diameter_mm, geometry, rho_xy_ohm_per_mm, rho_z_ohm_per_mm)
+    if key not in _known_lines:
+        _known_lines[key] = _capacity_line(*key)
+    return _known_lines[key]
+
+
+def _capacity_line(angle_deg: float, diameter_mm: float, geometry: TraceGeometry,
+                   rho_xy_ohm_per_mm: float, rho_z_ohm_per_mm: float) -> tuple[float, float]:
     lengths = (20.0, 40.0)
     held = [straight_conduit_resistance_ohm(length, angle_deg, diameter_mm, geometry,
                                             rho_xy_ohm_per_mm, rho_z_ohm_per_mm)
@@ -131,6 +144,17 @@ def conduit_length_for_mm(resistance_ohm: float, angle_deg: float, diameter_mm: 
 BEND_FACTOR = 0.85
 
 
+def rate_all_slopes(diameter_mm: float, geometry: TraceGeometry, rho_xy_ohm_per_mm: float,
+                    rho_z_ohm_per_mm: float) -> None:
+    """Rate straight conduits at every slope `routed_conduit_capacity_ohm` uses, on every
+    CPU, so that later calls find them cached."""
+    keys = [(float(a), diameter_mm, geometry, rho_xy_ohm_per_mm, rho_z_ohm_per_mm)
+            for a in RATED_SLOPES_DEG]
+    missing = [key for key in keys if key not in _known_lines]
+    _known_lines.update(zip(missing, parallel_map(lambda key: _capacity_line(*key), missing),
+                            strict=True))
+
+
 def rate_ohm_per_mm(angle_deg: float, diameter_mm: float, geometry: TraceGeometry,
                     rho_xy_ohm_per_mm: float, rho_z_ohm_per_mm: float) -> float:
     """Serpentine resistance a long straight conduit holds per mm of its length, Ω/mm."""
@@ -150,7 +174,7 @@ def routed_conduit_capacity_ohm(centreline_mm: np.ndarray, diameter_mm: float,
     lengths = np.linalg.norm(steps, axis=1)
     with np.errstate(invalid="ignore", divide="ignore"):
         slope = np.degrees(np.arcsin(np.clip(np.abs(steps[:, 2]) / lengths, 0, 1)))
-    angles = np.arange(0.0, 91.0, 15.0)
+    angles = np.array(RATED_SLOPES_DEG, float)
     rates = np.array([rate_ohm_per_mm(float(a), diameter_mm, geometry, rho_xy_ohm_per_mm,
                                       rho_z_ohm_per_mm) for a in angles])
     per_segment = np.interp(np.nan_to_num(slope), angles, rates)

@@ -268,8 +268,10 @@ class _Writer:
 
     def finish(self) -> RenderedGcode:
         limit = self.printer["gcode.max_command_chars"]
-        for number, line in enumerate(self.lines, 1):
-            command = line.split(";", 1)[0].rstrip()
+        long_lines = (number for number, line in enumerate(self.lines, 1)
+                      if len(line) >= limit)  # only these can hold a command that long
+        for number in long_lines:
+            command = self.lines[number - 1].split(";", 1)[0].rstrip()
             if len(command) >= limit:
                 raise ProfileError(
                     f"{self.printer.name}: G-code line {number} would have {len(command)} "

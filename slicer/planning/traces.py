@@ -27,6 +27,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 import shapely
+from scipy.optimize import brentq
 from scipy.spatial import cKDTree
 from shapely import affinity
 from shapely.geometry.base import BaseGeometry
@@ -49,6 +50,8 @@ MAX_VIA_SPAN_MM = 2.4
 STRETCH_MM = 10.0
 #: Levels with less chord than this are left out (slivers beside a touchpoint), mm.
 MIN_PIECE_MM = 1.5
+#: How closely the uniform chord cut is found before the last chord takes the rest, mm.
+_CUT_XTOL_MM = 1e-7
 #: Length of a via bead along its chord (its footprint is this plus the bead width), mm.
 VIA_BEAD_MM = 0.4
 _EPS = 1e-9
@@ -196,13 +199,18 @@ class ResistorTrace:
             least = shortest.resistance_ohm(rho_xy_ohm_per_mm, rho_z_ohm_per_mm, contact_ohm)
             raise TraceError(f"needs only {target_ohm:.0f} Ω but the shortest conductor "
                              f"that joins its ends is {least:.0f} Ω")
-        low, high = 0.0, longest
-        for _ in range(50):
-            middle = (low + high) / 2
-            if self._trimmed(middle).effective_mm > need_mm:
-                low = middle
-            else:
-                high = middle
+        def excess(amount_mm: float) -> float:
+            return self._trimmed(amount_mm).effective_mm - need_mm
+
+        if excess(0.0) <= 0:
+            low = 0.0
+        elif excess(longest) >= 0:
+            low = longest
+        else:
+            # The length falls as the chords shorten; from just below the root, the rest
+            # comes off the end exactly.
+            root = brentq(excess, 0.0, longest, xtol=_CUT_XTOL_MM)
+            low = max(root - 2 * _CUT_XTOL_MM, 0.0)
         trimmed = self._trimmed(low)
         return trimmed.shorten_end(trimmed.effective_mm - need_mm)
 
