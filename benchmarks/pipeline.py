@@ -1,7 +1,9 @@
 """Time the main job per stage on every example and reference model; peak memory per run.
 
 Run from the repository's root: ``python benchmarks/pipeline.py``. Each model runs in its own
-process, so the peak memory (ru_maxrss) is that run's. When PrusaSlicer is installed
+process, so the peak memory (ru_maxrss) is that run's; "worker" is the largest forked worker's
+(`tpslice.parallel`; it counts the pages it shares with the main process, so main + worker
+bounds the run's memory from above). When PrusaSlicer is installed
 (``prusa-slicer`` on PATH), it slices the same body with the same layer height, walls and
 infill, and the ratio of our time to its time is printed.
 """
@@ -49,7 +51,11 @@ def run_one(model: str, points: str, wiring: str | None, out: str) -> None:
     write_files_atomically({Path(out): result.gcode.text})
     total = time.perf_counter() - start
     peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    # Forked workers share the parent's pages until they write them: their peak RSS counts
+    # those shared pages too, so parent + largest worker bounds the whole from above.
+    worker_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
     print(json.dumps({"stages": stages, "total_s": total, "peak_mb": peak_mb,
+                      "worker_mb": worker_mb,
                       "layers": result.report["print"]["layers"],
                       "mb": len(result.gcode.text) / 1e6}))
 
@@ -75,8 +81,8 @@ def main() -> None:
     if len(sys.argv) == 6 and sys.argv[1] == "--child":
         run_one(sys.argv[2], sys.argv[3], sys.argv[5], sys.argv[4])
         return
-    print(f"{'model':<18} {'total s':>8} {'peak MB':>8} {'layers':>6} {'MB':>6} {'prusa s':>8}"
-          f" {'ratio':>6}  stages (s)")
+    print(f"{'model':<18} {'total s':>8} {'peak MB':>8} {'worker':>7} {'layers':>6} {'MB':>6}"
+          f" {'prusa s':>8} {'ratio':>6}  stages (s)")
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         for label, model, points, wiring in CASES:
@@ -92,7 +98,7 @@ def main() -> None:
             prusa_text = f"{prusa:8.1f}" if prusa else "       -"
             stages = ", ".join(f"{k} {v:.1f}" for k, v in figures["stages"].items())
             print(f"{label:<18} {figures['total_s']:8.1f} {figures['peak_mb']:8.0f} "
-                  f"{figures['layers']:6d} {figures['mb']:6.1f} {prusa_text} {ratio}  {stages}")
+                  f"{figures['worker_mb']:7.0f} {figures['layers']:6d} {figures['mb']:6.1f} {prusa_text} {ratio}  {stages}")
 
 
 if __name__ == "__main__":

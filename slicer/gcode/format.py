@@ -9,7 +9,8 @@ import numpy as np
 
 
 def _fixed(value: float, decimals: int) -> str:
-    return _fixed_many(np.array([value]), decimals)[0]
+    value = float(value)
+    return f"{0.0 if abs(value) < 0.5 * 10.0**-decimals else value:.{decimals}f}"
 
 
 def coord(value_mm: float) -> str:
