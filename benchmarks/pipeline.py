@@ -98,7 +98,8 @@ def main() -> None:
             prusa_text = f"{prusa:8.1f}" if prusa else "       -"
             stages = ", ".join(f"{k} {v:.1f}" for k, v in figures["stages"].items())
             print(f"{label:<18} {figures['total_s']:8.1f} {figures['peak_mb']:8.0f} "
-                  f"{figures['worker_mb']:7.0f} {figures['layers']:6d} {figures['mb']:6.1f} {prusa_text} {ratio}  {stages}")
+                  f"{figures['worker_mb']:7.0f} {figures['layers']:6d} {figures['mb']:6.1f} "
+                  f"{prusa_text} {ratio}  {stages}")
 
 
 if __name__ == "__main__":

@@ -71,7 +71,8 @@ def route_chain(graph: RoutingGraph, grid: VoxelGrid, endpoints: list[Endpoint],
     earlier
         The minimum lengths and centrelines of an earlier call with the same graph and
         endpoints: the conduits before the first whose minimum length changed come out the
-        same, so they are taken from it rather than routed again.
+        same, so they are taken from it rather than routed again; a conduit now asked to be
+        longer may come out shorter than asked, but not shorter than asked then.
 
     Returns
     -------
@@ -90,8 +91,12 @@ def route_chain(graph: RoutingGraph, grid: VoxelGrid, endpoints: list[Endpoint],
                 list(earlier[0][:k + 1]) == list(min_lengths_mm[:k + 1]):
             line = earlier[1][k]
         else:
+            # Asked longer than before, the longest that fits will do if it is at least as
+            # long as was asked then.
+            at_least = min(min_lengths_mm[k], earlier[0][k]) if earlier is not None and \
+                k < len(earlier[0]) else min_lengths_mm[k]
             line = _route_one(graph, grid, endpoints, a, b, lines, penalised,
-                              min_lengths_mm[k], spacing_mm, keep_out_mm)
+                              min_lengths_mm[k], spacing_mm, keep_out_mm, at_least)
         lines.append(line)
         for index in graph.tree.query_ball_point(line, spacing_mm + graph.step_mm / 2):
             penalised[index] = True
@@ -100,9 +105,10 @@ def route_chain(graph: RoutingGraph, grid: VoxelGrid, endpoints: list[Endpoint],
 
 def _route_one(graph: RoutingGraph, grid: VoxelGrid, endpoints: list[Endpoint], a: Endpoint,
                b: Endpoint, lines: list[np.ndarray], penalised: np.ndarray, needed: float,
-               spacing_mm: float, keep_out_mm: float) -> np.ndarray:
+               spacing_mm: float, keep_out_mm: float, at_least: float) -> np.ndarray:
     """The centreline of one conduit from ``a`` to ``b``, clear of the earlier ``lines``
-    (whose band is ``penalised``), at least ``needed`` mm long."""
+    (whose band is ``penalised``), ``needed`` mm long, or the longest found if that is at
+    least ``at_least`` mm."""
     positions = graph.positions_mm
     blocked = np.zeros(len(positions), bool)
     for other in endpoints:
@@ -145,8 +151,9 @@ def _route_one(graph: RoutingGraph, grid: VoxelGrid, endpoints: list[Endpoint], 
         longer = _lengthen(graph, first, last, blocked, penalty, needed * aim,
                            spacing_mm)
         if longer is not None:
-            line = _smooth(positions[longer], grid, keep_out_mm)
-    if needed > 0 and _length(line) < needed:
+            smoothed = _smooth(positions[longer], grid, keep_out_mm)
+            line = smoothed if _length(smoothed) > _length(line) else line
+    if needed > 0 and _length(line) < min(needed, at_least):
         raise RoutingError(
             f"the longest conduit found between {a.name!r} and {b.name!r} is "
             f"{_length(line):.1f} mm but its resistor needs {needed:.1f} mm; move "

@@ -15,6 +15,7 @@ from scipy.spatial import cKDTree
 
 from tests.conftest import MainJobs, run_cli
 from tpslice.gcode.reader import ParsedGcode, read_gcode
+from tpslice.parallel import JOBS_VARIABLE
 from tpslice.profiles import load_profile
 from tpslice.verify.check import verify
 
@@ -260,9 +261,12 @@ def test_every_tool_is_hot_before_it_extrudes_and_the_header_is_complete(job: Jo
     assert job.report["print"]["layers"] == len(np.unique(e.layer[e.layer >= 0]))
 
 
-def test_the_same_command_gives_byte_identical_output(job: Job, tmp_path: Path) -> None:
+def test_the_same_command_gives_byte_identical_output(job: Job, tmp_path: Path,
+                                                     monkeypatch: pytest.MonkeyPatch) -> None:
     if job.model.parent.name != "keypad-4":
         pytest.skip("checked on one example")
+    # Again, and in one process this time: the workers must not change a byte.
+    monkeypatch.setenv(JOBS_VARIABLE, "1")
     out = tmp_path / "again.gcode"
     assert run_cli(str(job.model), str(job.model.parent / "points.json"), "-o", str(out),
                    "-q") == 0

@@ -14,6 +14,7 @@ from scipy.spatial import cKDTree
 from tests.conftest import run_cli
 from tpslice.pipeline import DesignRun, run_design
 from tpslice.profiles import load_profile
+from tpslice.routing.template import build_template
 
 ROOT = Path(__file__).resolve().parents[2]
 SHARED = ROOT.parent / "shared" / "models"
@@ -203,3 +204,25 @@ def test_auto_order_chains_nearest_first_and_is_seeded(tmp_path: Path) -> None:
     assert steps == pytest.approx([40.0, 40.0, 40.0])
     assert [t["name"] for t in runs[0].report["touchpoints"]] == order
     assert json.dumps(runs[0].report) == json.dumps(runs[1].report)
+
+
+def test_routing_again_reuses_the_conduits_before_the_first_longer_one() -> None:
+    example = ROOT / "examples" / "keypad-4"
+    first = run_design(example / "model.stl", example / "points.json", PRINTER, TRACE, BOARD)
+    template = first.template
+    lengths = [m for m, c in zip(template.min_lengths_mm, template.conduits, strict=True)
+               if c.kind == "resistor"]
+    assert len(lengths) == 3 and min(lengths) > 0
+    same = build_template(template.model, first.points, PRINTER, lengths, earlier=template)
+    assert all(a.centreline_mm is b.centreline_mm
+               for a, b in zip(same.conduits, template.conduits, strict=True))
+    longer = build_template(template.model, first.points, PRINTER,
+                            [lengths[0], lengths[1], 1.15 * lengths[2]], earlier=template)
+    assert [a.centreline_mm is b.centreline_mm for a, b in
+            zip(longer.conduits, template.conduits, strict=True)] == [True, True, True, False]
+    assert longer.conduits[3].length_mm >= 1.15 * lengths[2]
+    # Routed from scratch, the same lengths give the same conduits.
+    fresh = build_template(template.model, first.points, PRINTER,
+                           [lengths[0], lengths[1], 1.15 * lengths[2]])
+    assert all(np.array_equal(a.centreline_mm, b.centreline_mm)
+               for a, b in zip(fresh.conduits, longer.conduits, strict=True))

@@ -1,0 +1,44 @@
+"""A reroute re-threads only the conduits whose space changed."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import pytest
+
+import tpslice.planning.plan as plan
+from tpslice.pipeline import run_design
+from tpslice.planning.plan import conduit_key, plan_traces, slice_model
+from tpslice.planning.serpentine import TraceGeometry
+from tpslice.profiles import load_profile
+
+ROOT = Path(__file__).resolve().parents[2]
+PRINTER = load_profile("snapmaker-j1s")
+TRACE = load_profile("protopasta-cdp")
+
+
+def test_threaded_conduits_are_kept_by_what_their_trace_depends_on(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    example = ROOT / "examples" / "keypad-4"
+    design = run_design(example / "model.stl", example / "points.json", PRINTER, TRACE,
+                        load_profile("arduino-uno-r4"))
+    geometry = TraceGeometry.from_profiles(PRINTER, TRACE)
+    slices = slice_model(design.template, PRINTER)
+    cache: dict = {}
+    traces = plan_traces(slices, geometry, cache)
+    keys = [conduit_key(slices, c, geometry) for c in slices.solids.resistors]
+    assert len(set(keys)) == len(keys) == len(traces) == len(cache)
+    # Sliced again (sections reused), nothing is threaded again and nothing changes.
+    again = slice_model(design.template, PRINTER, slices.sections)
+    assert [conduit_key(again, c, geometry) for c in again.solids.resistors] == keys
+
+    def no_threading(*args: object) -> None:
+        raise AssertionError("threaded again")
+
+    monkeypatch.setattr(plan, "thread_phase", no_threading)
+    assert all(a is b for a, b in zip(plan_traces(again, geometry, cache), traces,
+                                      strict=True))
+    # Any change to the space it depends on gives another key.
+    other = dataclasses.replace(geometry, insulation_gap_mm=geometry.insulation_gap_mm + 0.1)
+    assert conduit_key(slices, slices.solids.resistors[0], other) != keys[0]
