@@ -3,6 +3,11 @@
 from __future__ import annotations
 
 import json
+import os
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -318,3 +323,29 @@ def test_set_rejects_unknown_keys_in_one_line(tmp_path: Path,
     error = capsys.readouterr().err.strip().splitlines()
     assert len(error) == 1 and "body.infill_percent" in error[0]
     assert not out.exists()
+
+
+def test_ctrl_c_while_the_workers_thread_stops_everything_and_writes_nothing(
+        tmp_path: Path) -> None:
+    out = tmp_path / "out.gcode"
+    # Ctrl-C reaches the whole process group: the main process and its forked workers.
+    run = subprocess.Popen(
+        [sys.executable, "-m", "tpslice", str(EXAMPLES / "keypad-4" / "model.stl"),
+         str(EXAMPLES / "keypad-4" / "points.json"), "-o", str(out)],
+        stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True, start_new_session=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    assert run.stderr is not None
+    seen = []
+    for line in run.stderr:
+        seen.append(line)
+        if line.startswith("tpslice: threading the serpentines…"):
+            break
+    time.sleep(0.5)
+    os.killpg(run.pid, signal.SIGINT)
+    rest = run.stderr.read()
+    assert run.wait(timeout=30) == 130, "".join(seen) + rest
+    assert rest.strip().splitlines()[-1] == "tpslice: interrupted; no output was written"
+    assert "Traceback" not in rest
+    assert list(tmp_path.iterdir()) == []
+    with pytest.raises(ProcessLookupError):  # no worker is left behind
+        os.killpg(run.pid, 0)
