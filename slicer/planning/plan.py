@@ -226,8 +226,8 @@ def plan_traces(slices: Slices, geometry: TraceGeometry,
         key, phase, angles = job
         return thread_phase(spaces[key], geometry, phase, angles)
 
-    # Every conduit's phases, then its best phase at the directions in between (as
-    # `plan_resistor` does), spread over the CPUs.
+    # Every conduit's level phases, then its best phase at the directions in between
+    # (`Trial`), spread over the CPUs.
     jobs = [(key, phase, DIRECTIONS_DEG) for key in spaces
             for phase in range(level_phases(geometry))]
     trials: dict[bytes, list[Trial]] = {key: [] for key in spaces}
