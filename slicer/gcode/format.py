@@ -41,10 +41,6 @@ def _no_negative_zero(values: np.ndarray, decimals: int) -> np.ndarray:
     return np.where(np.abs(values) < 0.5 * 10.0**-decimals, 0.0, values)
 
 
-def _fixed_many(values: np.ndarray, decimals: int) -> list[str]:
-    return [f"{v:.{decimals}f}" for v in _no_negative_zero(values, decimals).tolist()]
-
-
 def moves(x_mm: np.ndarray, y_mm: np.ndarray, e_mm: np.ndarray) -> list[str]:
     """``" X… Y… E…"`` words of extrusion moves (`coord` and `extrusion` formats)."""
     rows = zip(_no_negative_zero(x_mm, 3).tolist(), _no_negative_zero(y_mm, 3).tolist(),
