@@ -102,7 +102,11 @@ def transient_functions(wiring: Wiring) -> dict[str, Callable[..., np.ndarray]]:
     r_th = sp.solve([sp.Eq(sum(i.subs(zeroed) for i in currents_into_p) + 1, 0),
                      kcl_q.subs(zeroed)], [v_p, v_q], dict=True)[0][v_p]
     response = final + (initial - final) * sp.exp(-t / (c * r_th))
-    crossing = sp.solve(sp.Eq(response, v_th), t)[0]
+    # v(t) = v_th is linear in x = exp(−t/(c·R_th)): solving for x, not t, is exact and
+    # spares sympy's transcendental solver (a third of a second per wiring).
+    x = sp.Symbol("x", positive=True)
+    decay = sp.solve(sp.Eq(final + (initial - final) * x, v_th), x)[0]
+    crossing = -c * r_th * sp.log(decay)
     args = (v_in, v_th, r_a, r_b, r_in, c)
     functions = {name: sp.lambdify(args, expr, "numpy") for name, expr in
                  (("initial", initial), ("final", final), ("r_th", r_th),

@@ -14,6 +14,8 @@ Two designs are made and the one that tolerates the larger capacitance shift is 
 - ``per-conduit``: each conduit's resistance free within its own maximum, maximising the
   worst-case tolerated capacitance shift under the same gap and v_p(0) constraints
   (differential evolution, seeded, started from the paper design so it is never worse).
+  Single-wire, when the paper design finds none (its equal conduits are held to the weakest
+  one's capacity), this search alone is made, started from every conduit at its own capacity.
 """
 
 from __future__ import annotations
@@ -287,7 +289,18 @@ def design_circuit(request: CircuitRequest, params: DesignParams, optimise: bool
     DesignError
         When no resistances meet the gap and v_p(0) constraints, with the numbers.
     """
-    paper = _paper_design(request, params)
+    try:
+        paper = _paper_design(request, params)
+    except DesignError:
+        # Single-wire, the paper's equal conduits at the weakest one's capacity can fall short
+        # where unequal ones, each within its own, still keep every constraint.
+        if not (optimise and request.wiring == "single" and len(request.resistors) > 1):
+            raise
+        start = _capacity_start(request, params)
+        unequal = _per_conduit_design(request, params, start, seed)
+        if not meets_constraints(unequal, request, params):
+            raise
+        return _assemble(request, params, unequal, (unequal,))
     candidates = [paper]
     if optimise and len(request.touchpoints) > 1:
         candidates.append(_per_conduit_design(request, params, paper, seed))
@@ -371,15 +384,31 @@ def _paper_design(request: CircuitRequest, params: DesignParams) -> Candidate:
 def _best_r1(request: CircuitRequest, params: DesignParams, r_ohm: float) -> float | None:
     """The r_1 (1 kΩ steps over its range) with the largest minimum gap for equal conduits of
     ``r_ohm``, if any meets the gap and v_p(0) limits."""
+    r1, gap = _widest_r1(request, params, np.full(len(request.resistors), r_ohm))
+    return r1 if gap >= params.limits.min_gap_s else None
+
+
+def _widest_r1(request: CircuitRequest, params: DesignParams, resistor_ohm: np.ndarray
+               ) -> tuple[float, float]:
+    """Single-wire: the r_1 (1 kΩ steps over its range) with the largest minimum gap, s,
+    for conduits of ``resistor_ohm`` ((N − 1,) Ω) keeping v_p(0) within its limit, and that
+    gap (−inf when no r_1 keeps it)."""
     limits = params.limits
     r1 = np.arange(limits.r1_min_ohm, limits.r1_max_ohm + 1.0, 1e3)
-    n = len(request.touchpoints)
-    chain = np.column_stack([r1, np.full((len(r1), n - 1), r_ohm)])
+    chain = np.column_stack([r1, np.broadcast_to(resistor_ohm, (len(r1), len(resistor_ohm)))])
     response = touch_response("single", chain, params.constants, request.lead_ohm)
     ok = np.all(response.initial_v <= limits.initial_limit_v, axis=-1)
     gaps = np.where(ok, minimum_gap_s(response.delay_s), -np.inf)
     best = int(np.argmax(gaps))
-    return float(r1[best]) if gaps[best] >= limits.min_gap_s else None
+    return float(r1[best]), float(gaps[best])
+
+
+def _capacity_start(request: CircuitRequest, params: DesignParams) -> Candidate:
+    """Single-wire: every conduit at its own capacity and the r_1 (E24) that gives them the
+    widest gap: where the per-conduit search starts when the paper design finds none."""
+    maxima = np.array([c.max_ohm for c in request.resistors])
+    r1, _ = _widest_r1(request, params, maxima)
+    return evaluate(request, params, "per-conduit", e24_near(r1)[0], tuple(maxima))
 
 
 def _per_conduit_design(request: CircuitRequest, params: DesignParams, start: Candidate,
@@ -430,8 +459,9 @@ def _per_conduit_design(request: CircuitRequest, params: DesignParams, start: Ca
                                     tol=1e-10, polish=False, updating="deferred", init="sobol")
     chain = resistances(result.x)[0]
     candidate = evaluate(request, params, "per-conduit", chain[0], tuple(chain[1:]))
-    if not meets_constraints(candidate, request, params) or \
-            candidate.worst_shift_f < start.worst_shift_f:
+    if not meets_constraints(candidate, request, params) or (
+            meets_constraints(start, request, params)
+            and candidate.worst_shift_f < start.worst_shift_f):
         # The search started from the paper design, so it can only fall short of it by a
         # rounding hair at a constraint's edge: then report that design.
         return Candidate("per-conduit", start.external_ohm, start.resistor_ohm, start.delays_s,

@@ -129,3 +129,20 @@ def test_too_many_single_wire_touchpoints_for_the_resistor_range() -> None:
     with pytest.raises(DesignError, match="no external resistor from 200 kΩ to 10 MΩ gives 80 "
                                           "touchpoints"):
         design_circuit(_request("single", [50e6] * 79), PARAMS, optimise=False)
+
+
+def test_single_wire_unequal_conduits_rescue_a_design_the_paper_cannot_make() -> None:
+    # Equal conduits at the weakest one's 110 kΩ give no 5 µs gap; unequal ones, each within
+    # its own capacity, do (keypad_4's first routing held about this much).
+    maxima = [112e3, 125e3, 110e3]
+    with pytest.raises(DesignError, match="can hold at most 110 kΩ but needs 1"):
+        design_circuit(_request("single", maxima), PARAMS, optimise=False)
+    design = design_circuit(_request("single", maxima), PARAMS)
+    assert design.method == "per-conduit" and len(design.candidates) == 1
+    targets = [c.target_ohm for c in design.conduits if c.kind == "resistor"]
+    assert all(t <= m * (1 + 1e-9) for t, m in zip(targets, maxima, strict=True))
+    assert _is_e24(design.external_resistor_ohm)
+    response = touch_response("single", np.array([design.external_resistor_ohm, *targets]),
+                              PARAMS.constants, 2e3)
+    assert np.all(response.initial_v <= 0.9 * 2.5)
+    assert minimum_gap_s(response.delay_s) >= 5e-6 * (1 - 1e-9)
