@@ -20,6 +20,7 @@ from tpslice.gcode import format as fmt
 from tpslice.gcode.j1s import END_MARKER, HeaderFacts, header_lines, template_context
 from tpslice.gcode.thumbnail import render_thumbnail
 from tpslice.model.toolpath import Feature, Layer, PrintPlan, Toolpath, drop_close_points
+from tpslice.parallel import parallel_map
 from tpslice.profiles import Profile
 from tpslice.units import feedrate_mm_min, filament_area_mm2
 
@@ -66,11 +67,48 @@ def render_gcode(plan: PrintPlan, printer: Profile,
     RenderedGcode
     """
     writer = _Writer(plan, printer, materials)
+    area = writer.area_mm2
+    # Each path's moves are formatted in parallel (most of the writing); the rest, which
+    # carries state from path to path (tool, feed, retraction, position), runs in order.
+    drawn = parallel_map(lambda layer: [_draw(path, area) for path in layer.toolpaths],
+                         list(plan.layers))
     writer.start()
-    for layer in plan.layers:
-        writer.layer(layer)
+    for layer, paths in zip(plan.layers, drawn, strict=True):
+        writer.layer(layer, paths)
     writer.end()
     return writer.finish()
+
+
+@dataclass(frozen=True)
+class _Drawn:
+    """A toolpath's extrusion moves as written.
+
+    Attributes
+    ----------
+    points_mm
+        (k, 2) its points without those closer than `MIN_MOVE_MM` to the last one kept, mm.
+    words
+        (k − 1) ``" X… Y… E…"`` of its moves.
+    length_mm
+        Length of the moves, mm.
+    filament_mm
+        Filament they push, mm.
+    """
+
+    points_mm: np.ndarray
+    words: list[str]
+    length_mm: float
+    filament_mm: float
+
+
+def _draw(path: Toolpath, filament_area_mm2: float) -> _Drawn:
+    """Format one path's moves (E is the bead volume over the filament's cross-section)."""
+    points = drop_close_points(path.points_mm, MIN_MOVE_MM)
+    lengths = np.hypot(*np.diff(points, axis=0).T)
+    targets = points[1:]
+    e_values = lengths * (path.width_mm * path.height_mm / filament_area_mm2)
+    return _Drawn(points, fmt.moves(targets[:, 0], targets[:, 1], e_values),
+                  float(lengths.sum()), float(e_values.sum()))
 
 
 class _Writer:
@@ -153,28 +191,28 @@ class _Writer:
         self.xy = xy
         self._move_z(z_mm)
 
-    def extrude(self, path: Toolpath) -> None:
+    def extrude(self, path: Toolpath, drawn: _Drawn | None = None) -> None:
+        """Travel to a path and print it (``drawn``: its moves, when formatted already)."""
         if path.extruder != self.tool:
             raise ValueError(f"toolpath for T{path.extruder} while T{self.tool} is active")
-        points = path.points_mm
-        self._travel(points[0], path.z_mm)
+        drawn = drawn or _draw(path, self.area_mm2)
+        self._travel(path.points_mm[0], path.z_mm)
         self._unretract()
         if path.feature != self.feature:
             self.lines.append(f";TYPE:{path.feature.value}")
             self.feature = path.feature
-        points = drop_close_points(points, MIN_MOVE_MM)
-        lengths = np.hypot(*np.diff(points, axis=0).T)
-        targets = points[1:]
-        e_values = lengths * (path.width_mm * path.height_mm / self.area_mm2)
+        points = drawn.points_mm
         feed = feedrate_mm_min(path.speed_mm_s)
-        words = fmt.moves(targets[:, 0], targets[:, 1], e_values)
+        words = drawn.words
         if words:
+            first = "G1" + words[0]
             if self.feed != feed:
-                words[0] += f" F{fmt.feedrate(feed)}"
+                first += f" F{fmt.feedrate(feed)}"
                 self.feed = feed
-            self.lines += ["G1" + w for w in words]
-        self.time_s += float(lengths.sum()) / path.speed_mm_s
-        self.filament_mm[path.extruder] += float(e_values.sum())
+            self.lines.append(first)
+            self.lines += ["G1" + w for w in words[1:]]
+        self.time_s += drawn.length_mm / path.speed_mm_s
+        self.filament_mm[path.extruder] += drawn.filament_mm
         self.xy = points[-1]
         self.segments.append(np.hstack([points[:-1], points[1:]]))
         self.segment_tools.append(np.full(len(points) - 1, path.extruder))
@@ -247,7 +285,7 @@ class _Writer:
         if not purges and self.plan.layers and self.plan.layers[0].toolpaths:
             self._tool_start(self.plan.layers[0].toolpaths[0].extruder)
 
-    def layer(self, layer: Layer) -> None:
+    def layer(self, layer: Layer, drawn: list[_Drawn]) -> None:
         self.lines += [f";LAYER:{layer.index}", f";Z:{fmt.coord(layer.z_mm)}",
                        f";HEIGHT:{fmt.coord(layer.height_mm)}"]
         self.emit("G92 E0")
@@ -255,10 +293,10 @@ class _Writer:
             for tool in self.used:
                 percent = self.materials[tool]["fan.percent"]
                 self.emit(f"M106 P{tool} S{round(255 * percent / 100)}")
-        for path in layer.toolpaths:
+        for path, moves in zip(layer.toolpaths, drawn, strict=True):
             if path.extruder != self.tool:
                 self.switch_to(path.extruder)
-            self.extrude(path)
+            self.extrude(path, moves)
 
     def end(self) -> None:
         if self.tool is not None:

@@ -435,9 +435,12 @@ def _thread_phase(space: ConduitSpace, geometry: TraceGeometry, phase: int,
     best_score = -1.0
     reasons: list[str] = []
     for angle in angles_deg if regions else ():
+        frame = _Frame(math.cos(math.radians(angle)), math.sin(math.radians(angle)))
+        # Both splits thread the same levels: scan and sample them once per direction.
+        sampled = _level_sampler(space, geometry, regions, s, tree, frame, float(angle))
         for runs in splits:
             try:
-                trace = _thread(space, geometry, regions, runs, s, tree, float(angle))
+                trace = _thread(space, geometry, regions, runs, s, frame, sampled)
             except TraceError as err:
                 reasons.append(str(err))
                 continue  # the next split is the fallback
@@ -486,25 +489,19 @@ class _Piece:
         return min(self.chords), max(self.chords)
 
 
-def _thread(space: ConduitSpace, geometry: TraceGeometry, regions: dict[int, BaseGeometry],
-            runs: list[tuple[float, float]], s: np.ndarray, tree: cKDTree,
-            angle_deg: float) -> ResistorTrace:
+def _level_sampler(space: ConduitSpace, geometry: TraceGeometry,
+                   regions: dict[int, BaseGeometry], s: np.ndarray, tree: cKDTree,
+                   frame: _Frame, angle_deg: float) -> Callable[[int], _LevelSamples | None]:
+    """``sampled(j)``: level ``j``'s chords at ``angle_deg`` sampled every 0.1 mm, with the
+    arc length ``s`` of the nearest centreline point (``tree``) at each sample (cached)."""
     pitch = geometry.ray_pitch_mm
-    separation = geometry.width_mm + geometry.insulation_gap_mm
-    h = geometry.layer_height_mm
-    cos_a, sin_a = math.cos(math.radians(angle_deg)), math.sin(math.radians(angle_deg))
-    frame = _Frame(cos_a, sin_a)
-    segments = {j: _scan(region, angle_deg, pitch) for j, region in regions.items()}
-
     samples: dict[int, _LevelSamples | None] = {}
 
     def sampled(j: int) -> _LevelSamples | None:
-        """The level's chords sampled every 0.1 mm, with the arc length of the nearest
-        centreline point at each sample."""
         if j not in samples:
-            z = (j + geometry.layers / 2) * h
+            z = (j + geometry.layers / 2) * geometry.layer_height_mm
             rows = [(n, np.linspace(u0, u1, max(2, math.ceil((u1 - u0) / 0.1) + 1)))
-                    for n, u0, u1 in segments[j]]
+                    for n, u0, u1 in _scan(regions[j], angle_deg, pitch)]
             if rows:
                 u_all = np.concatenate([u for _, u in rows])
                 v_all = np.concatenate([np.full(len(u), n * pitch) for n, u in rows])
@@ -517,6 +514,14 @@ def _thread(space: ConduitSpace, geometry: TraceGeometry, regions: dict[int, Bas
             else:
                 samples[j] = None
         return samples[j]
+
+    return sampled
+
+
+def _thread(space: ConduitSpace, geometry: TraceGeometry, regions: dict[int, BaseGeometry],
+            runs: list[tuple[float, float]], s: np.ndarray, frame: _Frame,
+            sampled: Callable[[int], _LevelSamples | None]) -> ResistorTrace:
+    separation = geometry.width_mm + geometry.insulation_gap_mm
 
     def piece(j: int, s_low: float, s_high: float) -> list[_Piece] | None:
         level = sampled(j)
@@ -581,6 +586,9 @@ class _Frame:
     sin_a: float
 
     def xy(self, u: np.ndarray | float, v: np.ndarray | float) -> np.ndarray:
+        if isinstance(u, float | int) and isinstance(v, float | int):
+            # One point (most calls): the same arithmetic without numpy's array overhead.
+            return np.array([u * self.cos_a - v * self.sin_a, u * self.sin_a + v * self.cos_a])
         u, v = np.asarray(u, float), np.asarray(v, float)
         return np.stack([u * self.cos_a - v * self.sin_a, u * self.sin_a + v * self.cos_a],
                         axis=-1)
