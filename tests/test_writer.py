@@ -112,3 +112,16 @@ def test_a_command_too_long_for_the_j1s_is_a_profile_error() -> None:
                    "M2000 S200 V250 A6000 " + "X1 " * 30) == 0
     with pytest.raises(ProfileError, match="the printer takes fewer than 96"):
         _render([[_line(50, 50, 60, 50, tool=0), _line(80, 50, 90, 50, tool=1)]])
+
+
+def test_a_move_too_long_for_the_printer_is_named_by_its_line_in_the_file() -> None:
+    far = Toolpath(np.array([[1.0, 1.0], [2.0, 1.0], [1500.123, 1500.456]]), 0.24, Feature.FILL,
+                   0, 0.45, 0.24, 30.0)
+    lines = _render([[far]]).splitlines()
+    number = next(i for i, line in enumerate(lines, 1) if line.startswith("G1 X1500.123"))
+    assert len(lines[number - 1]) >= 32 and all(len(line.split(";")[0].rstrip()) < 32
+                                                 for line in lines[:number - 1])
+    assert run_cli("profile", "set", "snapmaker-j1s", "gcode.max_command_chars", "32") == 0
+    with pytest.raises(ProfileError, match=f"G-code line {number} would have "
+                                           f"{len(lines[number - 1])} characters"):
+        _render([[far]])

@@ -87,8 +87,15 @@ class _Drawn:
     ----------
     points_mm
         (k, 2) its points without those closer than `MIN_MOVE_MM` to the last one kept, mm.
-    words
-        (k − 1) ``" X… Y… E…"`` of its moves.
+    first
+        The first move's line (``"G1 X… Y… E…"``, the feed rate still to add; "" if none).
+    rest
+        The other moves' lines as one text (one string crosses from a worker far faster
+        than a line each; "" if none).
+    rest_lines
+        How many lines ``rest`` holds.
+    longest_chars
+        The longest of its lines.
     length_mm
         Length of the moves, mm.
     filament_mm
@@ -96,7 +103,10 @@ class _Drawn:
     """
 
     points_mm: np.ndarray
-    words: list[str]
+    first: str
+    rest: str
+    rest_lines: int
+    longest_chars: int
     length_mm: float
     filament_mm: float
 
@@ -107,7 +117,9 @@ def _draw(path: Toolpath, filament_area_mm2: float) -> _Drawn:
     lengths = np.hypot(*np.diff(points, axis=0).T)
     targets = points[1:]
     e_values = lengths * (path.width_mm * path.height_mm / filament_area_mm2)
-    return _Drawn(points, fmt.moves(targets[:, 0], targets[:, 1], e_values),
+    lines = ["G1" + words for words in fmt.moves(targets[:, 0], targets[:, 1], e_values)]
+    return _Drawn(points, lines[0] if lines else "", "\n".join(lines[1:]),
+                  max(len(lines) - 1, 0), max(map(len, lines), default=0),
                   float(lengths.sum()), float(e_values.sum()))
 
 
@@ -120,6 +132,8 @@ class _Writer:
         self.context = template_context(printer, materials, self.used)
         self.area_mm2 = filament_area_mm2(printer["extruder.filament_diameter_mm"])
         self.lines: list[str] = []
+        # Entries of ``lines`` that hold a path's moves as one text of many lines.
+        self.blocks: dict[int, _Drawn] = {}
         self.xy: np.ndarray | None = None
         self.z: float | None = None
         self.tool: int | None = None
@@ -203,14 +217,15 @@ class _Writer:
             self.feature = path.feature
         points = drawn.points_mm
         feed = feedrate_mm_min(path.speed_mm_s)
-        words = drawn.words
-        if words:
-            first = "G1" + words[0]
+        if drawn.first:
+            first = drawn.first
             if self.feed != feed:
                 first += f" F{fmt.feedrate(feed)}"
                 self.feed = feed
             self.lines.append(first)
-            self.lines += ["G1" + w for w in words[1:]]
+            if drawn.rest:
+                self.blocks[len(self.lines)] = drawn
+                self.lines.append(drawn.rest)
         self.time_s += drawn.length_mm / path.speed_mm_s
         self.filament_mm[path.extruder] += drawn.filament_mm
         self.xy = points[-1]
@@ -305,16 +320,8 @@ class _Writer:
         self.template("gcode.end")
 
     def finish(self) -> RenderedGcode:
-        limit = self.printer["gcode.max_command_chars"]
-        long_lines = (number for number, line in enumerate(self.lines, 1)
-                      if len(line) >= limit)  # only these can hold a command that long
-        for number in long_lines:
-            command = self.lines[number - 1].split(";", 1)[0].rstrip()
-            if len(command) >= limit:
-                raise ProfileError(
-                    f"{self.printer.name}: G-code line {number} would have {len(command)} "
-                    f"characters, the printer takes fewer than {limit} ({command[:40]}…); "
-                    "shorten the printer profile's gcode templates or park command")
+        blocks = self.blocks
+        line_count = len(self.lines) + sum(block.rest_lines - 1 for block in blocks.values())
         segments = np.vstack(self.segments) if self.segments else np.zeros((0, 4))
         tools = np.concatenate(self.segment_tools) if self.segment_tools else np.zeros(0)
         if len(segments):
@@ -328,12 +335,29 @@ class _Writer:
         facts = HeaderFacts(self.time_s, 0, tuple(map(float, low)), tuple(map(float, high)),
                             thumbnail)
         header_length = len(header_lines(self.printer, self.materials, facts, len(self.used)))
-        facts = HeaderFacts(self.time_s, header_length + len(self.lines), facts.work_min_mm,
+        facts = HeaderFacts(self.time_s, header_length + line_count, facts.work_min_mm,
                             facts.work_max_mm, thumbnail)
         header = header_lines(self.printer, self.materials, facts, len(self.used))
+        self._check_command_lengths(len(header))
         text = "\n".join([*header, *self.lines]) + "\n"
         return RenderedGcode(text, self.time_s, self.tool_changes,
                              {tool: round(mm, 3) for tool, mm in self.filament_mm.items()})
+
+    def _check_command_lengths(self, header_lines: int) -> None:
+        """No command reaches the printer's limit (the header, comments only, comes first)."""
+        limit = self.printer["gcode.max_command_chars"]
+        blocks = self.blocks
+        # Only a line at least that long can hold a command that long.
+        if not (any(len(line) >= limit for k, line in enumerate(self.lines) if k not in blocks)
+                or any(block.longest_chars >= limit for block in blocks.values())):
+            return
+        for number, line in enumerate("\n".join(self.lines).split("\n"), header_lines + 1):
+            command = line.split(";", 1)[0].rstrip()
+            if len(command) >= limit:
+                raise ProfileError(
+                    f"{self.printer.name}: G-code line {number} would have {len(command)} "
+                    f"characters, the printer takes fewer than {limit} ({command[:40]}…); "
+                    "shorten the printer profile's gcode templates or park command")
 
 
 #: Moves shorter than this are merged into the next one: at 3 decimals and with E at 5, such

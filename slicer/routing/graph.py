@@ -51,9 +51,9 @@ class RoutingGraph:
         infinite weight, which Dijkstra never crosses."""
         template, entry_edge = self._csr_pattern
         weights = weights_mm if usable is None else np.where(usable, weights_mm, np.inf)
-        matrix = template.copy()
-        matrix.data = weights[entry_edge]
-        return matrix
+        # The pattern's index arrays are shared, not copied (nothing writes to them).
+        return sparse.csr_matrix((weights[entry_edge], template.indices, template.indptr),
+                                 shape=template.shape, copy=False)
 
     @functools.cached_property
     def _csr_pattern(self) -> tuple[sparse.csr_matrix, np.ndarray]:
