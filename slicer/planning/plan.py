@@ -195,6 +195,11 @@ def _known(regions: dict[int, BaseGeometry], region: Callable[[int], BaseGeometr
     return lambda j: regions[j] if j in regions else region(j)
 
 
+#: After the directions `DIRECTIONS_DEG` and those halfway between, the best phase is tried
+#: this far either side of its best direction, each step from the best so far, degrees.
+REFINE_STEPS_DEG = (7.5,)
+
+
 def plan_traces(slices: Slices, geometry: TraceGeometry,
                 cache: dict[bytes, ResistorTrace] | None = None) -> tuple[ResistorTrace, ...]:
     """The longest conductor found in every resistor conduit, in series order (uncut).
@@ -239,6 +244,12 @@ def plan_traces(slices: Slices, geometry: TraceGeometry,
             if (best := best_trial(trials[key])).trace is not None]
     for (key, _, _), trial in zip(jobs, parallel_map(thread, jobs), strict=True):
         trials[key].append(trial)
+    # The length a conduit holds changes sharply with the direction: close in on the best.
+    for step in REFINE_STEPS_DEG:
+        jobs = [(key, best.phase, ((best.angle_deg - step) % 180, (best.angle_deg + step) % 180))
+                for key in spaces if (best := best_trial(trials[key])).trace is not None]
+        for (key, _, _), trial in zip(jobs, parallel_map(thread, jobs), strict=True):
+            trials[key].append(trial)
     for key, conduit in conduits.items():
         if key in cache:
             continue

@@ -370,17 +370,19 @@ class ConduitSpace:
 @dataclass(frozen=True)
 class Trial:
     """The longest conductor found at one level phase (``trace`` None if none), its
-    length score, and why the directions that failed did.
+    length score, the chord direction that gave it, and why the directions that failed did.
 
     A conduit's conductor is the best trial over every phase (`level_phases`) at the chord
-    directions `DIRECTIONS_DEG`, and then at the best phase with the directions halfway
-    between (see `tpslice.planning.plan.plan_traces`).
+    directions `DIRECTIONS_DEG`, then at the best phase with the directions halfway between,
+    then on either side of the best direction at half that step, and so on (see
+    `tpslice.planning.plan.plan_traces`).
     """
 
     phase: int
     trace: ResistorTrace | None
     score: float
     reasons: tuple[str, ...]
+    angle_deg: float = 0.0
 
     def result(self) -> ResistorTrace:
         """The trace, or the first reason none was found as a `TraceError`."""
@@ -432,7 +434,7 @@ def _thread_phase(space: ConduitSpace, geometry: TraceGeometry, phase: int,
     regions = {j: space.region(j) for j in bottoms}
     regions = {j: r for j, r in regions.items() if not r.is_empty}
     best: ResistorTrace | None = None
-    best_score = -1.0
+    best_score, best_angle = -1.0, 0.0
     reasons: list[str] = []
     for angle in angles_deg if regions else ():
         frame = _Frame(math.cos(math.radians(angle)), math.sin(math.radians(angle)))
@@ -446,9 +448,9 @@ def _thread_phase(space: ConduitSpace, geometry: TraceGeometry, phase: int,
                 continue  # the next split is the fallback
             score = trace.horizontal_mm + 4 * trace.vertical_mm
             if score > best_score + 1e-9:
-                best, best_score = trace, score
+                best, best_score, best_angle = trace, score, float(angle)
             break
-    return Trial(phase, best, best_score, tuple(reasons))
+    return Trial(phase, best, best_score, tuple(reasons), best_angle)
 
 
 def _monotone_runs(z: np.ndarray, s: np.ndarray, hysteresis_mm: float
