@@ -124,12 +124,10 @@ def _prepare(model_path: Path, points_path: Path, printer: Profile, trace: Profi
     else:
         found = minimum_single_wire_r(n, params.constants, params.limits)
         needed = found[0] if found else 0.0  # the design step explains an infeasible case
-    with step("rating conduit capacity"):
-        rate_all_slopes(diameter, geometry, rho_xy, rho_z)
+    with step("routing the conduits"):
         rate = (MEASURED_SHARE * BEND_FACTOR
                 * rate_ohm_per_mm(45.0, diameter, geometry, rho_xy, rho_z))
-    min_length = margin * needed / rate if rate > 0 else 0.0 * margin
-    with step("routing the conduits"):
+        min_length = margin * needed / rate if rate > 0 else 0.0 * margin
         try:
             template = build_template(model, points, printer, min_length,
                                       trace["trace.insulation_gap_mm"], seed, earlier)
@@ -179,6 +177,10 @@ def run_design(model_path: Path, points_path: Path, printer: Profile, trace: Pro
     """
     prepared = _prepare(model_path, points_path, printer, trace, board, wiring, scale,
                         keep_position, seed, step)
+    with step("rating conduit capacity"):
+        # The estimate rates every segment at its slope (`run_print` measures instead).
+        rate_all_slopes(printer["template.conduit_diameter_mm"], prepared.geometry,
+                        trace["resistivity.xy_ohm_per_mm"], trace["resistivity.z_ohm_per_mm"])
     with step("designing the resistances"):
         design = design_circuit(_request(prepared, printer, trace), prepared.params, seed=seed)
     return DesignRun(prepared.model, prepared.points, prepared.template, design,

@@ -299,6 +299,16 @@ def stacked(elements: Elements, lower: int, upper: np.ndarray) -> bool:
     return z[lower + 1] - z[lower] <= 1.5 * height + Z_RESOLUTION_MM
 
 
+def _overlap_area(first: np.ndarray, second: np.ndarray) -> np.ndarray:
+    """Area shared by each pair of footprints, mm². A bead repeated on the next layer (most
+    pairs of a trace) is its own overlap: only the others need an intersection."""
+    area = np.empty(len(first))
+    twin = shapely.equals_exact(first, second, tolerance=0.0)
+    area[twin] = shapely.area(first[twin])
+    area[~twin] = shapely.area(shapely.intersection(first[~twin], second[~twin]))
+    return area
+
+
 def contacts(elements: Elements, xy_ohm_mm: float, z_ohm_mm: float) -> Contacts:
     """Every conductance between touching elements.
 
@@ -359,7 +369,7 @@ def contacts(elements: Elements, xy_ohm_mm: float, z_ohm_mm: float) -> Contacts:
         upper = groups[rank + 1] if rank + 1 < len(groups) else members[:0]
         if stacked(e, rank, upper):
             ua, lb, _ = near_pairs(e, upper, members, 0.0)
-            area = shapely.area(shapely.intersection(e.footprints[ua], e.footprints[lb]))
+            area = _overlap_area(e.footprints[ua], e.footprints[lb])
             touching = area > 1e-6
             ua, lb, area = ua[touching], lb[touching], area[touching]
             # Where beads are stacked copies, current goes up through the copy; the corner
