@@ -89,7 +89,8 @@ def _disc_chain(centres_xy: np.ndarray, radii: np.ndarray) -> BaseGeometry:
     if len(rings) == 1:
         return shapely.Polygon(rings[0])
     pairs = np.concatenate([rings[:-1], rings[1:]], axis=1)
-    hulls = shapely.convex_hull(shapely.multipoints(pairs))
+    # A line through the points has their hull, and is far quicker to build than a multipoint.
+    hulls = shapely.convex_hull(shapely.linestrings(pairs))
     return shapely.union_all(hulls)
 
 
