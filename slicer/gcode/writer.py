@@ -85,8 +85,6 @@ class _Drawn:
 
     Attributes
     ----------
-    points_mm
-        (k, 2) its points without those closer than `MIN_MOVE_MM` to the last one kept, mm.
     first
         The first move's line (``"G1 X… Y… E…"``, the feed rate still to add; "" if none).
     rest
@@ -102,7 +100,6 @@ class _Drawn:
         Filament they push, mm.
     """
 
-    points_mm: np.ndarray
     first: str
     rest: str
     rest_lines: int
@@ -118,7 +115,7 @@ def _draw(path: Toolpath, filament_area_mm2: float) -> _Drawn:
     targets = points[1:]
     e_values = lengths * (path.width_mm * path.height_mm / filament_area_mm2)
     lines = ["G1" + words for words in fmt.moves(targets[:, 0], targets[:, 1], e_values)]
-    return _Drawn(points, lines[0] if lines else "", "\n".join(lines[1:]),
+    return _Drawn(lines[0] if lines else "", "\n".join(lines[1:]),
                   max(len(lines) - 1, 0), max(map(len, lines), default=0),
                   float(lengths.sum()), float(e_values.sum()))
 
@@ -215,7 +212,9 @@ class _Writer:
         if path.feature != self.feature:
             self.lines.append(f";TYPE:{path.feature.value}")
             self.feature = path.feature
-        points = drawn.points_mm
+        # The thumbnail, the work area and the wipe take the path as planned (the moves
+        # only leave out points closer than `MIN_MOVE_MM`; first and last stay).
+        points = path.points_mm
         feed = feedrate_mm_min(path.speed_mm_s)
         if drawn.first:
             first = drawn.first
