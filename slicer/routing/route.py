@@ -12,6 +12,7 @@ clear of the first.
 from __future__ import annotations
 
 import itertools
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -181,10 +182,16 @@ def _shortest_between(graph: RoutingGraph, sources: np.ndarray, targets: np.ndar
     blocked[sources] = False
     blocked[targets] = False
     matrix = graph.matrix(_weights(graph, penalty), _usable(graph, blocked))
-    distances, previous, _ = dijkstra(matrix, indices=sources, min_only=True,
-                                      return_predecessors=True)
-    best = targets[int(np.argmin(distances[targets]))]
-    if not np.isfinite(distances[best]):
+    positions = graph.positions_mm
+    apart = float(np.linalg.norm(positions[sources].mean(axis=0)
+                                 - positions[targets].mean(axis=0)))
+    for limit in _search_radii(1.5 * apart + 4 * graph.step_mm):
+        distances, previous, _ = dijkstra(matrix, indices=sources, min_only=True,
+                                          return_predecessors=True, limit=limit)
+        best = targets[int(np.argmin(distances[targets]))]
+        if np.isfinite(distances[best]):
+            break
+    else:
         return None
     path = [int(best)]
     while previous[path[-1]] >= 0:
@@ -206,10 +213,31 @@ def _shortest(graph: RoutingGraph, start: int, end: int, blocked: np.ndarray,
     blocked = blocked.copy()
     blocked[[start, end]] = False
     matrix = graph.matrix(_weights(graph, penalty), _usable(graph, blocked))
-    distances, previous = dijkstra(matrix, indices=start, return_predecessors=True)
-    if not np.isfinite(distances[end]):
-        return None
-    return _walk(previous, start, end)
+    apart = float(np.linalg.norm(graph.positions_mm[start] - graph.positions_mm[end]))
+    for limit in _search_radii(1.5 * apart + 4 * graph.step_mm):
+        distances, previous = dijkstra(matrix, indices=start, return_predecessors=True,
+                                       limit=limit)
+        if np.isfinite(distances[end]):
+            return _walk(previous, start, end)
+    return None
+
+
+#: Past this search radius Dijkstra searches the whole graph, mm.
+_WHOLE_GRAPH_MM = 4000.0
+
+
+def _search_radii(first_mm: float) -> Iterator[float]:
+    """Dijkstra's search radii, doubling from ``first_mm``, then the whole graph.
+
+    A search stopped at a radius gives every node within it exactly what the whole search
+    gives (distance and predecessor), so a result found within one is the same result, found
+    sooner.
+    """
+    limit = max(first_mm, 1.0)
+    while limit < _WHOLE_GRAPH_MM:
+        yield limit
+        limit *= 2
+    yield np.inf
 
 
 def _walk(previous: np.ndarray, start: int, end: int) -> list[int]:
@@ -224,32 +252,57 @@ def _lengthen(graph: RoutingGraph, start: int, end: int, blocked: np.ndarray,
     blocked = blocked.copy()
     blocked[[start, end]] = False
     matrix = graph.matrix(_weights(graph, penalty), _usable(graph, blocked))
-    distances, previous = dijkstra(matrix, indices=[start, end], return_predecessors=True)
     positions = graph.positions_mm
-    cost = distances[0] + distances[1]
-    # The resistor needs real length, so waypoints are chosen by the real length of the
-    # (penalty-weighted) shortest paths through them, cheapest first.
-    real = _tree_lengths(positions, distances[0], previous[0]) + \
-        _tree_lengths(positions, distances[1], previous[1])
     aim = needed_mm
-    order = np.argsort(np.where(real >= aim, cost, np.inf), kind="stable")
-    for waypoint in order[:25]:
-        if not np.isfinite(cost[waypoint]) or real[waypoint] < aim:
-            break
-        first = _walk(previous[0], start, int(waypoint))
-        clear = penalty.copy()
-        for index in graph.tree.query_ball_point(positions[first],
-                                                 spacing_mm + graph.step_mm / 2):
-            clear[index] = True
-        # The second half starts on the first: only around the waypoint may they be close.
-        clear[graph.tree.query_ball_point(positions[waypoint], spacing_mm + graph.step_mm)] \
-            = False
-        second = _shortest(graph, int(waypoint), end, blocked, clear)
-        if second is None:
-            continue
-        path = first + second[1:]
-        if _length(positions[path]) >= aim:
-            return path
+    tried = 0
+    # The resistor needs real length, so waypoints are chosen by the real length of the
+    # (penalty-weighted) shortest paths through them, cheapest first (at most 25). A waypoint
+    # costs at least the length it gives, so the search starts a little beyond that and
+    # widens only when the waypoints within it run out.
+    for limit in _search_radii(1.25 * aim):
+        distances, previous = dijkstra(matrix, indices=[start, end], return_predecessors=True,
+                                       limit=limit)
+        cost = distances[0] + distances[1]
+        real = _tree_lengths(positions, distances[0], previous[0]) + \
+            _tree_lengths(positions, distances[1], previous[1])
+        # Within the radius every cost is exact: these come first in the whole search too.
+        known = np.isfinite(cost) & (real >= aim) & (cost <= limit)
+        order = np.argsort(np.where(known, cost, np.inf), kind="stable")
+        for waypoint in order[tried:min(int(known.sum()), _WAYPOINTS)]:
+            tried += 1
+            path = _through(graph, start, end, int(waypoint), previous[0], blocked, penalty,
+                            aim, spacing_mm)
+            if path is not None:
+                return path
+        if tried >= _WAYPOINTS or not np.isfinite(limit):
+            return None
+    return None
+
+
+#: Waypoints `_lengthen` tries, cheapest first.
+_WAYPOINTS = 25
+
+
+def _through(graph: RoutingGraph, start: int, end: int, waypoint: int, previous: np.ndarray,
+             blocked: np.ndarray, penalty: np.ndarray, aim: float, spacing_mm: float
+             ) -> list[int] | None:
+    """The path from ``start`` to ``end`` through ``waypoint``, its second half clear of its
+    first, if it is at least ``aim`` mm long."""
+    positions = graph.positions_mm
+    first = _walk(previous, start, waypoint)
+    clear = penalty.copy()
+    for index in graph.tree.query_ball_point(positions[first],
+                                             spacing_mm + graph.step_mm / 2):
+        clear[index] = True
+    # The second half starts on the first: only around the waypoint may they be close.
+    clear[graph.tree.query_ball_point(positions[waypoint], spacing_mm + graph.step_mm)] \
+        = False
+    second = _shortest(graph, waypoint, end, blocked, clear)
+    if second is None:
+        return None
+    path = first + second[1:]
+    if _length(positions[path]) >= aim:
+        return path
     return None
 
 
