@@ -294,7 +294,9 @@ def design_circuit(request: CircuitRequest, params: DesignParams, optimise: bool
     except DesignError:
         # Single-wire, the paper's equal conduits at the weakest one's capacity can fall short
         # where unequal ones, each within its own, still keep every constraint.
-        if not (optimise and request.wiring == "single" and len(request.resistors) > 1):
+        capacities = np.array([c.max_ohm for c in request.resistors])
+        if not (optimise and request.wiring == "single" and len(capacities) > 1
+                and np.all(np.isfinite(capacities) & (capacities > 0))):
             raise
         start = _capacity_start(request, params)
         unequal = _per_conduit_design(request, params, start, seed)

@@ -677,12 +677,18 @@ def _snake(space: ConduitSpace, geometry: TraceGeometry, frame: _Frame,
     clearance = geometry.width_mm + geometry.insulation_gap_mm - 0.05
     visits: list[_Visit] = []
     vias: list[Via] = []
+    pieces = list(pieces)
     entries = _leads(space.solid_from, pieces[0], frame, pitch, layers)
+    # No way in from the first solid: let the lead reach the next level.
+    while not entries and len(pieces) > 1:
+        del pieces[0]
+        entries = _leads(space.solid_from, pieces[0], frame, pitch, layers)
+    if not entries:
+        raise TraceError(f"the trace cannot reach touchpoint {space.from_name}'s solid")
     # side: 0 = enter the chord at u_low, 1 = at u_high; start_u: where the via from the
     # previous level enters the first chord.
-    line, side, lead_in, vias_in = entries[0] if entries else (0, 0, None, [])
+    line, side, lead_in, vias_in = entries[0]
     start_u: float | None = None
-    pieces = list(pieces)
     index = -1
     states: list[tuple[int, int, float | None, int, int]] = []
     while index + 1 < len(pieces):

@@ -1,0 +1,90 @@
+"""Threading searches each conduit's chord directions coarse to fine and keeps the best."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import tpslice.planning.plan as plan
+from tpslice.pipeline import run_design
+from tpslice.planning.plan import REFINE_STEPS_DEG, plan_traces, slice_model
+from tpslice.planning.serpentine import TraceGeometry
+from tpslice.planning.trace_network import network_ohm
+from tpslice.planning.traces import DIRECTIONS_DEG, best_trial, level_phases
+from tpslice.profiles import load_profile
+from tpslice.routing.template import build_template
+from tpslice.verify.deposit import volume_resistivities
+
+ROOT = Path(__file__).resolve().parents[2]
+PRINTER = load_profile("snapmaker-j1s")
+TRACE = load_profile("protopasta-cdp")
+
+
+def test_each_conduit_closes_in_on_its_best_direction(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("TPSLICE_JOBS", "1")  # the spy below sees every job in this process
+    example = ROOT / "examples" / "keypad-4"
+    design = run_design(example / "model.stl", example / "points.json", PRINTER, TRACE,
+                        load_profile("arduino-uno-r4"))
+    geometry = TraceGeometry.from_profiles(PRINTER, TRACE)
+    slices = slice_model(design.template, PRINTER)
+    jobs: dict[str, list] = {}
+    thread_phase = plan.thread_phase
+
+    def recorded(space, geometry, phase, angles):
+        trial = thread_phase(space, geometry, phase, angles)
+        jobs.setdefault(f"{space.from_name} → {space.to_name}", []).append(
+            (phase, angles, trial))
+        return trial
+
+    monkeypatch.setattr(plan, "thread_phase", recorded)
+    traces = plan_traces(slices, geometry)
+    half = (DIRECTIONS_DEG[1] - DIRECTIONS_DEG[0]) / 2
+    rounds = 2 + len(REFINE_STEPS_DEG)
+    assert len(jobs) == len(traces) == 3
+    for trace in traces:
+        done = jobs[f"{trace.from_name} → {trace.to_name}"]
+        phases = level_phases(geometry)
+        assert len(done) == phases + rounds - 1
+        assert [angles for _, angles, _ in done[:phases]] == [DIRECTIONS_DEG] * phases
+        trials = [trial for _, _, trial in done]
+        # Each later round: the best phase so far, either side of (or between) its best.
+        for k in range(phases, len(done)):
+            best = best_trial(trials[:k])
+            phase, angles, _ = done[k]
+            step = half if k == phases else REFINE_STEPS_DEG[k - phases - 1]
+            expected = (tuple(a + half for a in DIRECTIONS_DEG) if k == phases else
+                        ((best.angle_deg - step) % 180, (best.angle_deg + step) % 180))
+            assert phase == best.phase and angles == pytest.approx(expected)
+        # The conduit's trace is the best of all its trials.
+        assert trace is best_trial(trials).trace
+
+
+def test_every_trial_joins_both_touchpoint_solids(monkeypatch: pytest.MonkeyPatch) -> None:
+    # Conduits routed straight (no length asked) leave some first levels no way in from
+    # their touchpoint: such a trial must lead in from a later level or fail, never start
+    # unjoined.
+    monkeypatch.setenv("TPSLICE_JOBS", "1")
+    example = ROOT / "examples" / "keypad-4"
+    design = run_design(example / "model.stl", example / "points.json", PRINTER, TRACE,
+                        load_profile("arduino-uno-r4"))
+    template = build_template(design.template.model, design.points, PRINTER, 0.0)
+    geometry = TraceGeometry.from_profiles(PRINTER, TRACE)
+    slices = slice_model(template, PRINTER)
+    trials: list = []
+    thread_phase = plan.thread_phase
+
+    def recorded(space, geometry, phase, angles):
+        trial = thread_phase(space, geometry, phase, angles)
+        trials.append(trial)
+        return trial
+
+    monkeypatch.setattr(plan, "thread_phase", recorded)
+    plan_traces(slices, geometry)
+    xy_ohm_mm, z_ohm_mm = volume_resistivities(TRACE)
+    found = [t.trace for t in trials if t.trace is not None]
+    assert len(found) > 10
+    for trace in found:
+        ends = (slices.solids.point(trace.from_name), slices.solids.point(trace.to_name))
+        assert np.isfinite(network_ohm(trace, ends, xy_ohm_mm, z_ohm_mm))
