@@ -226,3 +226,38 @@ def test_routing_again_reuses_the_conduits_before_the_first_longer_one() -> None
                            [lengths[0], lengths[1], 1.15 * lengths[2]])
     assert all(np.array_equal(a.centreline_mm, b.centreline_mm)
                for a, b in zip(fresh.conduits, longer.conduits, strict=True))
+
+
+def test_the_growing_search_radius_routes_what_the_whole_graph_search_routes(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    from tpslice.routing import route
+
+    example = ROOT / "examples" / "keypad-4"
+    first = run_design(example / "model.stl", example / "points.json", PRINTER, TRACE, BOARD)
+    template = first.template
+    lengths = [m for m, c in zip(template.min_lengths_mm, template.conduits, strict=True)
+               if c.kind == "resistor"]
+    radii: list[float] = []
+    growing = route._search_radii
+
+    def recorded(first_mm: float):
+        for limit in growing(first_mm):
+            radii.append(limit)
+            yield limit
+
+    lengthened: list[float] = []
+    lengthen = route._lengthen
+
+    def recorded_lengthen(*args, **kwargs):
+        lengthened.append(args[5])
+        return lengthen(*args, **kwargs)
+
+    monkeypatch.setattr(route, "_search_radii", recorded)
+    monkeypatch.setattr(route, "_lengthen", recorded_lengthen)
+    searched = build_template(template.model, first.points, PRINTER, lengths)
+    # Conduits were lengthened, and most searches ended within a radius.
+    assert lengthened and sum(np.isinf(radii)) < sum(np.isfinite(radii))
+    monkeypatch.setattr(route, "_search_radii", lambda first_mm: iter([np.inf]))
+    whole = build_template(template.model, first.points, PRINTER, lengths)
+    assert all(np.array_equal(a.centreline_mm, b.centreline_mm)
+               for a, b in zip(searched.conduits, whole.conduits, strict=True))

@@ -134,3 +134,21 @@ def test_verify_rejects_unusable_input_in_one_line(tmp_path: Path,
     err = capsys.readouterr().err.strip().splitlines()
     assert err and all(e.startswith("tpslice: error: ") and "trace.json" in e for e in err)
     assert any("wiring 'triple'" in e for e in err)
+
+
+def test_repeated_beads_overlap_by_their_own_footprint_and_others_by_intersection() -> None:
+    from shapely import area, buffer, intersection, linestrings
+
+    from tpslice.verify.deposit import _overlap_area
+
+    rng = np.random.default_rng(4)
+    ends = rng.uniform(0, 5, size=(40, 2, 2))
+    footprints = buffer(linestrings(ends), 0.4, quad_segs=4, cap_style="flat")
+    copies = buffer(linestrings(ends.copy()), 0.4, quad_segs=4, cap_style="flat")
+    shifted = buffer(linestrings(ends + rng.uniform(-0.3, 0.3, size=(40, 1, 2))), 0.4,
+                     quad_segs=4, cap_style="flat")
+    first = np.concatenate([footprints, footprints])
+    second = np.concatenate([copies, shifted])
+    expected = area(intersection(first, second))
+    assert _overlap_area(first, second) == pytest.approx(expected, rel=1e-12, abs=1e-12)
+    assert np.all(expected[40:] < area(first[40:]))  # the shifted ones are no copies
