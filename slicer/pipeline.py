@@ -121,6 +121,7 @@ def _prepare(model_path: Path, points_path: Path, printer: Profile, trace: Profi
     n = len(points.touchpoints)
     if points.wiring == "double":
         needed = minimum_double_wire_r(n, params.constants, params.limits.min_gap_s)
+        needed = needed if np.isfinite(needed) else 0.0  # the design step explains it
     else:
         found = minimum_single_wire_r(n, params.constants, params.limits)
         needed = found[0] if found else 0.0  # the design step explains an infeasible case

@@ -61,7 +61,7 @@ def scalability(max_n: int, params: DesignParams, geometry: TraceGeometry,
         for wiring in ("double", "single"):
             if wiring == "double":
                 r = minimum_double_wire_r(n, params.constants, limits.min_gap_s)
-                found: tuple[float, float] | None = (r, r)
+                found: tuple[float, float] | None = (r, r) if np.isfinite(r) else None
             else:
                 found = minimum_single_wire_r(n, params.constants, limits)
             if found is None:

@@ -352,6 +352,8 @@ def _paper_design(request: CircuitRequest, params: DesignParams) -> Candidate:
     if request.wiring == "double":
         needed = minimum_double_wire_r(n, params.constants, params.limits.min_gap_s,
                                        request.tail_ohm)
+        if not np.isfinite(needed):
+            raise _no_double_wire_gap(n, params)
         short = [c for c in resistors if c.max_ohm < needed]
         if short:
             raise _too_little(request, short, needed, params)
@@ -512,9 +514,19 @@ def _too_little(request: CircuitRequest, short: list[ConduitRequest], needed: fl
     if request.wiring == "single":
         double = minimum_double_wire_r(len(request.touchpoints), params.constants,
                                        params.limits.min_gap_s)
-        fixes.append(f"double-wire (needs only {format_ohm(double)} per conduit)")
+        if np.isfinite(double):
+            fixes.append(f"double-wire (needs only {format_ohm(double)} per conduit)")
     problems.append("to fix: " + ", or ".join(fixes))
     return DesignError(*problems)
+
+
+def _no_double_wire_gap(n: int, params: DesignParams) -> DesignError:
+    constants = params.constants
+    return DesignError(
+        f"no conduit resistance gives {n} double-wire touchpoints a "
+        f"{params.limits.min_gap_s * 1e6:g} µs gap: before the gaps grow that wide, the "
+        f"receive pin's {format_ohm(constants.input_resistance_ohm)} input resistance keeps "
+        f"it below {constants.threshold_v:g} V; use fewer touchpoints or a smaller minimum gap")
 
 
 def _single_wire_infeasible(request: CircuitRequest, params: DesignParams) -> DesignError:
@@ -523,11 +535,13 @@ def _single_wire_infeasible(request: CircuitRequest, params: DesignParams) -> De
     limits = params.limits
     if found is None:
         double = minimum_double_wire_r(n, params.constants, limits.min_gap_s)
+        fix = (f"use double-wire (needs {format_ohm(double)} per conduit) or fewer touchpoints"
+               if np.isfinite(double) else "use fewer touchpoints or a smaller minimum gap")
         return DesignError(
             f"no external resistor from {format_ohm(limits.r1_min_ohm)} to "
             f"{format_ohm(limits.r1_max_ohm)} gives {n} touchpoints a "
             f"{limits.min_gap_s * 1e6:g} µs gap with v_p(0) ≤ {limits.initial_limit_v:g} V; "
-            f"use double-wire (needs {format_ohm(double)} per conduit) or fewer touchpoints")
+            f"{fix}")
     needed = found[0]
     short = [c for c in request.resistors if c.max_ohm < needed]
     if not short:

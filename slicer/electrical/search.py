@@ -6,6 +6,7 @@ Everything is evaluated with the exact transients of `circuit`, vectorised over 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -118,14 +119,23 @@ def _bisect_log(feasible, low: np.ndarray, high: np.ndarray, steps: int = 48) ->
 
 def minimum_double_wire_r(n: int, constants: Constants, min_gap_s: float,
                           tail_ohm: float = 0.0) -> float:
-    """Smallest r (= r_1 = … = r_N) whose every gap, and t_1 itself, is at least the gap."""
+    """Smallest r (= r_1 = … = r_N) whose every gap, and t_1 itself, is at least the gap;
+    inf when none is."""
     def feasible(r: np.ndarray) -> np.ndarray:
         chain = np.repeat(np.asarray(r, float)[..., None], n, axis=-1)
         delays = touch_response("double", chain, constants, tail_ohm=tail_ohm).delay_s
         with_baseline = np.concatenate([np.zeros_like(delays[..., :1]), delays], axis=-1)
-        return np.min(np.diff(with_baseline, axis=-1), axis=-1) >= min_gap_s
+        with np.errstate(invalid="ignore"):  # inf − inf where the pin never gets there
+            gaps = np.diff(with_baseline, axis=-1)
+        return np.all(np.isfinite(delays), axis=-1) & (np.min(gaps, axis=-1) >= min_gap_s)
 
-    return float(_bisect_log(feasible, np.array(1.0), np.array(1e12)))
+    # From n·r + tail = r_in·(v_in/v_th − 1) on, the receive pin never reaches v_th: the gaps
+    # grow with r only below that, so the search stays there.
+    ceiling = (constants.input_resistance_ohm * (constants.supply_v / constants.threshold_v - 1)
+               - tail_ohm) / n * (1 - 1e-9)
+    if ceiling <= 1.0 or not feasible(np.array(ceiling)):
+        return math.inf
+    return float(_bisect_log(feasible, np.array(1.0), np.array(ceiling)))
 
 
 def minimum_single_wire_r(n: int, constants: Constants, limits: SearchLimits,

@@ -53,8 +53,8 @@ class RoutingError(Exception):
 
 def route_chain(graph: RoutingGraph, grid: VoxelGrid, endpoints: list[Endpoint],
                 min_lengths_mm: list[float], spacing_mm: float, keep_out_mm: float,
-                earlier: tuple[list[float], list[np.ndarray]] | None = None
-                ) -> list[np.ndarray]:
+                earlier: tuple[list[float], list[np.ndarray]] | None = None,
+                double_wire_helps: bool = True) -> list[np.ndarray]:
     """Route conduits between consecutive endpoints.
 
     Parameters
@@ -74,6 +74,9 @@ def route_chain(graph: RoutingGraph, grid: VoxelGrid, endpoints: list[Endpoint],
         endpoints: the conduits before the first whose minimum length changed come out the
         same, so they are taken from it rather than routed again; a conduit now asked to be
         longer may come out shorter than asked, but not shorter than asked then.
+    double_wire_helps
+        Whether a conduit too short for its resistor may suggest double-wire (single-wire
+        designs need longer resistors).
 
     Returns
     -------
@@ -97,7 +100,8 @@ def route_chain(graph: RoutingGraph, grid: VoxelGrid, endpoints: list[Endpoint],
             at_least = min(min_lengths_mm[k], earlier[0][k]) if earlier is not None and \
                 k < len(earlier[0]) else min_lengths_mm[k]
             line = _route_one(graph, grid, endpoints, a, b, lines, penalised,
-                              min_lengths_mm[k], spacing_mm, keep_out_mm, at_least)
+                              min_lengths_mm[k], spacing_mm, keep_out_mm, at_least,
+                              double_wire_helps)
         lines.append(line)
         for index in graph.tree.query_ball_point(line, spacing_mm + graph.step_mm / 2):
             penalised[index] = True
@@ -106,7 +110,8 @@ def route_chain(graph: RoutingGraph, grid: VoxelGrid, endpoints: list[Endpoint],
 
 def _route_one(graph: RoutingGraph, grid: VoxelGrid, endpoints: list[Endpoint], a: Endpoint,
                b: Endpoint, lines: list[np.ndarray], penalised: np.ndarray, needed: float,
-               spacing_mm: float, keep_out_mm: float, at_least: float) -> np.ndarray:
+               spacing_mm: float, keep_out_mm: float, at_least: float,
+               double_wire_helps: bool = True) -> np.ndarray:
     """The centreline of one conduit from ``a`` to ``b``, clear of the earlier ``lines``
     (whose band is ``penalised``), ``needed`` mm long, or the longest found if that is at
     least ``at_least`` mm."""
@@ -155,10 +160,12 @@ def _route_one(graph: RoutingGraph, grid: VoxelGrid, endpoints: list[Endpoint], 
             smoothed = _smooth(positions[longer], grid, keep_out_mm)
             line = smoothed if _length(smoothed) > _length(line) else line
     if needed > 0 and _length(line) < min(needed, at_least):
+        fixes = ("move the two touchpoints farther apart, use fewer touchpoints, or use "
+                 "double-wire" if double_wire_helps else
+                 "move the two touchpoints farther apart or use fewer touchpoints")
         raise RoutingError(
             f"the longest conduit found between {a.name!r} and {b.name!r} is "
-            f"{_length(line):.1f} mm but its resistor needs {needed:.1f} mm; move "
-            "the two touchpoints farther apart, use fewer touchpoints, or use double-wire")
+            f"{_length(line):.1f} mm but its resistor needs {needed:.1f} mm; {fixes}")
     return line
 
 

@@ -224,11 +224,12 @@ def build_template(model: Model, points: Points, printer: Profile,
         if earlier is not None and tuple(t.name for t in earlier.touchpoints) == names:
             reuse = (list(earlier.min_lengths_mm), [c.centreline_mm for c in earlier.conduits])
         try:
-            lines = route_chain(graph, grid, chain, minimum, spacing, keep_out, reuse)
+            lines = route_chain(graph, grid, chain, minimum, spacing, keep_out, reuse,
+                                points.wiring == "single")
             conduits = tuple(ConduitPath(a.name, b.name, kind, line) for a, b, kind, line
                              in zip(chain, chain[1:], kinds, lines, strict=False))
             _check_spacing(conduits, {e.name: np.array(e.target_mm) for e in chain}, spacing,
-                           radius_tp)
+                           radius_tp, points.wiring == "single")
         except RoutingError as failure:
             failures.append(str(failure))
             continue
@@ -240,7 +241,8 @@ def build_template(model: Model, points: Points, printer: Profile,
 
 
 def _check_spacing(conduits: tuple[ConduitPath, ...], targets: dict[str, np.ndarray],
-                   spacing_mm: float, shared_radius_mm: float) -> None:
+                   spacing_mm: float, shared_radius_mm: float,
+                   double_wire_helps: bool = True) -> None:
     """Every two conduits stay ``spacing_mm`` apart, centre to centre, except within
     ``shared_radius_mm`` of a point they share."""
     for i, first in enumerate(conduits):
@@ -256,12 +258,13 @@ def _check_spacing(conduits: tuple[ConduitPath, ...], targets: dict[str, np.ndar
             worst = int(np.argmin(distance))
             if distance[worst] < spacing_mm - 1e-6:
                 where = np.round(a[worst], 1).tolist()
+                double = "double-wire (shorter resistors), " if double_wire_helps else ""
                 raise RoutingError(
                     f"conduits {first.from_name} → {first.to_name} and "
                     f"{second.from_name} → {second.to_name} come {distance[worst]:.1f} mm "
                     f"close near {where} (printer mm; {spacing_mm:g} mm needed): the model "
-                    "has no room to keep them apart; use double-wire (shorter resistors), "
-                    "fewer touchpoints, or move the touchpoints apart")
+                    f"has no room to keep them apart; use {double}fewer touchpoints, or move "
+                    "the touchpoints apart")
 
 
 def _cylinder(position: np.ndarray, normal: np.ndarray, radius: float,

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -146,3 +148,30 @@ def test_single_wire_unequal_conduits_rescue_a_design_the_paper_cannot_make() ->
                               PARAMS.constants, 2e3)
     assert np.all(response.initial_v <= 0.9 * 2.5)
     assert minimum_gap_s(response.delay_s) >= 5e-6 * (1 - 1e-9)
+
+
+@pytest.mark.parametrize("gap_us", [5.0, 400.0])
+def test_double_wire_minimum_is_the_smallest_equal_r_that_gives_the_gap(gap_us: float) -> None:
+    from tpslice.electrical.search import minimum_double_wire_r
+
+    def smallest_gap_s(r: float) -> float:
+        delays = touch_response("double", np.full(4, r), PARAMS.constants).delay_s
+        return float(np.min(np.diff(np.concatenate([[0.0], delays]))))
+
+    r = minimum_double_wire_r(4, PARAMS.constants, gap_us * 1e-6)
+    # 400 µs needs megaohms per conduit, where the 100 MΩ receive pin already bends the
+    # delays: the answer is still the first r that gives the gap.
+    assert smallest_gap_s(r) >= gap_us * 1e-6 * (1 - 1e-9)
+    assert smallest_gap_s(r * (1 - 1e-6)) < gap_us * 1e-6
+    assert r == pytest.approx(gap_us * 1e-6 / (100e-12 * np.log(2)), rel=0.1)
+
+
+def test_a_double_wire_gap_no_resistance_gives_is_named() -> None:
+    from tpslice.electrical.search import minimum_double_wire_r
+
+    params = dataclasses.replace(PARAMS, limits=dataclasses.replace(PARAMS.limits,
+                                                                   min_gap_s=40e-3))
+    assert minimum_double_wire_r(4, params.constants, 40e-3) == np.inf
+    with pytest.raises(DesignError, match=r"no conduit resistance gives 4 double-wire "
+                                          r"touchpoints a 40000 µs gap.*fewer touchpoints"):
+        design_circuit(_request("double", [1e9, 1e9, 1e9]), params)

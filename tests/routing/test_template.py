@@ -154,20 +154,28 @@ def test_design_only_writes_report_and_preview(tmp_path: Path,
     assert preview.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+@pytest.mark.parametrize("wiring", ["single", "double"])
 def test_a_conduit_that_cannot_be_long_enough_is_an_error(
-        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+        tmp_path: Path, capsys: pytest.CaptureFixture[str], wiring: str) -> None:
     model, points = tmp_path / "m.stl", tmp_path / "p.json"
     trimesh.creation.box((40, 30, 14)).export(model)  # room for a 20 mm conduit, not 40
+    connections = [{"name": "wire", "position": [-20, 0, 0]}]
+    if wiring == "double":
+        connections.append({"name": "wire-out", "position": [20, 0, 0]})
     points.write_text(json.dumps({
-        "version": 1, "connections": [{"name": "wire", "position": [-20, 0, 0]}],
+        "version": 1, "wiring": wiring, "connections": connections,
         "touchpoints": [{"name": "a", "position": [-8, 0, 7]},
                         {"name": "b", "position": [8, 0, 7]}]}))
     report = tmp_path / "d.json"
+    # Double-wire needs less: a wider gap asks it for a resistor too long as well.
+    gap = ["--set", "board.design.min_gap_us=60"] if wiring == "double" else []
     assert run_cli("-q", str(model), str(points), "--design-only", "--report",
-                   str(report)) == 2
+                   str(report), *gap) == 2
     err = capsys.readouterr().err
     assert "the longest conduit found between 'a' and 'b' is" in err
     assert "but its resistor needs" in err and not report.exists()
+    # Only a single-wire design is told that double-wire would need less.
+    assert ("double-wire" in err) == (wiring == "single")
 
 
 def test_conduit_tubes_follow_their_centrelines(run: DesignRun) -> None:
