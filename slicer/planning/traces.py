@@ -374,8 +374,8 @@ class Trial:
 
     A conduit's conductor is the best trial over every phase (`level_phases`) at the chord
     directions `DIRECTIONS_DEG`, then at the best phase with the directions halfway between,
-    then on either side of the best direction at half that step, and so on (see
-    `tpslice.planning.plan.plan_traces`).
+    then either side of the best direction so far by each step of
+    `tpslice.planning.plan.REFINE_STEPS_DEG` (see `tpslice.planning.plan.plan_traces`).
     """
 
     phase: int
