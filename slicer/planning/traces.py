@@ -678,13 +678,8 @@ def _snake(space: ConduitSpace, geometry: TraceGeometry, frame: _Frame,
     visits: list[_Visit] = []
     vias: list[Via] = []
     pieces = list(pieces)
-    entries = _leads(space.solid_from, pieces[0], frame, pitch, layers)
-    # No way in from the first solid: let the lead reach the next level.
-    while not entries and len(pieces) > 1:
-        del pieces[0]
-        entries = _leads(space.solid_from, pieces[0], frame, pitch, layers)
-    if not entries:
-        raise TraceError(f"the trace cannot reach touchpoint {space.from_name}'s solid")
+    entries = _way_in(space, pieces, _leads(space.solid_from, pieces[0], frame, pitch, layers),
+                      frame, pitch, layers)
     # side: 0 = enter the chord at u_low, 1 = at u_high; start_u: where the via from the
     # previous level enters the first chord.
     line, side, lead_in, vias_in = entries[0]
@@ -741,12 +736,7 @@ def _snake(space: ConduitSpace, geometry: TraceGeometry, frame: _Frame,
                 break
         if not options and index == 0:
             # Enter the first level another way, or let the lead reach the next level.
-            entries = entries[1:]
-            while not entries and len(pieces) > 1:
-                del pieces[0]
-                entries = _leads(space.solid_from, pieces[0], frame, pitch, layers)
-            if not entries:
-                raise TraceError(f"the trace cannot reach touchpoint {space.from_name}'s solid")
+            entries = _way_in(space, pieces, entries[1:], frame, pitch, layers)
             line, side, lead_in, vias_in = entries[0]
             index -= 1
             continue
@@ -801,6 +791,19 @@ def _snake(space: ConduitSpace, geometry: TraceGeometry, frame: _Frame,
         line, start_u, side = stop, u_next, next_side
     return ResistorTrace(space.from_name, space.to_name, layers, geometry.layer_height_mm,
                          tuple(visits), tuple(vias), geometry.width_mm)
+
+
+def _way_in(space: ConduitSpace, pieces: list[_Piece],
+            entries: list[tuple[int, int, np.ndarray | None, list[Via]]], frame: _Frame,
+            pitch: float, layers: int) -> list[tuple[int, int, np.ndarray | None, list[Via]]]:
+    """``entries`` (`_leads`) into the first piece; while there are none, the first piece is
+    dropped from ``pieces`` and the lead reaches for the next level instead."""
+    while not entries and len(pieces) > 1:
+        del pieces[0]
+        entries = _leads(space.solid_from, pieces[0], frame, pitch, layers)
+    if not entries:
+        raise TraceError(f"the trace cannot reach touchpoint {space.from_name}'s solid")
+    return entries
 
 
 def _choose_blocks(levels: list[list[_Piece]]) -> list[_Piece]:
