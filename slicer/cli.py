@@ -153,6 +153,9 @@ def _build_parser() -> argparse.ArgumentParser:
     pick.add_argument("--no-browser", action="store_true", help="only print the URL")
     pick.add_argument("--board", default="arduino-uno-r4",
                       help="board profile for the check's design")
+    pick.add_argument("--scale", type=float, default=1.0,
+                      help="multiply the model's coordinates first (e.g. 25.4 for inches); "
+                           "the points are saved in the scaled mm, so slice with it too")
     _add_profile_options(pick)
     pick.set_defaults(handler=_pick)
 
@@ -344,13 +347,17 @@ def _print_json(data: Any) -> None:
     print(json.dumps(data, indent=2, ensure_ascii=False))
 
 
+def _check_scale(scale: float) -> None:
+    if not (math.isfinite(scale) and scale > 0):
+        raise InputError(f"--scale {scale:g} must be a positive number")
+
+
 # -- slice ------------------------------------------------------------------------------------
 def _slice(args: argparse.Namespace, progress: Progress) -> int:
     from tpslice.io.atomic import write_files_atomically
     from tpslice.pipeline import run_design, run_print
 
-    if not (math.isfinite(args.scale) and args.scale > 0):
-        raise InputError(f"--scale {args.scale:g} must be a positive number")
+    _check_scale(args.scale)
     if args.output is None and not args.design_only:
         raise InputError("give -o OUT.gcode, or --design-only --report design.json")
     report_path = args.report or (args.output.with_suffix(".json") if args.output else None)
@@ -455,12 +462,13 @@ def _pick(args: argparse.Namespace, progress: Progress) -> int:
 
     if not 0 <= args.port <= 65535:
         raise InputError(f"--port {args.port} must be 0 (any free port) to 65535")
+    _check_scale(args.scale)
     printer, _body, trace = _profiles(args)
     board = _board(args.board)
     with progress.step("reading the model"):
-        model = load_model(args.model, printer)
+        model = load_model(args.model, printer, args.scale)
     session = PickSession(model, args.model, args.output, args.wiring or "single", printer,
-                          trace, board)
+                          trace, board, args.scale)
     if args.wiring:
         session.wiring = args.wiring
 

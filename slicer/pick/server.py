@@ -58,12 +58,13 @@ class PickSession:
     printer: Profile
     trace: Profile
     board: Profile
+    scale: float = 1.0  # ``--scale``: the points are in the file's coordinates times this
     token: str = field(default_factory=lambda: secrets.token_urlsafe(24))
     done: threading.Event = field(default_factory=threading.Event)
 
     # -- data the page asks for -----------------------------------------------------------
     def model_json(self) -> dict[str, Any]:
-        """The mesh in the file's coordinates (what the user's points are in)."""
+        """The mesh in the file's coordinates after ``--scale`` (what the points are in)."""
         back = np.linalg.inv(self.model.transform)
         vertices = self.model.mesh.vertices @ back[:3, :3].T + back[:3, 3]
         return {"name": self.model_path.name,
@@ -121,7 +122,7 @@ class PickSession:
         return {"problems": []}
 
     def check(self, body: dict[str, Any]) -> dict[str, Any]:
-        """Route and design (no G-code): the conduits as polylines in file coordinates."""
+        """Route and design (no G-code): the conduits as polylines in the points' frame."""
         from tpslice.pipeline import run_design
 
         try:
@@ -130,7 +131,7 @@ class PickSession:
                 path = Path(folder) / "points.json"
                 path.write_text(json.dumps(points_document(points)))
                 run = run_design(self.model_path, path, self.printer, self.trace, self.board,
-                                 points.wiring)
+                                 points.wiring, self.scale)
         except TpsliceError as err:
             return {"ok": False, "problems": [p.replace(str(self.output), "points")
                                               for p in err.problems]}
@@ -156,7 +157,7 @@ class PickSession:
                 path = Path(folder) / "points.json"
                 path.write_text(outputs[self.output])
                 run = run_design(self.model_path, path, self.printer, self.trace, self.board,
-                                 points.wiring)
+                                 points.wiring, self.scale)
             outputs[self.output.with_suffix(".png")] = preview_png(run.template)
             written.append(str(self.output.with_suffix(".png")))
         write_files_atomically(outputs)

@@ -27,11 +27,11 @@ ARTIFACTS = Path(os.environ.get("TPSLICE_TEST_ARTIFACTS", ROOT / "test-artifacts
 class Picker:
     """A running ``tpslice pick``."""
 
-    def __init__(self, folder: Path, *extra: str) -> None:
+    def __init__(self, folder: Path, *extra: str, model: Path = MODEL) -> None:
         self.output = folder / "points.json"
         env = {**os.environ, "TPSLICE_CONFIG_DIR": str(folder / "config")}
         self.process = subprocess.Popen(
-            [sys.executable, "-m", "tpslice", "pick", str(MODEL), "-o", str(self.output),
+            [sys.executable, "-m", "tpslice", "pick", str(model), "-o", str(self.output),
              "--no-browser", "-q", *extra], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
             text=True, env=env, cwd=folder)
         line = self.process.stdout.readline()
@@ -225,3 +225,38 @@ def test_three_comes_from_npm_when_installed_else_from_the_cdn_at_the_pinned_ver
     assert addon.endswith(f"three@{pinned}/examples/jsm/controls/OrbitControls.js")
     assert vendor.vendor_file("/vendor/../../etc/passwd.js") == (None, "")
     assert not list(ROOT.glob("slicer/**/three*.js")), "no copy of three.js in the repository"
+
+
+def test_a_model_in_inches_is_picked_with_scale_and_its_points_are_in_mm(
+        tmp_path: Path) -> None:
+    inches = trimesh.load(MODEL)
+    inches.apply_scale(1 / 25.4)
+    model = tmp_path / "inches.stl"
+    inches.export(model)
+    refused = subprocess.run([sys.executable, "-m", "tpslice", "pick", str(model),
+                              "--no-browser", "-q"], capture_output=True, text=True,
+                             cwd=tmp_path, timeout=60)
+    assert refused.returncode == 2 and "add --scale 25.4" in refused.stderr
+    running = Picker(tmp_path, "--scale", "25.4", model=model)
+    try:
+        token = running.url.split("token=")[1]
+        with urllib.request.urlopen(f"{running.base}/api/model?token={token}") as reply:
+            shown = json.loads(reply.read())
+        points = [{"kind": "wiring", "name": "w", "position": [0, -34, 16],
+                   "normal": [0, 0, 1]},
+                  {"kind": "touchpoint", "name": "k", "position": [-20, -20, 18]},
+                  {"kind": "touchpoint", "name": "far", "position": [20, 20, 18]}]
+        request = urllib.request.Request(f"{running.base}/api/check?token={token}",
+                                         json.dumps({"wiring": "single",
+                                                     "points": points}).encode(),
+                                         {"Content-Type": "application/json"})
+        with urllib.request.urlopen(request, timeout=120) as reply:
+            checked = json.loads(reply.read())
+    finally:
+        running.stop()
+    vertices = np.asarray(shown["vertices"]).reshape(-1, 3)
+    assert vertices.max(axis=0) - vertices.min(axis=0) == pytest.approx(
+        trimesh.load(MODEL).extents, abs=1e-3)
+    assert checked["ok"], checked
+    first = np.asarray(checked["conduits"][1]["points"])
+    assert np.linalg.norm(first[0] - [-20, -20, 18]) < 9.0
