@@ -132,7 +132,9 @@ def test_keep_position_outside_the_bed_is_refused(
     ("junk.stl", b"\x00\x01 not a mesh", "holds no triangles"),
     ("model.step", b"ISO-10303-21;", "cannot read .step; use one of .stl"),
     ("empty.stl", b"solid e\nendsolid e\n", "holds no triangles"),
-])
+    # Not UTF-8 and no binary STL: trimesh guesses its text encoding (charset-normalizer).
+    ("noise.stl", np.random.default_rng(0).bytes(100), "holds no triangles"),
+], ids=["junk", "step", "empty", "noise"])
 def test_unreadable_files_are_refused(tmp_path: Path, name: str, content: bytes, message: str,
                                       capsys: pytest.CaptureFixture[str]) -> None:
     path = tmp_path / name
