@@ -186,9 +186,11 @@ def _against_report(result: Verification, report: dict[str, Any], elements: Elem
     _shorts(result, report, elements, touching, terminals, owner)
     result.min_conduit_gap_mm = _min_conduit_gap(elements, terminals, owner)
     gap_mm = trace["trace.insulation_gap_mm"]
-    if result.min_conduit_gap_mm is not None and result.min_conduit_gap_mm < gap_mm - 1e-3:
-        result.problems.append(f"conductors of two conduits come "
-                               f"{result.min_conduit_gap_mm:.2f} mm close, less than the "
+    closest = result.min_conduit_gap_mm
+    if closest is not None and closest < gap_mm - 1e-3:
+        near = (f"come {closest:.2f} mm close" if closest > 0 else
+                f"touch (their beads overlap by {-closest:.2f} mm)")
+        result.problems.append(f"conductors of two conduits {near}, less than the "
                                f"{gap_mm:g} mm insulation gap")
     result.touchpoints = _delays(report, measured, board)
 

@@ -116,6 +116,23 @@ def test_a_line_across_two_conduits_is_a_short(good: tuple[list[str], dict]) -> 
     assert not result.ok
 
 
+def test_a_report_whose_conduits_do_not_hold_the_traces_is_caught(
+        good: tuple[list[str], dict]) -> None:
+    lines, report = good
+    # Another design's report: one conduit's tube laid over half of another's trace.
+    wrong = json.loads(json.dumps(report))
+    conduits = {f"{c['from']}-{c['to']}": c for c in wrong["conduits"]}
+    line = np.asarray(conduits["two-three"]["centreline_mm"])
+    shifted = line[: len(line) // 2] + np.array([0.5, 0.0, 0.0])
+    conduits["three-four"]["centreline_mm"] = shifted.tolist()
+    result = check(lines, wrong)
+    assert not result.ok
+    assert result.min_conduit_gap_mm is not None and result.min_conduit_gap_mm <= 0
+    # Beads of the two that overlap touch; they do not "come -0.45 mm close".
+    assert any(p.startswith("conductors of two conduits touch (their beads overlap by ")
+               for p in result.problems), result.problems
+
+
 def test_a_trace_a_fifth_longer_is_off_its_resistance(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     original = pipeline.cut_to_network
