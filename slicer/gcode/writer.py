@@ -206,7 +206,7 @@ class _Writer:
         """Travel to a path and print it (``drawn``: its moves, when formatted already)."""
         if path.extruder != self.tool:
             raise ValueError(f"toolpath for T{path.extruder} while T{self.tool} is active")
-        drawn = drawn or _draw(path, self.area_mm2)
+        drawn = drawn if drawn is not None else _draw(path, self.area_mm2)
         self._travel(path.points_mm[0], path.z_mm)
         self._unretract()
         if path.feature != self.feature:
@@ -342,7 +342,7 @@ class _Writer:
         return RenderedGcode(text, self.time_s, self.tool_changes,
                              {tool: round(mm, 3) for tool, mm in self.filament_mm.items()})
 
-    def _check_command_lengths(self, header_lines: int) -> None:
+    def _check_command_lengths(self, header_count: int) -> None:
         """No command reaches the printer's limit (the header, comments only, comes first)."""
         limit = self.printer["gcode.max_command_chars"]
         blocks = self.blocks
@@ -350,7 +350,7 @@ class _Writer:
         if not (any(len(line) >= limit for k, line in enumerate(self.lines) if k not in blocks)
                 or any(block.longest_chars >= limit for block in blocks.values())):
             return
-        for number, line in enumerate("\n".join(self.lines).split("\n"), header_lines + 1):
+        for number, line in enumerate("\n".join(self.lines).split("\n"), header_count + 1):
             command = line.split(";", 1)[0].rstrip()
             if len(command) >= limit:
                 raise ProfileError(
