@@ -28,6 +28,16 @@ def test_the_first_failure_in_input_order_is_raised_with_its_message() -> None:
         parallel_map(check, list(range(10)), jobs=2)
 
 
+def test_an_error_of_several_problems_keeps_them_apart_from_a_worker() -> None:
+    def check(i: int) -> int:
+        raise InputError(f"points.json: point {i} is bad", "points.json: and another")
+
+    with pytest.raises(InputError) as caught:
+        parallel_map(check, [0, 1], jobs=2)
+    # The CLI prints one line per problem.
+    assert caught.value.problems == ("points.json: point 0 is bad", "points.json: and another")
+
+
 def test_one_job_runs_in_this_process(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv(JOBS_VARIABLE, "1")
     assert available_jobs() == 1
