@@ -123,6 +123,7 @@ def test_points_placed_in_the_browser_are_saved_where_they_were_clicked(
 
     targets = {"a": _surface_from_above(-20, -20), "b": _surface_from_above(20, -20),
                "c": _surface_from_above(-20, 20), "wire": _surface_from_above(0, -34)}
+    moved_to, extra = _surface_from_above(20, 20), _surface_from_above(0, 0)
     driver = _browser()
     try:
         driver.get(picker.url)
@@ -131,25 +132,42 @@ def test_points_placed_in_the_browser_are_saved_where_they_were_clicked(
         box = driver.execute_script(
             "const r = arguments[0].getBoundingClientRect(); return [r.left, r.top, r.width,"
             " r.height];", canvas)
-        for count, (key, target) in enumerate(targets.items(), 1):
+
+        def click_on(target: np.ndarray, shift: bool = False) -> None:
             at = driver.execute_script("return window.tpslice.project(...arguments)",
                                        *map(float, target))
             dx = round(at["x"] - (box[0] + box[2] / 2))
             dy = round(at["y"] - (box[1] + box[3] / 2))
             actions = ActionChains(driver).move_to_element_with_offset(canvas, dx, dy)
-            if key == "wire":
+            if shift:
                 actions = actions.key_down(Keys.SHIFT).click().key_up(Keys.SHIFT)
             else:
                 actions = actions.click()
             actions.perform()
+
+        def button(index: int, action: str):
+            return driver.find_elements(By.CSS_SELECTOR, "#points li")[index].find_element(
+                By.CSS_SELECTOR, f"button[data-action={action}]")
+
+        for count, (key, target) in enumerate(targets.items(), 1):
+            click_on(target, shift=key == "wire")
             _wait(driver, f"window.tpslice.points().length === {count} && "
                           "window.tpslice.settled")
+        # Move the third touchpoint elsewhere; place one more and delete it again.
+        button(2, "move").click()
+        click_on(moved_to)
+        _wait(driver, "window.tpslice.settled && Math.hypot(window.tpslice.points()[2]"
+                      f".position[0] - {moved_to[0]}, window.tpslice.points()[2].position[1]"
+                      f" - {moved_to[1]}) < 0.5")
+        click_on(extra)
+        _wait(driver, "window.tpslice.points().length === 5 && window.tpslice.settled")
+        button(4, "delete").click()
+        _wait(driver, "window.tpslice.points().length === 4 && window.tpslice.settled")
         names = driver.find_elements(By.CSS_SELECTOR, "#points input.name")
         names[1].clear()
         names[1].send_keys("middle", Keys.ENTER)
         _wait(driver, "window.tpslice.points()[1].name === 'middle' && window.tpslice.settled")
-        driver.find_elements(By.CSS_SELECTOR, "#points li")[0].find_element(
-            By.CSS_SELECTOR, "button[data-action=down]").click()
+        button(0, "down").click()
         _wait(driver, "window.tpslice.points()[0].name === 'middle' && window.tpslice.settled")
         ARTIFACTS.mkdir(parents=True, exist_ok=True)
         driver.save_screenshot(str(ARTIFACTS / "pick.png"))
@@ -164,7 +182,7 @@ def test_points_placed_in_the_browser_are_saved_where_they_were_clicked(
     assert document["version"] == 1 and document["wiring"] == "single"
     assert [p.name for p in saved.touchpoints] == ["middle", "tp1", "tp3"]
     assert [p.name for p in saved.connections] == ["wire1"]
-    expected = [targets["b"], targets["a"], targets["c"]]
+    expected = [targets["b"], targets["a"], moved_to]
     for point, target in zip(saved.touchpoints, expected, strict=True):
         assert np.linalg.norm(np.subtract(point.position_mm, target)) <= 0.5, point
     wire = saved.connections[0]
