@@ -53,8 +53,8 @@ def parallel_map(function: Callable[[Item], Result], items: Sequence[Item],
     Raises
     ------
     Exception
-        The first exception ``function`` raised, in input order (pickled back: it must be
-        rebuildable from its message, as `tpslice.errors.TpsliceError` is).
+        The first exception ``function`` raised, in input order (pickled back with its
+        attributes, so a `tpslice.errors.TpsliceError` keeps its problems).
     """
     jobs = min(available_jobs() if jobs is None else jobs, len(items))
     if jobs <= 1 or _in_worker or "fork" not in multiprocessing.get_all_start_methods():

@@ -231,25 +231,28 @@ def plan_traces(slices: Slices, geometry: TraceGeometry,
         key, phase, angles = job
         return thread_phase(spaces[key], geometry, phase, angles)
 
-    # Every conduit's level phases, then its best phase at the directions in between
-    # (`Trial`), spread over the CPUs.
-    jobs = [(key, phase, DIRECTIONS_DEG) for key in spaces
-            for phase in range(level_phases(geometry))]
     trials: dict[bytes, list[Trial]] = {key: [] for key in spaces}
-    for (key, _, _), trial in zip(jobs, parallel_map(thread, jobs), strict=True):
-        trials[key].append(trial)
-    half = (DIRECTIONS_DEG[1] - DIRECTIONS_DEG[0]) / 2
-    between = tuple(a + half for a in DIRECTIONS_DEG)
-    jobs = [(key, best.phase, between) for key in spaces
-            if (best := best_trial(trials[key])).trace is not None]
-    for (key, _, _), trial in zip(jobs, parallel_map(thread, jobs), strict=True):
-        trials[key].append(trial)
-    # The length a conduit holds changes sharply with the direction: close in on the best.
-    for step in REFINE_STEPS_DEG:
-        jobs = [(key, best.phase, ((best.angle_deg - step) % 180, (best.angle_deg + step) % 180))
-                for key in spaces if (best := best_trial(trials[key])).trace is not None]
+
+    def run(jobs: list[tuple[bytes, int, tuple[float, ...]]]) -> None:
+        # Every round's (conduit, phase, directions) jobs spread over the CPUs.
         for (key, _, _), trial in zip(jobs, parallel_map(thread, jobs), strict=True):
             trials[key].append(trial)
+
+    def at_best(angles: Callable[[Trial], tuple[float, ...]]
+                ) -> list[tuple[bytes, int, tuple[float, ...]]]:
+        return [(key, best.phase, angles(best)) for key in spaces
+                if (best := best_trial(trials[key])).trace is not None]
+
+    # Every conduit's level phases, then its best phase at the directions in between
+    # (`Trial`); the length a conduit holds changes sharply with the direction, so then
+    # either side of the best one, closing in.
+    run([(key, phase, DIRECTIONS_DEG) for key in spaces
+         for phase in range(level_phases(geometry))])
+    half = (DIRECTIONS_DEG[1] - DIRECTIONS_DEG[0]) / 2
+    run(at_best(lambda best: tuple(a + half for a in DIRECTIONS_DEG)))
+    for step in REFINE_STEPS_DEG:
+        run(at_best(lambda best, step=step: ((best.angle_deg - step) % 180,
+                                             (best.angle_deg + step) % 180)))
     for key, conduit in conduits.items():
         if key in cache:
             continue
