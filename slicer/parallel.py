@@ -61,24 +61,35 @@ def parallel_map(function: Callable[[Item], Result], items: Sequence[Item],
         return [function(item) for item in items]
     global _work
     _work = (function, items)
-    pool = multiprocessing.get_context("fork").Pool(jobs, initializer=_start_worker)
+    pool = None
     try:
+        # A Ctrl-C that lands in fork's own bookkeeping (the at-fork hooks) is swallowed there
+        # and lost: hold it back until the workers exist, then it arrives here.
+        held = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        try:
+            pool = multiprocessing.get_context("fork").Pool(jobs, initializer=_start_worker)
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, held)
         results = list(pool.imap(_run, range(len(items))))
         pool.close()
         return results
     except BaseException:
-        pool.terminate()  # Ctrl-C or a failure: stop the workers now
+        if pool is not None:
+            pool.terminate()  # Ctrl-C or a failure: stop the workers now
         raise
     finally:
-        pool.join()
+        if pool is not None:
+            pool.join()
         _work = None
 
 
 def _start_worker() -> None:
     global _in_worker
     _in_worker = True
-    # Ctrl-C goes to the whole process group: the parent stops the workers itself.
+    # Ctrl-C goes to the whole process group: the parent stops the workers itself. (Forked
+    # with SIGINT held back; ignoring it drops one already waiting.)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
 
 
 def _run(index: int) -> object:

@@ -3,6 +3,11 @@
 from __future__ import annotations
 
 import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
 
 import pytest
 
@@ -52,3 +57,31 @@ def test_work_mapped_inside_a_worker_runs_in_that_worker() -> None:
 
     for pids in parallel_map(inner, [0, 1], jobs=2):
         assert len(pids) == 1  # no pool inside a pool worker
+
+
+def test_ctrl_c_while_workers_are_forked_is_never_lost_in_fork_hooks() -> None:
+    # A loop of tiny maps forks workers all the time; Ctrl-C after Ctrl-C reaches it. One
+    # landing in the at-fork hooks used to be swallowed there ("Exception ignored in
+    # _after_fork / _releaseLock"), with workers left hanging.
+    code = textwrap.dedent("""
+        from tpslice.parallel import parallel_map
+        caught = 0
+        print("ready", flush=True)
+        while caught < 30:
+            try:
+                parallel_map(abs, list(range(4)), jobs=2)
+            except KeyboardInterrupt:
+                caught += 1
+    """)
+    run = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
+                           stderr=subprocess.PIPE, text=True, start_new_session=True)
+    assert run.stdout is not None and run.stdout.readline() == "ready\n"
+    deadline = time.monotonic() + 30
+    while run.poll() is None and time.monotonic() < deadline:
+        os.killpg(run.pid, signal.SIGINT)
+        time.sleep(0.037)
+    if run.poll() is None:
+        os.killpg(run.pid, signal.SIGKILL)
+    _, err = run.communicate(timeout=30)
+    assert run.returncode == 0, err[-2000:]
+    assert "_after_fork" not in err and "_releaseLock" not in err, err[-2000:]
