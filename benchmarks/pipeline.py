@@ -5,13 +5,18 @@ process, so the peak memory (ru_maxrss) is that run's; "worker" is the largest f
 (`tpslice.parallel`; it counts the pages it shares with the main process, so main + worker
 bounds the run's memory from above). When PrusaSlicer is installed
 (``prusa-slicer`` on PATH), it slices the same body with the same layer height, walls and
-infill, and the ratio of our time to its time is printed.
+infill, and the ratio of our time to its time is printed. Each row also gives the print
+itself as the G-code's estimate says: hours, tool changes and the minutes spent waiting for
+heat at the switches. ``--baseline REV`` runs every case a second time with the code of git
+revision REV (checked out in a temporary worktree), printed below it, to show what a change
+did to the print time.
 """
 
 from __future__ import annotations
 
 import contextlib
 import json
+import os
 import resource
 import shutil
 import subprocess
@@ -54,10 +59,13 @@ def run_one(model: str, points: str, wiring: str | None, out: str) -> None:
     # Forked workers share the parent's pages until they write them: their peak RSS counts
     # those shared pages too, so parent + largest worker bounds the whole from above.
     worker_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+    printed = result.report["print"]
     print(json.dumps({"stages": stages, "total_s": total, "peak_mb": peak_mb,
-                      "worker_mb": worker_mb,
-                      "layers": result.report["print"]["layers"],
-                      "mb": len(result.gcode.text) / 1e6}))
+                      "worker_mb": worker_mb, "layers": printed["layers"],
+                      "mb": len(result.gcode.text) / 1e6,
+                      "print_h": printed["estimated_time_s"] / 3600,
+                      "switches": printed["tool_changes"],
+                      "wait_min": printed.get("heat_wait_s", float("nan")) / 60}))
 
 
 def prusa_seconds(model: Path, folder: Path) -> float | None:
@@ -74,32 +82,67 @@ def prusa_seconds(model: Path, folder: Path) -> float | None:
     return time.perf_counter() - start if done.returncode == 0 else None
 
 
-def main() -> None:
-    if len(sys.argv) == 5 and sys.argv[1] == "--child":
-        run_one(sys.argv[2], sys.argv[3], None, sys.argv[4])
-        return
-    if len(sys.argv) == 6 and sys.argv[1] == "--child":
-        run_one(sys.argv[2], sys.argv[3], sys.argv[5], sys.argv[4])
-        return
-    print(f"{'model':<18} {'total s':>8} {'peak MB':>8} {'worker':>7} {'layers':>6} {'MB':>6}"
-          f" {'prusa s':>8} {'ratio':>6}  stages (s)")
+@contextlib.contextmanager
+def baseline_package(revision: str):
+    """A folder to put first on PYTHONPATH so that ``import tpslice`` is ``revision``'s."""
     with tempfile.TemporaryDirectory() as tmp:
+        tree = Path(tmp) / "tree"
+        subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "-q", "--detach", str(tree),
+                        revision], check=True)
+        try:
+            shim = Path(tmp) / "shim"
+            shim.mkdir()
+            (shim / "tpslice").symlink_to(tree / "slicer")
+            yield shim
+        finally:
+            subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(tree)],
+                           check=False)
+
+
+def run_case(model: Path, points: Path, wiring: str | None, out: Path,
+             path: Path | None = None) -> dict | str:
+    """Figures of one run in a child process (with ``path`` first on PYTHONPATH), or the
+    last line of its error."""
+    args = [sys.executable, __file__, "--child", str(model), str(points), str(out)]
+    env = dict(os.environ, PYTHONPATH=str(path)) if path else None
+    done = subprocess.run(args + ([wiring] if wiring else []), capture_output=True, text=True,
+                          check=False, env=env)
+    if done.returncode != 0:
+        return (done.stderr.strip().splitlines() or ["no output"])[-1]
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def row(label: str, figures: dict | str, prusa: float | None) -> str:
+    """One printed row."""
+    if isinstance(figures, str):
+        return f"{label:<22} failed: {figures}"
+    ratio = f"{figures['total_s'] / prusa:6.1f}" if prusa else "     -"
+    prusa_text = f"{prusa:8.1f}" if prusa else "       -"
+    stages = ", ".join(f"{k} {v:.1f}" for k, v in figures["stages"].items())
+    return (f"{label:<22} {figures['total_s']:8.1f} {figures['peak_mb']:8.0f} "
+            f"{figures['worker_mb']:7.0f} {figures['layers']:6d} {figures['mb']:6.1f} "
+            f"{prusa_text} {ratio} {figures['print_h']:7.2f} {figures['switches']:5d} "
+            f"{figures['wait_min']:6.1f}  {stages}")
+
+
+def main() -> None:
+    if len(sys.argv) in (5, 6) and sys.argv[1] == "--child":
+        run_one(sys.argv[2], sys.argv[3], sys.argv[5] if len(sys.argv) == 6 else None,
+                sys.argv[4])
+        return
+    baseline = sys.argv[sys.argv.index("--baseline") + 1] if "--baseline" in sys.argv else None
+    print(f"{'model':<22} {'total s':>8} {'peak MB':>8} {'worker':>7} {'layers':>6} {'MB':>6}"
+          f" {'prusa s':>8} {'ratio':>6} {'print h':>7} {'tools':>5} {'wait m':>6}  stages (s)")
+    with tempfile.TemporaryDirectory() as tmp, contextlib.ExitStack() as stack:
         folder = Path(tmp)
+        old = stack.enter_context(baseline_package(baseline)) if baseline else None
         for label, model, points, wiring in CASES:
-            args = [sys.executable, __file__, "--child", str(model), str(points),
-                    str(folder / "out.gcode")] + ([wiring] if wiring else [])
-            done = subprocess.run(args, capture_output=True, text=True, check=False)
-            if done.returncode != 0:
-                print(f"{label:<18} failed: {done.stderr.strip().splitlines()[-1]}")
-                continue
-            figures = json.loads(done.stdout.strip().splitlines()[-1])
+            figures = run_case(model, points, wiring, folder / "out.gcode")
             prusa = prusa_seconds(model, folder)
-            ratio = f"{figures['total_s'] / prusa:6.1f}" if prusa else "     -"
-            prusa_text = f"{prusa:8.1f}" if prusa else "       -"
-            stages = ", ".join(f"{k} {v:.1f}" for k, v in figures["stages"].items())
-            print(f"{label:<18} {figures['total_s']:8.1f} {figures['peak_mb']:8.0f} "
-                  f"{figures['worker_mb']:7.0f} {figures['layers']:6d} {figures['mb']:6.1f} "
-                  f"{prusa_text} {ratio}  {stages}")
+            print(row(label, figures, prusa), flush=True)
+            if old is not None:
+                before = run_case(model, points, wiring, folder / "old.gcode", old)
+                print(row(f"  @{baseline}", before, prusa), flush=True)
 
 
 if __name__ == "__main__":

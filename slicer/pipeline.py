@@ -56,17 +56,18 @@ from tpslice.planning.trace_network import cut_to_network, network_ohm
 from tpslice.planning.traces import ResistorTrace, TraceError
 from tpslice.profiles import Profile
 from tpslice.routing.template import CircuitTemplate, build_template
-from tpslice.verify.deposit import volume_resistivities
+from tpslice.verify.deposit import via_ohm_per_mm, volume_resistivities
 
 Step = Callable[[str], AbstractContextManager[None]]
 
 #: Routing aims this much above the length the minimum resistance needs.
 LENGTH_MARGIN = 1.2
 #: Planned serpentines, measured as the network their beads make, hold about this share of
-#: the straight-tube estimate (0.5–0.94 on the examples, most near 0.77): bends, folds and via
-#: interfaces the estimate does not see. Routing aims at it (falling back to the plain
-#: estimate where conduits that long do not fit).
-MEASURED_SHARE = 0.8
+#: the straight-tube estimate (0.5–0.94 on the examples; since vias are 1.2 mm beads, which
+#: take in more of the chords they join, most hold near 0.7): bends, folds and via interfaces
+#: the estimate does not see. Routing aims at it (falling back to the plain estimate where
+#: conduits that long do not fit).
+MEASURED_SHARE = 0.7
 #: Times routing is redone with longer conduits when the planned serpentines fall short.
 REROUTE_ATTEMPTS = 4
 #: Each reroute asks for conduits at most this much longer.
@@ -117,7 +118,7 @@ def _prepare(model_path: Path, points_path: Path, printer: Profile, trace: Profi
     geometry = TraceGeometry.from_profiles(printer, trace)
     params = DesignParams.from_board(board)
     diameter = printer["template.conduit_diameter_mm"]
-    rho_xy, rho_z = trace["resistivity.xy_ohm_per_mm"], trace["resistivity.z_ohm_per_mm"]
+    rho_xy, rho_z = trace["resistivity.xy_ohm_per_mm"], via_ohm_per_mm(trace)
     n = len(points.touchpoints)
     if points.wiring == "double":
         needed = minimum_double_wire_r(n, params.constants, params.limits.min_gap_s)
@@ -147,7 +148,7 @@ def _request(prepared: _Prepared, printer: Profile, trace: Profile,
     capacity (planned traces when given, else the straight-tube estimate)."""
     template, geometry = prepared.template, prepared.geometry
     diameter = printer["template.conduit_diameter_mm"]
-    rho_xy, rho_z = trace["resistivity.xy_ohm_per_mm"], trace["resistivity.z_ohm_per_mm"]
+    rho_xy, rho_z = trace["resistivity.xy_ohm_per_mm"], via_ohm_per_mm(trace)
     capacities = iter(resistor_capacity_ohm or [])
     minima = iter(resistor_minimum_ohm or [])
     conduits = []
@@ -181,7 +182,7 @@ def run_design(model_path: Path, points_path: Path, printer: Profile, trace: Pro
     with step("rating conduit capacity"):
         # The estimate rates every segment at its slope (`run_print` measures instead).
         rate_all_slopes(printer["template.conduit_diameter_mm"], prepared.geometry,
-                        trace["resistivity.xy_ohm_per_mm"], trace["resistivity.z_ohm_per_mm"])
+                        trace["resistivity.xy_ohm_per_mm"], via_ohm_per_mm(trace))
     with step("designing the resistances"):
         design = design_circuit(_request(prepared, printer, trace), prepared.params, seed=seed)
     return DesignRun(prepared.model, prepared.points, prepared.template, design,
@@ -213,7 +214,7 @@ def run_print(model_path: Path, points_path: Path, printer: Profile, body: Profi
     TpsliceError
         Bad inputs, unroutable conduits, infeasible designs.
     """
-    rho_xy, rho_z = trace["resistivity.xy_ohm_per_mm"], trace["resistivity.z_ohm_per_mm"]
+    rho_xy, rho_z = trace["resistivity.xy_ohm_per_mm"], via_ohm_per_mm(trace)
     contact = trace["calibration.xy_contact_ohm"]
     xy_ohm_mm, z_ohm_mm = volume_resistivities(trace)
     prepared = _prepare(model_path, points_path, printer, trace, board, wiring, scale,
@@ -315,6 +316,7 @@ def run_print(model_path: Path, points_path: Path, printer: Profile, body: Profi
         entry["via_height_mm"] = round(resistor.vertical_mm, 3)
     report["print"] = {"layers": len(plan.layers), "tool_changes": gcode.tool_changes,
                        "estimated_time_s": round(gcode.estimated_time_s, 1),
+                       "heat_wait_s": round(gcode.heat_wait_s, 1),
                        "filament_mm": {f"T{tool}": round(mm, 1)
                                        for tool, mm in sorted(gcode.filament_mm.items())}}
     design_run = DesignRun(prepared.model, prepared.points, prepared.template, design, report)

@@ -100,7 +100,7 @@ def test_write_stores_resistivities_geometry_and_date_in_the_user_profile(
     assert cdp["resistivity.z_ohm_per_mm"] == pytest.approx(RHO_Z, rel=1e-3)
     assert cdp["calibration.xy_contact_ohm"] == pytest.approx(CONTACT_XY, rel=0.02)
     assert cdp["calibration.trace_height_mm"] == pytest.approx(0.72)
-    assert cdp["calibration.via_size_mm"] == pytest.approx(1.2)
+    assert cdp["calibration.via_size_mm"] == pytest.approx(2.0)   # the coupons' vias
     assert len(cdp["calibration.date"]) == 10 and cdp["calibration.date"][4] == "-"
     assert cdp.sources["resistivity.xy_ohm_per_mm"].endswith("protopasta-cdp.toml")
     assert "config" in cdp.sources["resistivity.xy_ohm_per_mm"]

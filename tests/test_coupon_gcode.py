@@ -60,18 +60,26 @@ def test_each_tool_waits_for_print_temperature_before_extruding_and_after_every_
         assert waits and waits[-1].value >= PRINT_TEMP_C[select.tool], select
 
 
-def test_idle_tool_goes_to_standby_at_every_switch(
+def test_a_parked_head_is_hot_again_before_its_switch_and_off_when_done(
         default_coupons: tuple[Path, ParsedGcode]) -> None:
     _, parsed = default_coupons
     events = parsed.events
     selects = [i for i, e in enumerate(events) if e.code == "T"]
     for a, b in itertools.pairwise(selects):
-        old, new = events[a].tool, events[b].tool
-        if old == new:
+        old = events[a].tool
+        back = next((k for k in selects if k > a and events[k].tool == old), None)
+        if events[b].tool == old:
             continue
-        between = events[a + 1:b]
-        standby = [e for e in between if e.code == "M104" and e.tool == old]
-        assert standby and standby[-1].value == 150.0
+        # Between the switch away from it and its next selection, the head's last target is
+        # its print temperature (kept hot, or standby and preheated); after its last
+        # selection it is switched off.
+        until = back if back is not None else len(events)
+        targets = [e.value for e in events[a + 1:until] if e.code == "M104" and e.tool == old]
+        if back is None:
+            assert targets and targets[-1] == 0.0
+        elif targets:
+            assert targets[-1] == PRINT_TEMP_C[old]
+            assert all(t in (150.0, PRINT_TEMP_C[old]) for t in targets)
 
 
 def test_every_extrusion_is_inside_the_printable_area(

@@ -19,9 +19,10 @@ def _line(x0: float, y0: float, x1: float, y1: float, tool: int = 0, z: float = 
     return Toolpath(np.array([[x0, y0], [x1, y1]]), z, feature, tool, width, 0.24, speed)
 
 
-def _render(layers: list[list[Toolpath]], purge: tuple[Toolpath, ...] = ()) -> str:
+def _render(layers: list[list[Toolpath]], purge: tuple[Toolpath, ...] = (),
+            park: dict[int, tuple[float, float]] | None = None) -> str:
     plan = PrintPlan(tuple(Layer(i, 0.24 * (i + 1), 0.24, tuple(p))
-                           for i, p in enumerate(layers)), purge)
+                           for i, p in enumerate(layers)), purge, park_xy_mm=park or {})
     materials = {0: load_profile("pla"), 1: load_profile("protopasta-cdp")}
     return render_gcode(plan, load_profile("snapmaker-j1s"), materials).text
 
@@ -46,24 +47,65 @@ def test_relative_e_and_a_reset_at_every_layer() -> None:
         assert "G92 E0" in lines[at + 2:at + 4]
 
 
+def _commands(text: str) -> list[str]:
+    return [line.split(";")[0].strip() for line in text.splitlines()]
+
+
 def test_tool_change_sequence() -> None:
     purge = (_line(20, 2, 100, 2, tool=1, feature=Feature.SKIRT),
              _line(20, 4, 100, 4, tool=0, feature=Feature.SKIRT))
     text = _render([[_line(50, 50, 60, 50, tool=0),
                      _line(80, 50, 90, 50, tool=1, feature=Feature.PRIME_TOWER),
-                     _line(90, 60, 100, 60, tool=1, feature=Feature.TRACE, width=0.8)]], purge)
-    lines = [line.split(";")[0].strip() for line in text.splitlines()]
+                     _line(90, 60, 100, 60, tool=1, feature=Feature.TRACE, width=0.8)]], purge,
+                   park={0: (30.0, 50.0), 1: (110.0, 50.0)})
+    lines = _commands(text)
     switch = lines.index("T1", next(i for i, line in enumerate(lines)  # the switch, not purge
                                     if line.startswith("G1 X60.000 Y50.000 E")))
-    before = [line for line in lines[:switch] if line][-3:]
-    assert before == ["G1 E-2.00000 F1500", "G92 E0", "M104 T0 S150"]
+    last_print = next(i for i in range(switch, 0, -1) if lines[i].startswith("G1 X60.000"))
+    # Retract to the switch length, lift 1 mm over the layer, wait beside T0's own tower with
+    # its fan off; T0 has no more work, so it is switched off.
+    assert [line for line in lines[last_print + 1:switch] if line] == [
+        "G1 E-2.00000 F1500", "G0 Z1.240 F600", "G0 X30.000 Y50.000 F9000",
+        "M107 P0", "M104 T0 S0", "G92 E0"]
     assert lines[switch + 1:switch + 4] == ["M2000 S200 V250 A6000", "M109 T1 S220 C3 W1",
                                             "G92 E0"]
     after = lines[switch + 4:]
-    first_extrusion = next(i for i, line in enumerate(after) if " E" in line and "X" in line)
-    assert "G1 E2.00000 F1500" in after[:first_extrusion]  # the switch retraction undone
-    # After the prime, a wipe: back along the tower while retracting.
-    assert any(line.startswith("G1 X88.000 Y50.000 E-0.80000") for line in after)
+    # The new head comes in over its tower at the lifted height, then descends and primes.
+    assert after[:3] == ["G0 X80.000 Y50.000 F9000", "G0 Z0.240 F600", "G1 E2.00000 F1500"]
+    # After the prime, a wipe: back along the tower while retracting, then a 1 mm lift.
+    wipe = after.index("G1 X88.000 Y50.000 E-0.80000 F9000")
+    assert after[wipe + 1:wipe + 4] == ["G0 Z1.240 F600", "G0 X90.000 Y60.000 F9000",
+                                        "G0 Z0.240 F600"]
+
+
+def test_the_conductive_tool_wipes_retracts_and_lifts_before_every_travel() -> None:
+    text = _render([[_line(50, 50, 60, 50, tool=1, feature=Feature.TRACE, width=0.8),
+                     _line(60, 50.3, 70, 50.3, tool=1, feature=Feature.TRACE, width=0.8)]])
+    lines = _commands(text)
+    hop = lines.index("G0 X60.000 Y50.300 F9000")
+    assert lines[hop - 2:hop] == ["G1 X58.000 Y50.000 E-0.80000 F9000", "G0 Z1.240 F600"]
+    assert lines[hop + 1:hop + 3] == ["G0 Z0.240 F600", "G1 E0.80000 F1500"]
+
+
+def test_a_long_idle_head_waits_in_standby_and_is_preheated_before_its_switch() -> None:
+    slow = 1.0   # mm/s: a 100 mm line takes 100 s
+    layers = [[_line(50, 50, 60, 50, tool=1, feature=Feature.TRACE, width=0.8),
+               _line(50, 60, 150, 60, tool=0, speed=slow)],
+              [_line(50, 60, 150, 60, tool=0, z=0.48, speed=slow),
+               _line(50, 50, 60, 50, tool=1, z=0.48, feature=Feature.TRACE, width=0.8)]]
+    text = _render(layers)
+    lines = _commands(text)
+    standby = lines.index("M104 T1 S150")
+    preheat = lines.index("M104 T1 S220", standby)
+    switch = next(i for i, line in enumerate(lines) if line == "T1" and i > preheat)
+    assert standby < preheat < switch
+    # The preheat comes ahead of the switch by the profile's 40 s: the slow lines between
+    # them take at least that long.
+    between = [line for line in lines[preheat:switch] if line.startswith("G1 X")]
+    length = sum(100.0 for line in between if "X150.000" in line)
+    assert length / slow >= 40
+    # T0 is switched away from only after the second layer's slow line; it has no more work.
+    assert "M104 T0 S0" in lines[lines.index("M107 P0", preheat):switch]
 
 
 def test_long_travel_retracts_and_hops_short_travel_does_not() -> None:
@@ -93,7 +135,8 @@ def test_estimated_time_counts_moves_heating_and_tool_changes() -> None:
     t1 = int(read_gcode(one).header["Estimated Print Time"])
     t2 = int(read_gcode(two).header["Estimated Print Time"])
     assert 300 + 10 <= t1 <= 300 + 12   # heat-up plus 100 mm at 10 mm/s and a little travel
-    assert t2 - t1 == pytest.approx(35 + 10, abs=2)   # a tool change and 100 mm more
+    # A tool change (5 s, a 1.2 s settle at a hot head, lifts and moves) and 100 mm more.
+    assert t2 - t1 == pytest.approx(5 + 1.2 + 10, abs=2)
 
 
 def test_purge_lines_come_first_and_the_first_layers_tool_purges_last() -> None:
@@ -103,7 +146,8 @@ def test_purge_lines_come_first_and_the_first_layers_tool_purges_last() -> None:
     lines = [line.split(";")[0].strip() for line in text.splitlines()]
     purge_t1 = next(i for i, line in enumerate(lines) if line.startswith("G1 X100.000 Y2.000 E"))
     assert lines.index("T1") < purge_t1
-    assert lines.index("M104 T1 S150") < lines.index("T0")
+    # T1 is not used again: it is switched off right after its purge.
+    assert lines.index("M104 T1 S0") < lines.index("T0")
     assert lines.count("T0") == 1 and lines.count("T1") == 1
 
 

@@ -21,7 +21,7 @@ from tpslice.model.toolpath import Feature, PrintPlan, Toolpath
 from tpslice.planning.fill import solid_fill
 from tpslice.planning.labels import text_strokes, text_width_mm
 from tpslice.planning.layers import assemble_layers, first_tool, purge_lines
-from tpslice.planning.prime_tower import PrimeTower
+from tpslice.planning.prime_tower import PRIME_SPEED_MM_S, place_towers, tower_room_mm
 from tpslice.profiles import Profile
 
 PAD_MM = 7.0
@@ -30,8 +30,6 @@ LABEL_HEIGHT_MM = 4.0
 LABEL_LAYERS = 2
 MARGIN_MM = 4.0
 GAP_MM = 3.0
-TOWER_GAP_MM = 8.0
-PRIME_SPEED_MM_S = 20.0
 BODY, CONDUCTIVE = 0, 1
 
 Rect = tuple[float, float, float, float]
@@ -133,8 +131,8 @@ def plan_coupons(request: CouponRequest, printer: Profile, body: Profile,
                 "trace_height_mm": round(trace["trace.layers"] * h, 6),
                 "via_size_mm": trace["trace.via_size_mm"], "layer_height_mm": h}
     placed, plate_w, plate_h = _layout(request, h, trace["trace.layers"], body["line.width_mm"])
-    tower_size = printer["prime_tower.size_mm"]
-    total_w = plate_w + TOWER_GAP_MM + tower_size
+    tools = (BODY, CONDUCTIVE)
+    total_w = plate_w + 2 * tower_room_mm(printer)
     bed_w = printer["bed.max_x_mm"] - printer["bed.min_x_mm"]
     front = printer["purge.y_mm"] + 4.0 * 2 + 2.0
     bed_h = printer["bed.max_y_mm"] - front
@@ -144,23 +142,24 @@ def plan_coupons(request: CouponRequest, printer: Profile, body: Profile,
     if plate_h > bed_h:
         raise InputError(f"the coupons need {plate_h:.0f} mm in Y but the printer has "
                          f"{bed_h:.0f} mm; use fewer --samples or fewer lengths")
-    offset = np.array([printer["bed.min_x_mm"] + (bed_w - total_w) / 2,
+    offset = np.array([printer["bed.min_x_mm"] + (bed_w - plate_w) / 2,
                        front + (bed_h - plate_h) / 2])
     placed = [_shift(p, offset) for p in placed]
     plate = _shift_rect((0.0, 0.0, plate_w, plate_h), offset)
-    tower = PrimeTower((plate[2] + TOWER_GAP_MM + tower_size / 2,
-                        (plate[1] + plate[3]) / 2), tower_size)
+    towers = place_towers(plate, printer, tools)
 
     builder = _LayerBuilder(printer, body, trace, plate, placed)
     layer_paths = [builder.layer(i) for i in range(builder.layer_count)]
     z = [(i + 1) * h for i in range(builder.layer_count)]
     materials = {BODY: body, CONDUCTIVE: trace}
-    layers = assemble_layers(layer_paths, z, [h] * len(z), tower, materials, PRIME_SPEED_MM_S)
+    layers = assemble_layers(layer_paths, z, [h] * len(z), towers, materials, PRIME_SPEED_MM_S,
+                             printer["prime_tower.prime_volume_mm3"])
     start = first_tool(layer_paths)
     order = [t for t in (CONDUCTIVE, BODY) if t != start] + [start]
     plan = PrintPlan(layers, purge_lines(printer, materials, order, h),
                      {BODY: body.name, CONDUCTIVE: trace.name},
-                     f"tpslice resistance coupons, {trace.name} traces on {body.name}")
+                     f"tpslice resistance coupons, {trace.name} traces on {body.name}",
+                     {tool: tower.park_xy_mm for tool, tower in towers.items()})
     return CouponSet(plan, tuple(p.coupon for p in placed), geometry)
 
 

@@ -97,6 +97,10 @@ def template_context(printer: Profile, materials: Mapping[int, Profile],
         "park_command": printer["toolchange.park_command"],
         "wait_tolerance_c": number(printer["temperature.wait_tolerance_c"]),
         "wait_settle_s": number(printer["temperature.wait_settle_s"]),
+        "print_acceleration": number(printer["motion.print_acceleration_mm_s2"]),
+        "travel_acceleration": number(printer["motion.travel_acceleration_mm_s2"]),
+        "retract_acceleration": number(printer["motion.retract_acceleration_mm_s2"]),
+        "corner_velocity": number(printer["motion.corner_velocity_mm_s"]),
         **temps,
     }
 

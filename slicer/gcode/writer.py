@@ -3,9 +3,12 @@
 Takes the plan, the printer profile and one material profile per extruder; returns the file's
 text with the figures the report needs. It decides no geometry and no flow: E is the planned
 bead volume (width × height × length) over the filament's cross-section. It adds the start
-code, a purge line per tool, the tool-change sequence (retract, standby the old tool, switch,
-park, wait for heat), travel with retraction and z-hop, a wipe after each prime, and the end
-code, and it checks that no command reaches the printer's command length.
+code, a purge line per tool, the tool change (the old head retracts, lifts, waits beside its
+tower on its own side and has its fan turned off; switch, park, wait for heat, fan on; the
+new head comes in over its tower), travel (the conductive tool always wipes, retracts and
+lifts; the body tool retracts and hops on long travel), the heads' standby, preheat and
+switch-off (`tpslice.gcode.heads`) and the end code, and it checks that no command reaches
+the printer's command length.
 """
 
 from __future__ import annotations
@@ -17,14 +20,13 @@ import numpy as np
 
 from tpslice.errors import ProfileError
 from tpslice.gcode import format as fmt
+from tpslice.gcode.heads import HeadEvent, HeadSettings, schedule_heads
 from tpslice.gcode.j1s import END_MARKER, HeaderFacts, header_lines, template_context
 from tpslice.gcode.thumbnail import render_thumbnail
 from tpslice.model.toolpath import Feature, Layer, PrintPlan, Toolpath, drop_close_points
 from tpslice.parallel import parallel_map
 from tpslice.profiles import Profile
 from tpslice.units import feedrate_mm_min, filament_area_mm2
-
-_WIPE_MM = 2.0
 
 
 @dataclass(frozen=True)
@@ -41,12 +43,15 @@ class RenderedGcode:
         Switches between tools after the start code.
     filament_mm
         Extruder → filament length pushed, mm (purge and prime included).
+    heat_wait_s
+        Of the estimate, the time the switches wait for a head's heat, s.
     """
 
     text: str
     estimated_time_s: float
     tool_changes: int
     filament_mm: dict[int, float]
+    heat_wait_s: float = 0.0
 
 
 def render_gcode(plan: PrintPlan, printer: Profile,
@@ -133,16 +138,26 @@ class _Writer:
         self.blocks: dict[int, _Drawn] = {}
         self.xy: np.ndarray | None = None
         self.z: float | None = None
+        self.layer_top_mm = 0.0
+        self.layer_index = -1
         self.tool: int | None = None
         self.retracted_mm = dict.fromkeys(range(printer["extruder.count"]), 0.0)
         self.feature: Feature | None = None
         self.feed: float | None = None
+        # The bead just laid (a wipe runs back along it), None after a travel.
+        self.last_bead: np.ndarray | None = None
         self.time_s = float(printer["estimate.heatup_s"])
         self.tool_changes = 0
         self.filament_mm = dict.fromkeys(self.used, 0.0)
         self.segments: list[np.ndarray] = []
         self.segment_tools: list[np.ndarray] = []
         self.z_range = [np.inf, -np.inf]
+        self.head_events: list[HeadEvent] = []
+        self.heat_wait_s = 0.0
+        self.checkpoints: list[tuple[float, int]] = []
+
+    def conductive(self, tool: int | None) -> bool:
+        return tool is not None and bool(self.materials[tool]["electrical.conductive"])
 
     # -- text ---------------------------------------------------------------------------------
     def emit(self, command: str, comment: str | None = None) -> None:
@@ -169,6 +184,12 @@ class _Writer:
         self._move("G0", f" Z{fmt.coord(z_mm)}", self.printer["speed.z_mm_s"], distance)
         self.z = z_mm
 
+    def _move_xy(self, xy: np.ndarray) -> None:
+        distance = 0.0 if self.xy is None else float(np.linalg.norm(xy - self.xy))
+        self._move("G0", f" X{fmt.coord(xy[0])} Y{fmt.coord(xy[1])}",
+                   self.printer["speed.travel_mm_s"], distance)
+        self.xy = np.asarray(xy, float)
+
     def _retract(self, length_mm: float) -> None:
         assert self.tool is not None
         amount = length_mm - self.retracted_mm[self.tool]
@@ -185,21 +206,32 @@ class _Writer:
                        self.printer["retraction.speed_mm_s"], amount)
             self.retracted_mm[self.tool] = 0.0
 
+    def _leave_bead(self, length_mm: float) -> None:
+        """Retract to ``length_mm`` before leaving the bead just laid: the conductive tool,
+        and any tool off its prime, first while moving back along that bead (its ooze stays
+        on it), the rest in place."""
+        wipes = self.conductive(self.tool) or self.feature is Feature.PRIME_TOWER
+        if wipes and self.last_bead is not None and self.printer["retraction.wipe_mm"] > 0:
+            self._wipe(self.last_bead, min(length_mm, self.printer["retraction.length_mm"]))
+        self._retract(length_mm)
+        self.last_bead = None
+
     def _travel(self, xy: np.ndarray, z_mm: float) -> None:
         distance = np.inf if self.xy is None else float(np.linalg.norm(xy - self.xy))
         if distance < 1e-9:
             self._move_z(z_mm)
             return
-        long_travel = distance >= self.printer["retraction.min_travel_mm"]
-        if long_travel:
-            self._retract(self.printer["retraction.length_mm"])
-        hop = self.printer["retraction.z_hop_mm"] if long_travel else 0.0
-        lift_to = max(z_mm, self.z if self.z is not None else z_mm) + hop
-        self._move_z(lift_to)
-        travel = distance if np.isfinite(distance) else 0.0
-        self._move("G0", f" X{fmt.coord(xy[0])} Y{fmt.coord(xy[1])}",
-                   self.printer["speed.travel_mm_s"], travel)
-        self.xy = xy
+        # The conductive tool never crosses a gap with filament in its nozzle, and travels
+        # high enough not to touch another conductor's beads.
+        retracts = (self.conductive(self.tool)
+                    or distance >= self.printer["retraction.min_travel_mm"])
+        if retracts:
+            self._leave_bead(self.printer["retraction.length_mm"])
+        hop = (self.printer["retraction.conductive_z_hop_mm"] if self.conductive(self.tool)
+               else self.printer["retraction.z_hop_mm"] if retracts else 0.0)
+        self._move_z(max(z_mm + hop, self.z if self.z is not None else z_mm))
+        self._move_xy(xy)
+        self.last_bead = None
         self._move_z(z_mm)
 
     def extrude(self, path: Toolpath, drawn: _Drawn | None = None) -> None:
@@ -207,6 +239,7 @@ class _Writer:
         if path.extruder != self.tool:
             raise ValueError(f"toolpath for T{path.extruder} while T{self.tool} is active")
         drawn = drawn if drawn is not None else _draw(path, self.area_mm2)
+        self.checkpoints.append((self.time_s, len(self.lines)))
         self._travel(path.points_mm[0], path.z_mm)
         self._unretract()
         if path.feature != self.feature:
@@ -228,53 +261,76 @@ class _Writer:
         self.time_s += drawn.length_mm / path.speed_mm_s
         self.filament_mm[path.extruder] += drawn.filament_mm
         self.xy = points[-1]
+        self.last_bead = points
         self.segments.append(np.hstack([points[:-1], points[1:]]))
         self.segment_tools.append(np.full(len(points) - 1, path.extruder))
         self.z_range = [min(self.z_range[0], path.z_mm), max(self.z_range[1], path.z_mm)]
-        if path.feature is Feature.PRIME_TOWER:
-            self._wipe(points)
 
-    def _wipe(self, points: np.ndarray) -> None:
-        """Retract while moving back along the end of the prime, off the nozzle's ooze."""
+    def _wipe(self, points: np.ndarray, length_mm: float) -> None:
+        """Retract to ``length_mm`` while moving back along the end of ``points`` (at most
+        ``retraction.wipe_mm``), so the nozzle's ooze stays on that bead."""
+        assert self.tool is not None
+        amount = length_mm - self.retracted_mm[self.tool]
+        if amount <= 1e-9:
+            return
+        wipe = self.printer["retraction.wipe_mm"]
         back = points[::-1]
         steps = np.linalg.norm(np.diff(back, axis=0), axis=1)
         reach = np.cumsum(steps)
-        index = int(np.searchsorted(reach, _WIPE_MM))
+        index = int(np.searchsorted(reach, wipe))
         if index >= len(steps):
             target, travelled = back[-1], float(reach[-1])
         else:
             before = reach[index] - steps[index]
-            t = (_WIPE_MM - before) / steps[index]
-            target, travelled = back[index] + t * (back[index + 1] - back[index]), _WIPE_MM
-        length = self.printer["retraction.length_mm"]
-        assert self.tool is not None
+            t = (wipe - before) / steps[index]
+            target, travelled = back[index] + t * (back[index + 1] - back[index]), wipe
         self._move("G1", f" X{fmt.coord(target[0])} Y{fmt.coord(target[1])}"
-                         f" E{fmt.extrusion(-length)}", self.printer["speed.travel_mm_s"],
+                         f" E{fmt.extrusion(-amount)}", self.printer["speed.travel_mm_s"],
                    travelled)
-        self.retracted_mm[self.tool] = length
+        self.retracted_mm[self.tool] = length_mm
         self.xy = target
 
     # -- tools --------------------------------------------------------------------------------
     def _temp(self, tool: int) -> str:
         return fmt.number(self.materials[tool]["temperature.nozzle_c"])
 
+    def _park(self) -> None:
+        """Retract, lift above the layer and wait off the part beside the tower on the old
+        head's own side, so that parking it (straight along X to its home) crosses nothing."""
+        assert self.tool is not None
+        self._leave_bead(self.printer["retraction.toolchange_length_mm"])
+        lifted = self.layer_top_mm + self.printer["toolchange.lift_mm"]
+        self._move_z(max(lifted, self.z if self.z is not None else lifted))
+        park = self.plan.park_xy_mm.get(self.tool)
+        if park is not None:
+            self._move_xy(np.asarray(park, float))
+        self.emit(f"M107 P{self.tool}", "its fan off while parked")
+        self.head_events.append(HeadEvent("off", self.tool, self.time_s, len(self.lines)))
+
     def switch_to(self, tool: int) -> None:
         assert self.tool is not None
-        self._retract(self.printer["retraction.toolchange_length_mm"])
+        self._park()
+        self.head_events.append(HeadEvent("on", tool, self.time_s, len(self.lines)))
         self.emit("G92 E0")
         self.template("gcode.toolchange", old_tool=self.tool, new_tool=tool,
                       new_temp_c=self._temp(tool))
+        if self.layer_index >= 1:
+            self.emit(f"M106 P{tool} S{self._fan(tool)}", "its fan back on")
         self.emit("G92 E0")
         self.tool = tool
         self.tool_changes += 1
         self.time_s += self.printer["toolchange.duration_s"]
         self._forget_motion_state()
 
+    def _fan(self, tool: int) -> int:
+        return round(255 * self.materials[tool]["fan.percent"] / 100)
+
     def _forget_motion_state(self) -> None:
         # After a switch the new head starts from its parked position.
         self.xy = None
         self.feature = None
         self.feed = None
+        self.last_bead = None
 
     def _tool_start(self, tool: int) -> None:
         self.template("gcode.tool_start", tool=tool, temp_c=self._temp(tool))
@@ -289,24 +345,22 @@ class _Writer:
         purges = self.plan.purge_lines
         for index, purge in enumerate(purges):
             self._tool_start(purge.extruder)
+            self.layer_top_mm = purge.z_mm
             self.extrude(purge)
-            self._retract(self.printer["retraction.toolchange_length_mm"])
-            self.emit("G92 E0")
             if index < len(purges) - 1:
-                self.emit(f"M104 T{purge.extruder} "
-                          f"S{fmt.number(self.printer['temperature.standby_c'])}",
-                          "standby until its first switch")
+                self._park()
+                self.emit("G92 E0")
         if not purges and self.plan.layers and self.plan.layers[0].toolpaths:
             self._tool_start(self.plan.layers[0].toolpaths[0].extruder)
 
     def layer(self, layer: Layer, drawn: list[_Drawn]) -> None:
         self.lines += [f";LAYER:{layer.index}", f";Z:{fmt.coord(layer.z_mm)}",
                        f";HEIGHT:{fmt.coord(layer.height_mm)}"]
+        self.layer_top_mm = layer.z_mm
+        self.layer_index = layer.index
         self.emit("G92 E0")
-        if layer.index == 1:
-            for tool in self.used:
-                percent = self.materials[tool]["fan.percent"]
-                self.emit(f"M106 P{tool} S{round(255 * percent / 100)}")
+        if layer.index == 1 and self.tool is not None:
+            self.emit(f"M106 P{self.tool} S{self._fan(self.tool)}")
         for path, moves in zip(layer.toolpaths, drawn, strict=True):
             if path.extruder != self.tool:
                 self.switch_to(path.extruder)
@@ -314,11 +368,12 @@ class _Writer:
 
     def end(self) -> None:
         if self.tool is not None:
-            self._retract(self.printer["retraction.length_mm"])
+            self._leave_bead(self.printer["retraction.length_mm"])
         self.lines.append(END_MARKER)
         self.template("gcode.end")
 
     def finish(self) -> RenderedGcode:
+        self._schedule_heads()
         blocks = self.blocks
         line_count = len(self.lines) + sum(block.rest_lines - 1 for block in blocks.values())
         segments = np.vstack(self.segments) if self.segments else np.zeros((0, 4))
@@ -340,7 +395,31 @@ class _Writer:
         self._check_command_lengths(len(header))
         text = "\n".join([*header, *self.lines]) + "\n"
         return RenderedGcode(text, self.time_s, self.tool_changes,
-                             {tool: round(mm, 3) for tool, mm in self.filament_mm.items()})
+                             {tool: round(mm, 3) for tool, mm in self.filament_mm.items()},
+                             self.heat_wait_s)
+
+    def _schedule_heads(self) -> None:
+        """Put in each parked head's standby, preheat and switch-off, and add the heat waits
+        to the estimate (`tpslice.gcode.heads`)."""
+        printer = self.printer
+        settings = HeadSettings(
+            {t: self.materials[t]["temperature.nozzle_c"] for t in self.used},
+            printer["temperature.standby_c"], printer["toolchange.standby_after_s"],
+            printer["toolchange.preheat_s"], printer["estimate.heat_rate_c_s"],
+            printer["estimate.cool_rate_c_s"], printer["temperature.wait_tolerance_c"],
+            printer["temperature.wait_settle_s"])
+        schedule = schedule_heads(self.head_events, self.checkpoints, settings)
+        self.heat_wait_s = sum(schedule.waits_s)
+        self.time_s += self.heat_wait_s
+        if not schedule.inserts:
+            return
+        lines, blocks = [], {}
+        for index, line in enumerate(self.lines):
+            lines += schedule.inserts.get(index, [])
+            if index in self.blocks:
+                blocks[len(lines)] = self.blocks[index]
+            lines.append(line)
+        self.lines, self.blocks = lines, blocks
 
     def _check_command_lengths(self, header_count: int) -> None:
         """No command reaches the printer's limit (the header, comments only, comes first)."""

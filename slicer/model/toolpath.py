@@ -163,12 +163,17 @@ class PrintPlan:
         Material profile name per extruder, for the header.
     title
         A short description written as a comment (no newlines).
+    park_xy_mm
+        Extruder → (x, y) where its head waits, lifted, before it is switched away from: off
+        the part on the side it parks to, so the parking move crosses nothing printed. A tool
+        without one is parked from where it stopped.
     """
 
     layers: tuple[Layer, ...]
     purge_lines: tuple[Toolpath, ...]
     materials: dict[int, str] = field(default_factory=dict)
     title: str = ""
+    park_xy_mm: dict[int, tuple[float, float]] = field(default_factory=dict)
 
     @property
     def extruders_used(self) -> tuple[int, ...]:

@@ -130,10 +130,16 @@ def union_of_sections(solids: tuple[SweptSolid, ...] | list[SweptSolid], z_mm: f
     return shapely.union_all(shapes) if shapes else EMPTY
 
 
+#: Conductive paths shorter than this are left out: after the retraction and wipe that wrap
+#: every conductive path, so little filament may not land, mm.
+MIN_CONDUCTIVE_PATH_MM = 1.0
+
+
 def conductive_toolpaths(region: BaseGeometry, z_mm: float, height_mm: float,
                          feature: Feature, extruder: int, width_mm: float, speed_mm_s: float,
                          angle_deg: float) -> list[Toolpath]:
-    """Perimeter and 100 % lines of a conductive region on one layer."""
+    """Perimeter and 100 % lines of a conductive region on one layer (pieces shorter than
+    `MIN_CONDUCTIVE_PATH_MM` left out)."""
     if region.is_empty:
         return []
     loops, lines = solid_fill(region, 1, width_mm, angle_deg)
@@ -141,4 +147,4 @@ def conductive_toolpaths(region: BaseGeometry, z_mm: float, height_mm: float,
                       closed=True) for rings in loops for ring in rings if len(ring) >= 3]
     paths += [Toolpath(line, z_mm, feature, extruder, width_mm, height_mm, speed_mm_s)
               for line in lines]
-    return paths
+    return [p for p in paths if p.length_mm >= MIN_CONDUCTIVE_PATH_MM]

@@ -1,8 +1,8 @@
 """Assemble per-layer toolpaths into ordered layers with a prime tower and purge lines.
 
 Takes unordered toolpaths per layer; returns `Layer`s in which each tool's paths are grouped
-and travel-ordered, the active tool prints first, and the tool switched to primes on the tower
-right after the switch.
+and travel-ordered, the body tool first (it leaves the channels the conductive beads are laid
+into), and the tool switched to primes on its own tower right after the switch.
 """
 
 from __future__ import annotations
@@ -26,9 +26,10 @@ def first_tool(layer_paths: Sequence[Sequence[Toolpath]]) -> int:
 
 
 def assemble_layers(layer_paths: Sequence[Sequence[Toolpath]], layer_z_mm: Sequence[float],
-                    layer_height_mm: Sequence[float], tower: PrimeTower | None,
-                    materials: Mapping[int, Profile], prime_speed_mm_s: float) -> tuple[Layer, ...]:
-    """Order every layer and add the prime tower.
+                    layer_height_mm: Sequence[float], towers: Mapping[int, PrimeTower],
+                    materials: Mapping[int, Profile], prime_speed_mm_s: float,
+                    prime_volume_mm3: float) -> tuple[Layer, ...]:
+    """Order every layer and add the prime towers.
 
     Parameters
     ----------
@@ -36,73 +37,84 @@ def assemble_layers(layer_paths: Sequence[Sequence[Toolpath]], layer_z_mm: Seque
         Per layer, its toolpaths in any order.
     layer_z_mm, layer_height_mm
         Per layer, its top and thickness, mm.
-    tower
-        Where tools prime after a switch; None when the plan uses one tool.
+    towers
+        Tool → the tower it primes on after a switch (`place_towers`); empty when the plan
+        uses one tool.
     materials
         Extruder → material (the tower's bead width per tool).
     prime_speed_mm_s
         Tower speed.
+    prime_volume_mm3
+        What a tower layer holds.
 
     Returns
     -------
     tuple of Layer
     """
-    active = first_tool(layer_paths)
-    sequences: list[list[int]] = []
-    switches: list[bool] = []
-    for paths in layer_paths:
-        tools = tool_sequence({p.extruder for p in paths}, active)
-        switched = bool(tools) and (tools[0] != active or len(tools) > 1)
-        sequences.append(tools)
-        switches.append(switched)
-        if tools:
-            active = tools[-1]
-    last_switch = max((i for i, s in enumerate(switches) if s), default=-1)
-    if last_switch >= 0 and tower is None:
+    sequences, switched_in = _tool_order(layer_paths)
+    last_prime = {tool: max((i for i, s in enumerate(switched_in) if tool in s), default=-1)
+                  for tool in towers}
+    if any(s for s in switched_in) and not towers:
         raise ValueError("the plan changes tools but has no prime tower")
+
+    def tower_layer(tool: int, index: int, printed_by: int) -> list[Toolpath]:
+        return tower_toolpaths(towers[tool], index, layer_z_mm[index], layer_height_mm[index],
+                               printed_by, materials[printed_by]["line.width_mm"],
+                               prime_speed_mm_s, prime_volume_mm3)
 
     layers = []
     position: np.ndarray | None = None
-    active = first_tool(layer_paths)
     for index, (paths, tools) in enumerate(zip(layer_paths, sequences, strict=True)):
-        z, height = layer_z_mm[index], layer_height_mm[index]
         ordered: list[Toolpath] = []
-        tower_done = index > last_switch
-        for tool in tools:
+        for rank, tool in enumerate(tools):
             group = [p for p in paths if p.extruder == tool]
-            if tool != active and not tower_done:
-                assert tower is not None
-                prime = tower_toolpaths(tower, index, z, height, tool,
-                                        materials[tool]["line.width_mm"], prime_speed_mm_s)
-                group = prime + order_by_travel(group, prime[-1].points_mm[-1])
-                tower_done = True
-            else:
-                group = order_by_travel(group, position)
-            ordered += group
-            position = ordered[-1].points_mm[-1]
-            active = tool
-        if not tower_done:
-            # Keep the tower growing under later switch layers, printed by the active tool.
-            assert tower is not None
-            ordered += tower_toolpaths(tower, index, z, height, active,
-                                       materials[active]["line.width_mm"], prime_speed_mm_s)
-        layers.append(Layer(index, z, height, tuple(ordered)))
+            primes = [tower_layer(tool, index, tool)] if tool in switched_in[index] else []
+            if rank == 0:
+                # The first tool keeps the other towers growing where their tools do not
+                # prime on this layer.
+                primes += [tower_layer(t, index, tool) for t in sorted(towers)
+                           if t not in switched_in[index] and index <= last_prime[t]]
+            prefix = [p for prime in primes for p in prime]
+            start = prefix[-1].points_mm[-1] if prefix else position
+            ordered += prefix + order_by_travel(group, start)
+            position = ordered[-1].points_mm[-1] if ordered else position
+        layers.append(Layer(index, layer_z_mm[index], layer_height_mm[index], tuple(ordered)))
     return tuple(layers)
+
+
+def _tool_order(layer_paths: Sequence[Sequence[Toolpath]]
+                ) -> tuple[list[list[int]], list[set[int]]]:
+    """Per layer, the order its tools print in and the tools switched to on it."""
+    active = first_tool(layer_paths)
+    sequences: list[list[int]] = []
+    switched_in: list[set[int]] = []
+    for paths in layer_paths:
+        tools = tool_sequence({p.extruder for p in paths})
+        changes = {t for k, t in enumerate(tools) if k > 0 or t != active}
+        sequences.append(tools)
+        switched_in.append(changes)
+        if tools:
+            active = tools[-1]
+    return sequences, switched_in
 
 
 def purge_lines(printer: Profile, materials: Mapping[int, Profile], tools: Sequence[int],
                 height_mm: float) -> tuple[Toolpath, ...]:
     """One purge line per tool along the front edge, in the order given (last prints first).
 
-    Lines run in +X from the left edge of the printable area, one row per tool, 2 mm apart.
+    Lines start near the left edge of the printable area, one row per tool, 2 mm apart, and
+    run towards the side the tool's head parks to, so parking never drags it back over one.
     """
     x0 = printer["bed.min_x_mm"] + 3.0
     length = printer["purge.length_mm"]
+    middle = (printer["bed.min_x_mm"] + printer["bed.max_x_mm"]) / 2
     lines = []
     for row, tool in enumerate(tools):
         y = printer["purge.y_mm"] + 2.0 * row
         width = 2 * materials[tool]["line.width_mm"]
         points = np.array([[x0, y], [x0 + length, y]])
+        if printer[f"toolchange.t{tool}_home_x_mm"] < middle:
+            points = points[::-1]
         lines.append(Toolpath(points, height_mm, Feature.SKIRT, tool, width, height_mm,
                               printer["speed.first_layer_mm_s"]))
     return tuple(lines)

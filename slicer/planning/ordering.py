@@ -1,7 +1,10 @@
 """Print order within a layer: group by tool, shortest travel within a tool.
 
-Each layer starts with the tool that ended the previous one, so a layer that needs both tools
-costs one tool change, and a layer that needs one tool costs none when that tool is active.
+Tools print in ascending order on every layer: T0, the body, first, so that the PLA around
+the conductive channels stands before T1 lays its beads into them (a bead laid first has no
+wall beside it and spreads into the gap). A layer that needs both tools costs a switch to T0
+when the previous layer ended with T1; a layer that needs one tool costs none when that tool
+is active.
 """
 
 from __future__ import annotations
@@ -13,10 +16,9 @@ import numpy as np
 from tpslice.model.toolpath import Toolpath
 
 
-def tool_sequence(tools: set[int], active_tool: int) -> list[int]:
-    """Order in which a layer's tools print: the active tool first, then the others ascending."""
-    rest = sorted(t for t in tools if t != active_tool)
-    return ([active_tool] if active_tool in tools else []) + rest
+def tool_sequence(tools: set[int]) -> list[int]:
+    """Order in which a layer's tools print: ascending, the body tool (T0) first."""
+    return sorted(tools)
 
 
 def order_by_travel(paths: Sequence[Toolpath], start_xy: np.ndarray | None) -> list[Toolpath]:

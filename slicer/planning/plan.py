@@ -33,10 +33,11 @@ from tpslice.planning.conductive import (
     union_of_sections,
 )
 from tpslice.planning.fill import rectilinear_lines
+from tpslice.planning.gap_fill import MAX_GAP_LINE_MM, channel_fill, gap_midlines
 from tpslice.planning.infill import gyroid_lines, skin_lines
 from tpslice.planning.layers import assemble_layers, first_tool, purge_lines
 from tpslice.planning.perimeters import wall_toolpaths
-from tpslice.planning.prime_tower import PrimeTower
+from tpslice.planning.prime_tower import PRIME_SPEED_MM_S, place_towers
 from tpslice.planning.serpentine import TraceGeometry
 from tpslice.planning.slicing import (
     EMPTY,
@@ -47,7 +48,6 @@ from tpslice.planning.slicing import (
 )
 from tpslice.planning.traces import (
     DIRECTIONS_DEG,
-    MAX_LINK_SLANT_MM,
     ConduitSpace,
     ResistorTrace,
     TraceError,
@@ -60,9 +60,6 @@ from tpslice.profiles import Profile
 from tpslice.routing.template import CircuitTemplate
 
 BODY, CONDUCTIVE = 0, 1
-PRIME_SPEED_MM_S = 20.0
-#: Prime tower distance from the model's bounding box, mm.
-TOWER_CLEARANCE_MM = 10.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -331,11 +328,16 @@ def plan_print(slices: Slices, traces: tuple[ResistorTrace, ...], printer: Profi
                             for _, p in traced])
         tubes = union_of_sections(resistors, z_mid).intersection(section)
         occupied = shapely.union_all([solid, bead_area])
-        tube_pla = tubes.difference(occupied)
-        if not tube_pla.is_empty:
-            paths += conductive_toolpaths(tube_pla, z_top, h, Feature.SKIN, BODY, body_width,
-                                          speed(speeds.wall), 45.0 if layer % 2 else -45.0)
-        paths += _gap_fill(traces, layer, geometry, z_top, speed(speeds.trace))
+        # T0 prints the tubes solid and fills every gap between chords (`channel_fill`).
+        midlines = gap_midlines([p for _, p in traced], geometry.width_mm, MAX_GAP_LINE_MM)
+        gap_lines, loops, lines = channel_fill(tubes.difference(occupied), midlines,
+                                               body_width, 45.0 if layer % 2 else -45.0)
+        paths += [Toolpath(line, z_top, Feature.FILL, BODY, width, h, speed(speeds.trace))
+                  for line, width in gap_lines]
+        paths += [Toolpath(ring, z_top, Feature.SKIN, BODY, body_width, h, speed(speeds.wall),
+                           closed=True) for ring in loops]
+        paths += [Toolpath(line, z_top, Feature.SKIN, BODY, body_width, h, speed(speeds.wall))
+                  for line in lines]
         # Leads cross from the tubes into the touchpoint solids: the body keeps clear of them.
         body_region = section.difference(shapely.union_all([solid, tubes, bead_area]))
         paths += _body_paths(body_region, interior[layer], layer, z_top, h, walls, body_width,
@@ -349,14 +351,17 @@ def plan_print(slices: Slices, traces: tuple[ResistorTrace, ...], printer: Profi
     count = len(layer_paths)
     materials = {BODY: body, CONDUCTIVE: trace}
     used = sorted({p.extruder for paths in layer_paths for p in paths})
-    tower = _tower(slices, printer) if len(used) > 1 else None
+    bounds = shapely.union_all([s for s in slices.sections if not s.is_empty]).bounds
+    towers = place_towers(bounds, printer, tuple(used)) if len(used) > 1 else {}
     layers = assemble_layers(layer_paths, [(i + 1) * h for i in range(count)], [h] * count,
-                             tower, materials, PRIME_SPEED_MM_S)
+                             towers, materials, PRIME_SPEED_MM_S,
+                             printer["prime_tower.prime_volume_mm3"])
     start = first_tool(layer_paths)
     order = [t for t in used if t != start] + [start]
     return PrintPlan(layers, purge_lines(printer, materials, order, h),
                      {BODY: body.name, CONDUCTIVE: trace.name} if len(used) > 1
-                     else {BODY: body.name}, title)
+                     else {BODY: body.name}, title,
+                     {tool: tower.park_xy_mm for tool, tower in towers.items()})
 
 
 def _union(shapes: list[BaseGeometry]) -> BaseGeometry:
@@ -415,67 +420,3 @@ def _trace_beads(traces: tuple[ResistorTrace, ...], geometry: TraceGeometry
             for layer in via.layers:
                 beads.setdefault(layer, []).append((Feature.VIA, via.points_mm))
     return beads
-
-
-def _gap_fill(traces: tuple[ResistorTrace, ...], layer: int, geometry: TraceGeometry,
-              z_mm: float, speed_mm_s: float) -> list[Toolpath]:
-    """A PLA line in the gap between every two neighbouring chords of a serpentine."""
-    width = geometry.ray_pitch_mm - geometry.width_mm
-    if width < 0.2:
-        return []
-    out = []
-    for trace in traces:
-        for visit in trace.visits:
-            if not visit.bottom_layer <= layer < visit.bottom_layer + geometry.layers:
-                continue
-            for a, b in zip(visit.chords, visit.chords[1:], strict=False):
-                line = _between(a.start, a.end, b.start, b.end, geometry)
-                if line is not None:
-                    out.append(Toolpath(line, z_mm, Feature.FILL, BODY, width,
-                                        geometry.layer_height_mm, speed_mm_s))
-    return out
-
-
-def _between(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.ndarray,
-             geometry: TraceGeometry) -> np.ndarray | None:
-    """The middle line between two consecutive chords (p then q, joined at p1 → q0), kept
-    clear of the link at the joined end and of the chords' other ends."""
-    length = float(np.hypot(*(p1 - p0)))
-    other = float(np.hypot(*(q1 - q0)))
-    if length < 1e-6 or other < 1e-6:
-        return None
-    d = (p1 - p0) / length
-    normal = np.array([-d[1], d[0]])
-    if abs(float((q0 - p0) @ normal) - float((q1 - p0) @ normal)) > 1e-6:
-        return None  # not parallel: not two chords of one level
-    v = (float(p0 @ normal) + float(q0 @ normal)) / 2
-    # Clear of a link's bead, which may slant a little along the lines.
-    link_clear = (geometry.width_mm / 2 + (geometry.ray_pitch_mm - geometry.width_mm) / 2
-                  + MAX_LINK_SLANT_MM / 2 + 0.05)
-    u_p = sorted((float(p0 @ d), float(p1 @ d)))
-    u_q = sorted((float(q0 @ d), float(q1 @ d)))
-    low, high = max(u_p[0], u_q[0]), min(u_p[1], u_q[1])
-    # The joined end is where p ends (p1): keep the link's bead clear there.
-    # Both ends stay clear of the links (the joined end's and the neighbours' ones).
-    high -= link_clear
-    low += link_clear
-    if high - low < 0.5:
-        return None
-    return np.vstack([low * d + v * normal, high * d + v * normal])
-
-
-def _tower(slices: Slices, printer: Profile) -> PrimeTower:
-    """A tower beside the model, inside the bed, clear of the purge lines."""
-    size = printer["prime_tower.size_mm"]
-    bounds = shapely.union_all([s for s in slices.sections if not s.is_empty]).bounds
-    xmin, ymin, xmax, ymax = bounds
-    cy = min(max((ymin + ymax) / 2, printer["bed.min_y_mm"] + 10 + size / 2),
-             printer["bed.max_y_mm"] - size / 2 - 1)
-    right = xmax + TOWER_CLEARANCE_MM + size / 2
-    left = xmin - TOWER_CLEARANCE_MM - size / 2
-    if right + size / 2 <= printer["bed.max_x_mm"] - 1:
-        return PrimeTower((round(right, 3), round(cy, 3)), size)
-    if left - size / 2 >= printer["bed.min_x_mm"] + 1:
-        return PrimeTower((round(left, 3), round(cy, 3)), size)
-    raise InputError(f"the model ({xmax - xmin:.0f} mm wide) leaves no room beside it on the "
-                     f"bed for the {size:g} mm prime tower; scale it down with --scale")

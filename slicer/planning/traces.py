@@ -42,6 +42,8 @@ DIRECTIONS_DEG = tuple(range(0, 180, 30))
 MAX_LEAD_MM = 4.0
 #: Vertical leads reach at most this many layers up or down.
 MAX_LEAD_LAYERS = 8
+#: A via's bead overlaps the next level's chord by at least this much, mm.
+MIN_VIA_OVERLAP_MM = 0.4
 #: A via may bridge this much along its chord line between the end of one level's chord and
 #: the start of the next level's (a tilted conduit shifts from level to level), mm.
 MAX_VIA_SPAN_MM = 2.4
@@ -52,8 +54,6 @@ STRETCH_MM = 10.0
 MIN_PIECE_MM = 1.5
 #: How closely the uniform chord cut is found before the last chord takes the rest, mm.
 _CUT_XTOL_MM = 1e-7
-#: Length of a via bead along its chord (its footprint is this plus the bead width), mm.
-VIA_BEAD_MM = 0.4
 _EPS = 1e-9
 
 
@@ -136,6 +136,8 @@ class ResistorTrace:
         Vias and vertical leads in conductor order.
     width_mm
         Bead width (for what the bends take off, `effective_mm`).
+    via_bead_mm
+        Length of a via's bead; a chord end a via stands on keeps at least this much.
     """
 
     from_name: str
@@ -145,6 +147,7 @@ class ResistorTrace:
     visits: tuple[_Visit, ...]
     vias: tuple[Via, ...]
     width_mm: float
+    via_bead_mm: float
 
     @property
     def levels(self) -> tuple[TraceLevel, ...]:
@@ -220,7 +223,8 @@ class ResistorTrace:
         return self._trimmed(max(_chord_length(c) for v in self.visits for c in v.chords))
 
     def _trimmed(self, amount_mm: float) -> ResistorTrace:
-        visits = tuple(replace(v, chords=_trim_links(v.chords, amount_mm)) for v in self.visits)
+        visits = tuple(replace(v, chords=_trim_links(v.chords, amount_mm, self.via_bead_mm))
+                       for v in self.visits)
         return replace(self, visits=visits)
 
     def shorten_end(self, excess_mm: float) -> ResistorTrace:
@@ -239,7 +243,7 @@ class ResistorTrace:
             for ci in range(len(visits[vi]) - 1, -1, -1):
                 chord = visits[vi][ci]
                 before = _visit_length(self.visits[vi], visits[vi], self.width_mm)
-                candidate = _trim_one_side(chord, excess_mm)
+                candidate = _trim_one_side(chord, excess_mm, self.via_bead_mm)
                 trial = [*visits[vi][:ci], candidate, *visits[vi][ci + 1:]]
                 saved = before - _visit_length(self.visits[vi], trial, self.width_mm)
                 if saved <= 1e-12:
@@ -249,14 +253,14 @@ class ResistorTrace:
                     low, high = 0.0, excess_mm
                     for _ in range(60):
                         mid = (low + high) / 2
-                        probe = [*visits[vi][:ci], _trim_one_side(chord, mid),
+                        probe = [*visits[vi][:ci], _trim_one_side(chord, mid, self.via_bead_mm),
                                  *visits[vi][ci + 1:]]
                         after = _visit_length(self.visits[vi], probe, self.width_mm)
                         if before - after > excess_mm:
                             high = mid
                         else:
                             low = mid
-                    candidate = _trim_one_side(chord, low)
+                    candidate = _trim_one_side(chord, low, self.via_bead_mm)
                     trial = [*visits[vi][:ci], candidate, *visits[vi][ci + 1:]]
                     saved = before - _visit_length(self.visits[vi], trial, self.width_mm)
                 visits[vi] = trial
@@ -272,18 +276,19 @@ def _chord_length(chord: _Chord) -> float:
     return float(np.hypot(*(chord.end - chord.start)))
 
 
-def _free_length(chord: _Chord, at_end: bool) -> float:
+def _free_length(chord: _Chord, at_end: bool, bead_mm: float) -> float:
     """How far one end of a chord may move inwards: half the chord when both ends are free,
     all of it but a via bead when the other end is held, nothing when this end is held."""
     length = _chord_length(chord)
     if chord.keep_end if at_end else chord.keep_start:
         return 0.0
     if chord.keep_start or chord.keep_end:
-        return max(length - VIA_BEAD_MM, 0.0)
+        return max(length - bead_mm, 0.0)
     return length / 2
 
 
-def _trim_links(chords: tuple[_Chord, ...], amount_mm: float) -> tuple[_Chord, ...]:
+def _trim_links(chords: tuple[_Chord, ...], amount_mm: float, bead_mm: float
+                ) -> tuple[_Chord, ...]:
     """Move every link between two chords ``amount_mm`` inwards along the chord lines (both
     of its ends by the same amount, so it keeps its direction), as far as both chords allow."""
     if amount_mm <= 0 or len(chords) < 2:
@@ -291,7 +296,7 @@ def _trim_links(chords: tuple[_Chord, ...], amount_mm: float) -> tuple[_Chord, .
     moved = [[c.start, c.end] for c in chords]
     for k in range(len(chords) - 1):
         a, b = chords[k], chords[k + 1]
-        shift = min(amount_mm, _free_length(a, at_end=True), _free_length(b, at_end=False))
+        shift = min(amount_mm, _free_length(a, True, bead_mm), _free_length(b, False, bead_mm))
         length = _chord_length(a)
         if shift <= 0 or length < _EPS:
             continue
@@ -301,10 +306,10 @@ def _trim_links(chords: tuple[_Chord, ...], amount_mm: float) -> tuple[_Chord, .
     return tuple(replace(c, start=m[0], end=m[1]) for c, m in zip(chords, moved, strict=True))
 
 
-def _trim_one_side(chord: _Chord, amount_mm: float) -> _Chord:
+def _trim_one_side(chord: _Chord, amount_mm: float, bead_mm: float) -> _Chord:
     """Shorten the chord's free end (its end if free, else its start) by ``amount_mm``."""
     length = _chord_length(chord)
-    keep = VIA_BEAD_MM if (chord.keep_start or chord.keep_end) else 0.0
+    keep = bead_mm if (chord.keep_start or chord.keep_end) else 0.0
     cut = min(amount_mm, max(length - keep, 0.0))
     if length < _EPS or cut <= 0:
         return chord
@@ -678,8 +683,9 @@ def _snake(space: ConduitSpace, geometry: TraceGeometry, frame: _Frame,
     visits: list[_Visit] = []
     vias: list[Via] = []
     pieces = list(pieces)
-    entries = _way_in(space, pieces, _leads(space.solid_from, pieces[0], frame, pitch, layers),
-                      frame, pitch, layers)
+    bead = geometry.via_bead_mm
+    entries = _way_in(space, pieces, _leads(space.solid_from, pieces[0], frame, pitch, layers,
+                                            bead), frame, pitch, layers, bead)
     # side: 0 = enter the chord at u_low, 1 = at u_high; start_u: where the via from the
     # previous level enters the first chord.
     line, side, lead_in, vias_in = entries[0]
@@ -701,8 +707,8 @@ def _snake(space: ConduitSpace, geometry: TraceGeometry, frame: _Frame,
             if following is not None:
                 while True:
                     try:
-                        stop, via_u, u_next, next_side = _via_line(current, following, line,
-                                                                   far, step, side, start_u)
+                        stop, via_u, u_next, next_side = _via_line(
+                            current, following, line, far, step, side, start_u, bead)
                     except TraceError:
                         chords = None
                         break
@@ -728,7 +734,7 @@ def _snake(space: ConduitSpace, geometry: TraceGeometry, frame: _Frame,
                     continue
                 try:
                     lead_out, vias_out = _lead_out(space.solid_to, current, chords, frame,
-                                                   pitch, layers, clearance)
+                                                   pitch, layers, bead, clearance)
                 except TraceError:
                     continue
                 options.append((_chords_length(chords), step, chords, stop, None, lead_out,
@@ -736,7 +742,7 @@ def _snake(space: ConduitSpace, geometry: TraceGeometry, frame: _Frame,
                 break
         if not options and index == 0:
             # Enter the first level another way, or let the lead reach the next level.
-            entries = _way_in(space, pieces, entries[1:], frame, pitch, layers)
+            entries = _way_in(space, pieces, entries[1:], frame, pitch, layers, bead)
             line, side, lead_in, vias_in = entries[0]
             index -= 1
             continue
@@ -779,28 +785,33 @@ def _snake(space: ConduitSpace, geometry: TraceGeometry, frame: _Frame,
         via_u, u_next, next_side = via_u
         exit_side = _exit_side(line, stop, side)
         v = stop * pitch
-        if abs(u_next - via_u) >= VIA_BEAD_MM:
-            bead = np.vstack([frame.xy(via_u, v), frame.xy(u_next, v)])
+        if abs(u_next - via_u) > 1e-9:
+            # Across the gap to the next level's chord, and back along this one to a full
+            # bead where the gap is shorter.
+            sign = 1.0 if u_next > via_u else -1.0
+            start = u_next - sign * max(abs(u_next - via_u), bead)
+            via_bead = np.vstack([frame.xy(start, v), frame.xy(u_next, v)])
         else:
             direction = -1.0 if exit_side == 1 else 1.0  # back along the chord just printed
-            bead = np.vstack([frame.xy(via_u, v), frame.xy(via_u + direction * VIA_BEAD_MM, v)])
+            via_bead = np.vstack([frame.xy(via_u, v), frame.xy(via_u + direction * bead, v)])
         lo, hi = sorted((current.bottom_layer, following.bottom_layer))
         via_layers = tuple(range(lo + layers, hi))
         if via_layers:
-            vias.append(Via(via_layers, bead))
+            vias.append(Via(via_layers, via_bead))
         line, start_u, side = stop, u_next, next_side
     return ResistorTrace(space.from_name, space.to_name, layers, geometry.layer_height_mm,
-                         tuple(visits), tuple(vias), geometry.width_mm)
+                         tuple(visits), tuple(vias), geometry.width_mm, bead)
 
 
 def _way_in(space: ConduitSpace, pieces: list[_Piece],
             entries: list[tuple[int, int, np.ndarray | None, list[Via]]], frame: _Frame,
-            pitch: float, layers: int) -> list[tuple[int, int, np.ndarray | None, list[Via]]]:
+            pitch: float, layers: int, bead_mm: float
+            ) -> list[tuple[int, int, np.ndarray | None, list[Via]]]:
     """``entries`` (`_leads`) into the first piece; while there are none, the first piece is
     dropped from ``pieces`` and the lead reaches for the next level instead."""
     while not entries and len(pieces) > 1:
         del pieces[0]
-        entries = _leads(space.solid_from, pieces[0], frame, pitch, layers)
+        entries = _leads(space.solid_from, pieces[0], frame, pitch, layers, bead_mm)
     if not entries:
         raise TraceError(f"the trace cannot reach touchpoint {space.from_name}'s solid")
     return entries
@@ -883,7 +894,7 @@ def _span_length(piece: _Piece, line: int, far: int) -> float:
 
 
 def _via_line(current: _Piece, following: _Piece, line: int, far: int, step: int, side: int,
-              start_u: float | None) -> tuple[int, float, float, int]:
+              start_u: float | None, bead_mm: float) -> tuple[int, float, float, int]:
     """Where the via to the next level goes: the chord line nearest the far end that both
     levels share, with the via over both chords, or spanning a short gap from this chord's
     end to the next level's chord beyond it.
@@ -906,18 +917,23 @@ def _via_line(current: _Piece, following: _Piece, line: int, far: int, step: int
             # The first chord runs from where the previous via left it.
             c0, c1 = (max(c0, start_u), c1) if enters_low else (c0, min(c1, start_u))
         low, high = max(c0, b0), min(c1, b1)
-        if high - low >= VIA_BEAD_MM + 1e-6:
+        # The via's bead runs back along the chord just printed: that chord must hold it
+        # (`bead_mm`); the next level's chord need only overlap it.
+        if high - low >= MIN_VIA_OVERLAP_MM + 1e-6:
             u = high if enters_low else low
-            return n, u, u, 1 if enters_low else 0
-        if enters_low and 0 < b0 - c1 <= MAX_VIA_SPAN_MM and b1 - b0 >= VIA_BEAD_MM:
+            if (u - c0 if enters_low else c1 - u) >= bead_mm - 1e-6:
+                return n, u, u, 1 if enters_low else 0
+        if (enters_low and 0 < b0 - c1 <= MAX_VIA_SPAN_MM and b1 - b0 >= MIN_VIA_OVERLAP_MM
+                and b0 - c0 >= bead_mm - 1e-6):
             return n, c1, b0, 0
-        if not enters_low and 0 < c0 - b1 <= MAX_VIA_SPAN_MM and b1 - b0 >= VIA_BEAD_MM:
+        if (not enters_low and 0 < c0 - b1 <= MAX_VIA_SPAN_MM
+                and b1 - b0 >= MIN_VIA_OVERLAP_MM and c1 - b1 >= bead_mm - 1e-6):
             return n, c0, b1, 1
     raise TraceError("two serpentine levels do not overlap enough for a via")
 
 
 def _leads(solid: Callable[[int], BaseGeometry], first: _Piece, frame: _Frame, pitch: float,
-           layers: int) -> list[tuple[int, int, np.ndarray | None, list[Via]]]:
+           layers: int, bead_mm: float) -> list[tuple[int, int, np.ndarray | None, list[Via]]]:
     """Ways the conductor can enter the first level from the first solid, cheapest first:
     (entry line, entry side, horizontal lead (k, 2) ending at the chord's start or None,
     vertical leads (vias) when the solid is above or below instead)."""
@@ -928,7 +944,7 @@ def _leads(solid: Callable[[int], BaseGeometry], first: _Piece, frame: _Frame, p
         for side, u in ((0, u_low), (1, u_high)):
             point = frame.xy(u, n * pitch)
             inward = np.array([frame.cos_a, frame.sin_a]) * (1.0 if side == 0 else -1.0)
-            lead = _reach(solid, first.bottom_layer, layers, point, inward)
+            lead = _reach(solid, first.bottom_layer, layers, point, inward, bead_mm)
             if lead is not None:
                 candidates.append((lead[0], n, side, lead[1], lead[2]))
     candidates.sort(key=lambda c: (c[0], c[1], c[2]))
@@ -936,13 +952,14 @@ def _leads(solid: Callable[[int], BaseGeometry], first: _Piece, frame: _Frame, p
 
 
 def _lead_out(solid: Callable[[int], BaseGeometry], last: _Piece, chords: list[_Chord],
-              frame: _Frame, pitch: float, layers: int, clearance_mm: float = 0.0
+              frame: _Frame, pitch: float, layers: int, bead_mm: float,
+              clearance_mm: float = 0.0
               ) -> tuple[np.ndarray | None, list[Via]]:
     chord = chords[-1]
     back = chord.start - chord.end
     length = float(np.hypot(*back))
     inward = back / length if length > 1e-9 else np.array([1.0, 0.0])
-    lead = _reach(solid, last.bottom_layer, layers, chord.end, inward,
+    lead = _reach(solid, last.bottom_layer, layers, chord.end, inward, bead_mm,
                   _polyline(chords[:-1]), clearance_mm)
     if lead is None:
         raise TraceError("the trace cannot reach its touchpoint solid")
@@ -969,7 +986,8 @@ def _lead_clear(lead: np.ndarray | None, chords: list[_Chord], clearance_mm: flo
 
 
 def _reach(solid: Callable[[int], BaseGeometry], bottom_layer: int, layers: int,
-           point: np.ndarray, inward: np.ndarray, avoid: BaseGeometry | None = None,
+           point: np.ndarray, inward: np.ndarray, bead_mm: float,
+           avoid: BaseGeometry | None = None,
            clearance_mm: float = 0.0) -> tuple[float, np.ndarray | None, list[Via]] | None:
     """The cheapest lead from a chord end to a solid: horizontal on the trace's layers, or a
     vertical via column up or down. Returns (cost in mm of trace, horizontal polyline ending at
@@ -985,7 +1003,7 @@ def _reach(solid: Callable[[int], BaseGeometry], bottom_layer: int, layers: int,
             lead = np.vstack([nearest, point])
             if avoid is None or shapely.LineString(lead).distance(avoid) >= clearance_mm:
                 best = (distance, lead, [])
-    bead = np.vstack([point, point + VIA_BEAD_MM * inward])
+    bead = np.vstack([point, point + bead_mm * inward])
     for direction in (1, -1):
         for k in range(1, MAX_LEAD_LAYERS + 1):
             j = bottom_layer + layers - 1 + k if direction > 0 else bottom_layer - k

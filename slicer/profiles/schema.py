@@ -87,7 +87,8 @@ class Key:
 
 
 _UNIT_SUFFIXES = (
-    ("_ohm_per_mm", "Ω/mm"), ("_mm_s", "mm/s"), ("_mm", "mm"), ("_c", "°C"), ("_us", "µs"),
+    ("_ohm_per_mm", "Ω/mm"), ("_mm_s2", "mm/s²"), ("_mm_s", "mm/s"), ("_mm3", "mm³"),
+    ("_mm", "mm"), ("_c", "°C"), ("_us", "µs"),
     ("_s", "s"), ("_px", "px"), ("_ohm", "Ω"), ("_percent", "%"), ("_pf", "pF"), ("_hz", "Hz"),
     ("_v", "V"),
 )
@@ -116,6 +117,8 @@ def _template_problems(template: str, allowed: tuple[str, ...]) -> list[str]:
 
 
 _TEMPERATURES = ("bed_temp_c", "t0_temp_c", "t1_temp_c", "standby_temp_c")
+_MOTION = ("print_acceleration", "travel_acceleration", "retract_acceleration",
+           "corner_velocity")
 _WAIT = ("park_command", "wait_tolerance_c", "wait_settle_s")
 
 PRINTER_KEYS: tuple[Key, ...] = (
@@ -144,6 +147,12 @@ PRINTER_KEYS: tuple[Key, ...] = (
         "Travel shorter than this does not retract.", 0, 100),
     Key("retraction.z_hop_mm", float, 0.4,
         "Lift during retracted travel, so the nozzle does not drag over traces.", 0, 5),
+    Key("retraction.wipe_mm", float, 2.0,
+        "The conductive tool retracts while moving back this far along the bead it just "
+        "laid, before every travel and switch (OrcaSlicer J1: 2 mm).", 0, 10),
+    Key("retraction.conductive_z_hop_mm", float, 1.0,
+        "Lift of every conductive-tool travel above the layer top, so the nozzle neither "
+        "drags over nor oozes onto another conductor's beads.", 1, 5),
     Key("layer.height_mm", float, 0.24, "Layer height, first layer included.", 0.05, 0.4),
     Key("body.wall_count", int, 2, "Perimeters around every body region.", 0, 10),
     Key("body.top_layers", int, 4, "Solid layers under every top surface.", 0, 50),
@@ -170,13 +179,44 @@ PRINTER_KEYS: tuple[Key, ...] = (
     Key("speed.first_layer_mm_s", float, 20.0, "Speed cap on the first layer.", 1, 300),
     Key("speed.wall_mm_s", float, 40.0, "Perimeter speed.", 1, 300),
     Key("speed.infill_mm_s", float, 60.0, "Infill and solid fill speed.", 1, 300),
+    Key("motion.print_acceleration_mm_s2", float, 5000.0,
+        "M204 P: acceleration while extruding (OrcaSlicer J1: walls 5000).", 100, 20000),
+    Key("motion.travel_acceleration_mm_s2", float, 10000.0,
+        "M204 T: travel acceleration (OrcaSlicer J1: 10000).", 100, 20000),
+    Key("motion.retract_acceleration_mm_s2", float, 6000.0,
+        "M204 R: retraction acceleration (OrcaSlicer J1: 6000).", 100, 20000),
+    Key("motion.corner_velocity_mm_s", float, 10.0,
+        "M205 V: the J1 firmware's corner velocity, its jerk (OrcaSlicer J1: 10).", 0.1, 20),
     Key("toolchange.park_command", str, "M2000 S200 V250 A6000",
         "Sent after T<n> to park the idle head (J1S: works in prints started from the "
         "touchscreen, not when streamed over USB)."),
-    Key("toolchange.duration_s", float, 30.0,
-        "Time a tool change takes (park, reheat, prime), for the print-time estimate.", 0, 600),
-    Key("prime_tower.size_mm", float, 12.0,
-        "Side of the square prime tower each tool primes on after a switch.", 5, 50),
+    Key("toolchange.duration_s", float, 5.0,
+        "Time a tool change takes besides the heat wait (lift, park, settle), for the "
+        "print-time estimate.", 0, 600),
+    Key("toolchange.lift_mm", float, 1.0,
+        "Before a switch the old head lifts this far above the layer top.", 1, 10),
+    Key("toolchange.t0_home_x_mm", float, -13.0,
+        "X where the firmware parks T0 (along X, at the current Y and Z).", -1000, 1000),
+    Key("toolchange.t1_home_x_mm", float, 337.0,
+        "X where the firmware parks T1 (along X, at the current Y and Z).", -1000, 1000),
+    Key("toolchange.standby_after_s", float, 60.0,
+        "A head idle longer than this cools to the standby temperature and is reheated "
+        "ahead of its next switch; a shorter pause keeps it at print temperature.", 0, 3600),
+    Key("toolchange.preheat_s", float, 40.0,
+        "A head in standby is set back to print temperature this long before its switch.",
+        0, 600),
+    Key("estimate.heat_rate_c_s", float, 2.0,
+        "How fast a nozzle heats, for the heat waits in the print-time estimate.", 0.1, 50),
+    Key("estimate.cool_rate_c_s", float, 1.0,
+        "How fast an idle nozzle cools, for the heat waits in the print-time estimate.",
+        0.1, 50),
+    Key("prime_tower.size_mm", float, 20.0,
+        "Side of each tool's square prime tower, where it primes after a switch.", 10, 60),
+    Key("prime_tower.brim_mm", float, 5.0,
+        "Brim around each prime tower on the first layer.", 0, 20),
+    Key("prime_tower.prime_volume_mm3", float, 15.0,
+        "Filament each tool primes on its tower after a switch (flushes what oozed while "
+        "it was parked).", 1, 200),
     Key("purge.length_mm", float, 80.0, "Purge line per tool at the start.", 0, 280),
     Key("purge.y_mm", float, 2.0, "Y of the purge lines (front edge).", -1000, 1000),
     Key("estimate.heatup_s", float, 240.0,
@@ -185,13 +225,14 @@ PRINTER_KEYS: tuple[Key, ...] = (
     Key("thumbnail.height_px", int, 300, "Touchscreen thumbnail height.", 16, 1024),
     Key("gcode.max_command_chars", int, 96,
         "Every command must be shorter than this once its comment is cut (J1S: 96).", 20, 1000),
-    Key("gcode.start", str, "G28\nG90\nM83\n", "Start code: homing and heating.",
-        placeholders=_TEMPERATURES),
+    Key("gcode.start", str, "G28\nG90\nM83\n",
+        "Start code: homing, heating, accelerations.", placeholders=_TEMPERATURES + _MOTION),
     Key("gcode.tool_start", str, "T{tool}\nM109 T{tool} S{temp_c}\n",
         "Run for each used tool before its purge line.",
         placeholders=("tool", "temp_c", *_WAIT)),
     Key("gcode.toolchange", str, "T{new_tool}\nM109 T{new_tool} S{new_temp_c}\n",
-        "Tool change, after the retraction: standby the old tool, switch, park, wait for heat.",
+        "Tool change, once the old head is retracted, lifted and beside its tower with its "
+        "fan off: switch, park the old head, wait for the new one's heat.",
         placeholders=("old_tool", "new_tool", "new_temp_c", "standby_temp_c", *_WAIT)),
     Key("gcode.end", str, "M104 T0 S0\nM140 S0\nM84\n",
         "End code, written after ';--- End G-code Begin ---'.", placeholders=_TEMPERATURES),
@@ -221,8 +262,10 @@ MATERIAL_KEYS: tuple[Key, ...] = (
     Key("trace.insulation_gap_mm", float, 0.4,
         "PLA kept between a trace and its conduit's wall, and between conductors that must "
         "not touch (at least one body line).", 0.1, 5, conductive_only=True),
-    Key("trace.via_size_mm", float, 1.2,
-        "Length of a via's footprint (its width is the trace width).", 0.5, 5,
+    Key("trace.via_size_mm", float, 2.0,
+        "Length of a via's footprint along its chord (its width is the trace width); its bead "
+        "on each layer is this less the width: 1.2 mm by default, so that it lands (a dot "
+        "much shorter than a retraction's worth of filament may not).", 0.5, 5,
         conductive_only=True),
     Key("resistivity.xy_ohm_per_mm", float, 256.0,
         "Resistance per mm along a horizontal trace of the calibrated geometry.", 1e-3, 1e8,

@@ -105,6 +105,11 @@ class Contacts:
     siemens: np.ndarray
 
 
+def via_footprint_mm2(via_size_mm: float, width_mm: float) -> float:
+    """Footprint of a via bead of ``via_size − width`` length and ``width`` (round ends), mm²."""
+    return max(via_size_mm - width_mm, 0.0) * width_mm + math.pi * width_mm ** 2 / 4
+
+
 def volume_resistivities(trace: Profile) -> tuple[float, float]:
     """ρ_xy and ρ_z of the material as volume resistivities, Ω·mm.
 
@@ -113,10 +118,16 @@ def volume_resistivities(trace: Profile) -> tuple[float, float]:
     """
     width = trace["calibration.trace_width_mm"]
     section = width * trace["calibration.trace_height_mm"]
-    via = trace["calibration.via_size_mm"]
-    footprint = max(via - width, 0.0) * width + math.pi * width ** 2 / 4
+    footprint = via_footprint_mm2(trace["calibration.via_size_mm"], width)
     return (trace["resistivity.xy_ohm_per_mm"] * section,
             trace["resistivity.z_ohm_per_mm"] * footprint)
+
+
+def via_ohm_per_mm(trace: Profile) -> float:
+    """Resistance per mm up a via column of the design's size (``trace.via_size_mm``): the
+    calibrated ρ_z scaled by the footprints, Ω/mm."""
+    return volume_resistivities(trace)[1] / via_footprint_mm2(trace["trace.via_size_mm"],
+                                                              trace["trace.width_mm"])
 
 
 def elements_of(extrusions: Extrusions, tool: int) -> Elements:

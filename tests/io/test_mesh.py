@@ -78,7 +78,7 @@ def _refused(path: Path, message: str, capsys: pytest.CaptureFixture[str],
     points = path.with_name("points.json")
     points.write_text('{"version": 1, "connections": [], "touchpoints": []}')
     out = path.with_name("out.gcode")
-    assert run_cli(str(path), str(points), "-o", str(out), *extra) == 2
+    assert run_cli(str(path), str(points), "-o", str(out), "-q", *extra) == 2
     err = capsys.readouterr().err
     assert message in err, err
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err

@@ -55,7 +55,7 @@ def _bad(tmp_path: Path, model_path: Path, document: object, message: str,
          capsys: pytest.CaptureFixture[str], *extra: str) -> list[str]:
     points = _write(tmp_path, document)
     out = tmp_path / "out.gcode"
-    assert run_cli(str(model_path), str(points), "-o", str(out), *extra) == 2
+    assert run_cli(str(model_path), str(points), "-o", str(out), "-q", *extra) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert any(message in line for line in err), err
     assert all(line.startswith("tpslice: error: ") for line in err)

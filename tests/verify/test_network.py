@@ -13,7 +13,7 @@ from tests.conftest import run_cli
 from tpslice.gcode.reader import read_gcode
 from tpslice.profiles import load_profile
 from tpslice.verify.check import verify
-from tpslice.verify.deposit import contacts, elements_of, volume_resistivities
+from tpslice.verify.deposit import contacts, elements_of, via_ohm_per_mm, volume_resistivities
 from tpslice.verify.network import terminal_resistances
 
 TRACE = load_profile("protopasta-cdp", "material")
@@ -75,12 +75,19 @@ def test_two_traces_in_parallel_halve_the_resistance() -> None:
     assert double == pytest.approx(single / 2, rel=0.01)
 
 
-def test_a_via_column_is_rho_z_times_its_height() -> None:
-    bead = line(100, 100 + TRACE["trace.via_size_mm"] - TRACE["trace.width_mm"], 50)
+@pytest.mark.parametrize("size_key", ["calibration.via_size_mm", "trace.via_size_mm"])
+def test_a_via_column_is_rho_z_times_its_height(size_key: str) -> None:
+    # ρ_z was measured on vias of the calibrated size; the design's vias are larger (a 1.2 mm
+    # bead, which lands), so their ρ_z is scaled by the footprints.
+    bead = line(100, 100 + TRACE[size_key] - TRACE["trace.width_mm"], 50)
     count = 20
     text = gcode([[bead]] * count)
     ohm = network_ohm(text, lambda c: c[:, 2] < H, lambda c: c[:, 2] > (count - 1) * H)
-    assert ohm == pytest.approx(RHO_Z * H * (count - 1), rel=0.01)
+    rho_z = RHO_Z if size_key.startswith("calibration") else via_ohm_per_mm(TRACE)
+    assert ohm == pytest.approx(rho_z * H * (count - 1), rel=0.01)
+    if size_key.startswith("trace"):
+        assert rho_z == pytest.approx(RHO_Z * (0.4 * 0.8 + np.pi * 0.16) / (1.2 * 0.8
+                                                                             + np.pi * 0.16))
 
 
 def test_a_square_bend_conducts_as_the_corner_rule_says() -> None:
