@@ -421,6 +421,10 @@ def _verify(args: argparse.Namespace, progress: Progress) -> int:
     if args.json:
         _print_json(result.to_dict())
     else:
+        from tpslice.verify.hazards import describe
+
+        print(f"{args.gcode}: printing hazards read from the moves")
+        print("\n".join(describe(result.hazards, args.tool)))
         _print_verification(result, args.gcode, report_path if report is not None else None)
     return 0 if result.ok else 1
 
@@ -1057,6 +1061,7 @@ def _analyze_scalability(args: argparse.Namespace, progress: Progress) -> int:
     from tpslice.electrical.plots import scalability_png
     from tpslice.planning.serpentine import TraceGeometry
     from tpslice.profiles import load_profile
+    from tpslice.verify.deposit import via_ohm_per_mm
 
     if not 2 <= args.max_n <= 200:
         raise InputError(f"--max-n {args.max_n} is out of range; use 2 to 200")
@@ -1073,8 +1078,7 @@ def _analyze_scalability(args: argparse.Namespace, progress: Progress) -> int:
     geometry = TraceGeometry.from_profiles(printer, material)
     with progress.step("searching resistances for N = 2…" + str(args.max_n)):
         rows = scalability(args.max_n, params, geometry, material["resistivity.xy_ohm_per_mm"],
-                           material["resistivity.z_ohm_per_mm"], args.conduit_diameter,
-                           args.safety)
+                           via_ohm_per_mm(material), args.conduit_diameter, args.safety)
     flat = [{**{k: v for k, v in r.items() if k != "conduit_length_mm"},
              **{f"length_{a}deg_mm": (r["conduit_length_mm"] or {}).get(str(a))
                 for a in ANGLES_DEG}} for r in rows]

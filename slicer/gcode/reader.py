@@ -2,15 +2,19 @@
 
 Takes G-code text (ours or another slicer's); returns every extruding move as a segment with
 its tool, layer, feature, bead height and width (from E, the height and the length over the
-filament's cross-section), and the temperature the tool was last waited for; plus the header,
-the tool selects, temperature commands and pure E moves. Lines are tokenised with pygcode.
+filament's cross-section), and the temperature the tool was last waited for; every XY move that
+pushes no filament (travels and wipes) with how far its tool is retracted; the tool switches
+with the head's position; each layer's ``;Z:``; plus the header, the tool selects, temperature
+commands and pure E moves. Plain lines are tokenised by one regular expression; any other line
+by pygcode (which gives the same words for plain lines, ten times slower).
 """
 
 from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from typing import Self
 
 import numpy as np
 from pygcode.exceptions import GCodeWordStrError
@@ -21,8 +25,30 @@ from tpslice.gcode.j1s import HEADER_END, HEADER_START
 from tpslice.units import filament_area_mm2
 
 
+class _Moves:
+    """Row-wise operations of a table of moves (a frozen dataclass of (k, …) arrays with
+    ``start_mm``, ``end_mm`` and ``e_mm``)."""
+
+    start_mm: np.ndarray
+    end_mm: np.ndarray
+    e_mm: np.ndarray
+
+    @property
+    def length_mm(self) -> np.ndarray:
+        """(k,) XY length of each move, mm."""
+        return np.hypot(*(self.end_mm - self.start_mm).T)
+
+    def select(self, mask: np.ndarray) -> Self:
+        """The rows where ``mask`` is true."""
+        return type(self)(*(getattr(self, f)[mask]
+                            for f in self.__dataclass_fields__))  # type: ignore[attr-defined]
+
+    def __len__(self) -> int:
+        return len(self.e_mm)
+
+
 @dataclass(frozen=True)
-class Extrusions:
+class Extrusions(_Moves):
     """Extruding moves, one row each (all arrays have the same length k).
 
     Attributes
@@ -62,17 +88,77 @@ class Extrusions:
     wait_temp_c: np.ndarray
     line_no: np.ndarray
 
-    @property
-    def length_mm(self) -> np.ndarray:
-        """(k,) segment lengths, mm."""
-        return np.hypot(*(self.end_mm - self.start_mm).T)
 
-    def select(self, mask: np.ndarray) -> Extrusions:
-        """The rows where ``mask`` is true."""
-        return Extrusions(*(getattr(self, f)[mask] for f in self.__dataclass_fields__))
+@dataclass(frozen=True)
+class Travels(_Moves):
+    """XY moves that push no filament: travels, and wipes (retracting while moving), one row
+    each (all arrays have the same length k).
 
-    def __len__(self) -> int:
-        return len(self.e_mm)
+    Attributes
+    ----------
+    start_mm, end_mm
+        (k, 2) XY of each move's ends, mm.
+    z_mm
+        (k,) lowest nozzle height during the move, mm.
+    e_mm
+        (k,) filament pushed during the move, mm (0 for a travel, negative for a wipe).
+    e_since_mm
+        (k,) net filament the tool has pushed since its last extruding XY move, at the end of
+        the move, mm (−0.8 after a 0.8 mm retraction; never above 0: pushing past it is
+        extruding). 0 for a tool that has not extruded or retracted yet.
+    tool
+        (k,) active tool.
+    layer
+        (k,) index from the last ``;LAYER:`` comment, −1 before any.
+    line_no
+        (k,) 1-based line number.
+    """
+
+    start_mm: np.ndarray
+    end_mm: np.ndarray
+    z_mm: np.ndarray
+    e_mm: np.ndarray
+    e_since_mm: np.ndarray
+    tool: np.ndarray
+    layer: np.ndarray
+    line_no: np.ndarray
+
+    @classmethod
+    def from_rows(cls, rows: list[tuple]) -> Travels:
+        """From (x0, y0, x1, y1, z, e, e_since, tool, layer, line) tuples."""
+        table = np.array(rows, float).reshape(-1, 10)
+        whole = table[:, 7:10].astype(int)
+        return cls(table[:, 0:2], table[:, 2:4], table[:, 4], table[:, 5], table[:, 6],
+                   whole[:, 0], whole[:, 1], whole[:, 2])
+
+
+@dataclass(frozen=True)
+class Switch:
+    """A tool select (``T<n>``) and where the heads were.
+
+    Attributes
+    ----------
+    line_no
+        1-based line of the ``T`` command.
+    old_tool, new_tool
+        Tool active before and after (equal when the line selects the active tool).
+    position_mm
+        (x, y, z) of the nozzle when the line is reached, mm.
+    layer
+        Index from the last ``;LAYER:`` comment, −1 before any.
+    after_extrusion
+        Whether any extruding XY move comes before it in the file.
+    arrival_mm
+        (x, y) target of the first XY move after it, mm; None if none follows.
+    """
+
+    line_no: int
+    old_tool: int
+    new_tool: int
+    position_mm: tuple[float, float, float]
+    layer: int
+    after_extrusion: bool
+    arrival_mm: tuple[float, float] | None = None
 
 
 @dataclass(frozen=True)
@@ -102,6 +188,12 @@ class ParsedGcode:
         (``E``, value mm, negative for retraction), in file order.
     line_count
         Lines in the file.
+    travels
+        Every XY move that pushes no filament (travels and wipes).
+    switches
+        Every tool select, in file order.
+    layer_tops_mm
+        ``;LAYER:`` index → the first ``;Z:`` value after it (the layer's top), mm.
     """
 
     extrusions: Extrusions
@@ -109,6 +201,9 @@ class ParsedGcode:
     commands: list[tuple[int, str]]
     events: list[Event] = field(default_factory=list)
     line_count: int = 0
+    travels: Travels = field(default_factory=lambda: Travels.from_rows([]))
+    switches: list[Switch] = field(default_factory=list)
+    layer_tops_mm: dict[int, float] = field(default_factory=dict)
 
 
 def read_gcode(text: str, filament_diameter_mm: float = 1.75,
@@ -146,7 +241,8 @@ def read_gcode(text: str, filament_diameter_mm: float = 1.75,
                              f"{err}); fix or remove that line") from None
         state.command(words, number)
     return ParsedGcode(state.extrusions(), state.header, state.commands, state.events,
-                       len(lines))
+                       len(lines), Travels.from_rows(state.travel_rows), state.switches,
+                       state.layer_tops)
 
 
 class _State:
@@ -167,6 +263,12 @@ class _State:
         self.commands: list[tuple[int, str]] = []
         self.events: list[Event] = []
         self.rows: list[tuple] = []
+        self.travel_rows: list[tuple] = []
+        self.switches: list[Switch] = []
+        self.layer_tops: dict[int, float] = {}
+        self.awaiting_arrival = False
+        # Per tool: net E since its last extruding XY move (≤ 0: how far it is retracted).
+        self.e_since: dict[int, float] = {}
 
     def comment(self, text: str, number: int) -> None:
         if text == HEADER_START:
@@ -192,6 +294,7 @@ class _State:
             z = _float_or(value, math.nan)
             if math.isfinite(z):
                 self.layer_z.append(z)
+                self.layer_tops.setdefault(self.layer, z)
         elif key == "HEIGHT":
             self.explicit_height = _float_or(value, None)
         elif key == "TYPE":
@@ -202,11 +305,11 @@ class _State:
         codes: list[str] = []
         for letter, value in words:
             if letter in "GM":
-                codes.append(f"{letter}{_code_number(value)}")
+                codes.append(_code_name(letter, value))
             values.setdefault(letter, value)
         if not codes and "T" in values:
             # A T word is a tool select on its own line, a parameter after G or M.
-            codes.append(f"T{_code_number(values['T'])}")
+            codes.append(_code_name("T", values["T"]))
         for code in codes:
             if code in ("G0", "G1"):
                 self.move(values, number)
@@ -225,6 +328,7 @@ class _State:
                     if axis in values:
                         self.pos[i] = values[axis]
             elif code.startswith("T"):
+                self.switch(int(code[1:]), number)
                 self.tool = int(code[1:])
                 self.waited.pop(self.tool, None)
                 self.events.append(Event(number, "T", self.tool, None))
@@ -240,31 +344,55 @@ class _State:
                     # Lowering the target cools the nozzle: it is no longer at its old heat.
                     self.waited[tool] = temp
 
+    def switch(self, tool: int, number: int) -> None:
+        self.switches.append(Switch(number, self.tool, tool, (self.pos[0], self.pos[1],
+                                                              self.pos[2]),
+                                    self.layer, bool(self.rows)))
+        self.awaiting_arrival = True
+
     def move(self, values: dict[str, float], number: int) -> None:
-        start = list(self.pos)
-        for i, axis in enumerate("XYZ"):
-            if axis in values:
-                self.pos[i] = values[axis] if self.absolute_xyz else self.pos[i] + values[axis]
+        x0, y0, z0 = self.pos
+        get = values.get
+        if self.absolute_xyz:
+            x, y, z = get("X", x0), get("Y", y0), get("Z", z0)
+        else:
+            x, y, z = x0 + get("X", 0.0), y0 + get("Y", 0.0), z0 + get("Z", 0.0)
+        self.pos = [x, y, z]
+        if self.awaiting_arrival and ("X" in values or "Y" in values):
+            self.awaiting_arrival = False
+            self.switches[-1] = replace(self.switches[-1], arrival_mm=(x, y))
+        moved = math.hypot(x - x0, y - y0)
         if "E" not in values:
+            if moved >= 1e-9:
+                self.travel(x0, y0, z0, 0.0, number)
             return
         if self.absolute_e:
             delta = values["E"] - self.e_position
             self.e_position = values["E"]
         else:
             delta = values["E"]
-        moved = math.hypot(self.pos[0] - start[0], self.pos[1] - start[1])
         if moved < 1e-9 or delta <= 0:
             self.events.append(Event(number, "E", self.tool, delta))
+            since = self.e_since.get(self.tool, 0.0) + delta
+            self.e_since[self.tool] = since if delta < 0 else min(since, 0.0)
+            if moved >= 1e-9:
+                self.travel(x0, y0, z0, delta, number)
             return
+        self.e_since[self.tool] = 0.0
         height = self.explicit_height
         if height is None:
             previous = self.layer_z[-2] if len(self.layer_z) >= 2 else 0.0
-            current = self.layer_z[-1] if self.layer_z else self.pos[2]
+            current = self.layer_z[-1] if self.layer_z else z
             height = current - previous
         width = delta * self.area / (height * moved) if height > 0 else math.nan
-        self.rows.append((start[0], start[1], self.pos[0], self.pos[1], self.pos[2], delta,
-                          self.tool, self.layer, self.feature, height, width,
-                          self.waited.get(self.tool, math.nan), number))
+        self.rows.append((x0, y0, x, y, z, delta, self.tool, self.layer, self.feature, height,
+                          width, self.waited.get(self.tool, math.nan), number))
+
+    def travel(self, x0: float, y0: float, z0: float, delta: float, number: int) -> None:
+        x, y, z = self.pos
+        self.travel_rows.append((x0, y0, x, y, min(z0, z), delta,
+                                 self.e_since.get(self.tool, 0.0), self.tool, self.layer,
+                                 number))
 
     def extrusions(self) -> Extrusions:
         if not self.rows:
@@ -284,14 +412,24 @@ class _State:
 
 
 _BARE_LETTER = re.compile(r"([A-Za-z])(?=\s|$)")
+# A plain command: words separated by spaces, each a letter and a number as pygcode reads it
+# (G and M: a code with at most one decimal; L, N and T: an unsigned integer; O, whose value is
+# the rest of the line, never).
+_PLAIN_WORD = (r"(?:[GgMm]\d+(?:\.\d)?|[LlNnTt]\d+"
+               r"|[A-FH-KP-SU-Za-fh-kp-su-z]-?(?:\d+\.?\d*|\.\d+))")
+_PLAIN_LINE = re.compile(f"{_PLAIN_WORD}(?:\\s+{_PLAIN_WORD})*")
 
 
 def _words(command: str) -> list[tuple[str, float]]:
-    """(letter, value) pairs of a command, tokenised by pygcode.
+    """(letter, value) pairs of a command, as pygcode tokenises it.
 
-    Marlin allows a bare axis letter (``G28 X``); pygcode does not, so a bare letter is read
-    as having the value 0 (the value of such a flag is never used).
+    A plain command (``G1 X10.5 Y-3 E.2``) is split at its spaces, giving the same words ten
+    times faster; anything else goes to pygcode. Marlin allows a bare axis letter (``G28 X``);
+    pygcode does not, so a bare letter is read as having the value 0 (the value of such a flag
+    is never used).
     """
+    if _PLAIN_LINE.fullmatch(command):
+        return [(word[0], float(word[1:])) for word in command.upper().split()]
     try:
         words = list(text2words(command))
     except GCodeWordStrError:
@@ -301,6 +439,17 @@ def _words(command: str) -> list[tuple[str, float]]:
 
 def _code_number(value: float) -> str:
     return str(int(value)) if float(value).is_integer() else f"{value:g}"
+
+
+_CODE_NAMES: dict[tuple[str, float], str] = {}
+
+
+def _code_name(letter: str, value: float) -> str:
+    """``G1``, ``M104``, ``T0``: a command's letter and number (remembered, as few occur)."""
+    name = _CODE_NAMES.get((letter, value))
+    if name is None:
+        name = _CODE_NAMES[(letter, value)] = f"{letter}{_code_number(value)}"
+    return name
 
 
 def _int_or(text: str, fallback: int) -> int:

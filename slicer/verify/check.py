@@ -3,7 +3,8 @@
 Takes the parsed file, the printer, conductive material and board profiles and, when there is
 one, the design report; returns nets, the resistance of every conduit (or between every pair
 of solid regions without a report), shorts, opens, the least gap between nets and between
-conduits, the delay each touchpoint will give, and every problem in one sentence each.
+conduits, the delay each touchpoint will give, the printing hazards of the moves
+(`tpslice.verify.hazards`), and every problem in one sentence each.
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ from tpslice.verify.deposit import (
     stacked,
     volume_resistivities,
 )
+from tpslice.verify.hazards import find_hazards, row_nets
 from tpslice.verify.network import nets, terminal_resistances
 from tpslice.verify.printer_checks import printer_problems
 from tpslice.verify.terminals import Terminal, report_terminals, solid_terminals
@@ -55,6 +57,7 @@ class Verification:
     min_conduit_gap_mm: float | None
     touchpoints: list[dict[str, Any]]
     problems: list[str] = field(default_factory=list)
+    hazards: dict[str, Any] = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:
@@ -66,7 +69,8 @@ class Verification:
         return {"nets": self.nets, "resistances": self.resistances, "shorts": self.shorts,
                 "opens": self.opens, "min_net_gap_mm": self.min_net_gap_mm,
                 "min_conduit_gap_mm": self.min_conduit_gap_mm,
-                "touchpoints": self.touchpoints, "problems": self.problems, "ok": self.ok}
+                "touchpoints": self.touchpoints, "hazards": self.hazards,
+                "problems": self.problems, "ok": self.ok}
 
 
 def verify(parsed: ParsedGcode, printer: Profile, trace: Profile, board: Profile,
@@ -122,6 +126,10 @@ def verify(parsed: ParsedGcode, printer: Profile, trace: Profile, board: Profile
         _against_report(result, report, elements, touching, terminals, ohm, printer, trace,
                         board, tolerance)
     result.problems += printer_problems(parsed, printer)
+    hazards = find_hazards(parsed, printer, trace, tool,
+                           row_nets(len(parsed.extrusions), elements, label))
+    result.hazards = hazards.to_dict()
+    result.problems += hazards.problems
     return result
 
 

@@ -35,7 +35,7 @@ def printer_problems(parsed: ParsedGcode, printer: Profile) -> list[str]:
             *_header(parsed), *_e_moves(parsed)]
 
 
-def _first(lines: np.ndarray, text: str) -> list[str]:
+def first_lines(lines: np.ndarray, text: str) -> list[str]:
     """One problem naming the first few lines where it happens."""
     if len(lines) == 0:
         return []
@@ -50,7 +50,7 @@ def _temperatures(parsed: ParsedGcode) -> list[str]:
     problems = []
     for tool in np.unique(e.tool):
         cold = (e.tool == tool) & ~(e.wait_temp_c >= COLD_EXTRUSION_C)
-        problems += _first(e.line_no[cold],
+        problems += first_lines(e.line_no[cold],
                            f"T{tool} extrudes at {{lines}} without having waited for its "
                            f"nozzle to reach {COLD_EXTRUSION_C:.0f} °C since it was selected; "
                            f"add 'M109 T{tool} S<temp>' after the switch")
@@ -66,7 +66,7 @@ def _area(parsed: ParsedGcode, printer: Profile) -> list[str]:
     for ends in (e.start_mm, e.end_mm):
         outside |= np.any((ends < low - tolerance) | (ends > high + tolerance), axis=1)
     outside |= (e.z_mm > printer["bed.max_z_mm"] + tolerance) | (e.z_mm < 0)
-    return _first(e.line_no[outside],
+    return first_lines(e.line_no[outside],
                   f"{{lines}} extrude outside the area both heads reach (X "
                   f"{low[0]:g}–{high[0]:g}, Y {low[1]:g}–{high[1]:g}, Z 0–"
                   f"{printer['bed.max_z_mm']:g} mm); move the part onto the bed")
@@ -74,7 +74,7 @@ def _area(parsed: ParsedGcode, printer: Profile) -> list[str]:
 
 def _commands(parsed: ParsedGcode) -> list[str]:
     long = np.array([n for n, text in parsed.commands if len(text) >= MAX_COMMAND_CHARS])
-    return _first(long, f"{{lines}} are {MAX_COMMAND_CHARS} characters or longer without "
+    return first_lines(long, f"{{lines}} are {MAX_COMMAND_CHARS} characters or longer without "
                         "their comment (the J1S firmware drops the rest); shorten them")
 
 
@@ -124,9 +124,9 @@ def _e_moves(parsed: ParsedGcode) -> list[str]:
     e = parsed.extrusions
     huge = np.sort(np.concatenate([np.asarray(huge_e, int),
                                    e.line_no[e.e_mm > MAX_E_MOVE_MM]]))
-    return [*_first(retractions, f"{{lines}} retract more than {MAX_RETRACTION_MM:g} mm "
+    return [*first_lines(retractions, f"{{lines}} retract more than {MAX_RETRACTION_MM:g} mm "
                                  "(the J1S warns and may grind the filament); retract less"),
-            *_first(huge, f"{{lines}} push more than {MAX_E_MOVE_MM:g} mm of filament in one "
+            *first_lines(huge, f"{{lines}} push more than {MAX_E_MOVE_MM:g} mm of filament in one "
                           "move; split the move or check the E values")]
 
 

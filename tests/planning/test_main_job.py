@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import signal
@@ -22,7 +23,8 @@ from tests.conftest import MainJobs, run_cli
 from tpslice.gcode.reader import ParsedGcode, read_gcode
 from tpslice.parallel import JOBS_VARIABLE
 from tpslice.profiles import load_profile
-from tpslice.verify.check import verify
+from tpslice.verify.check import Verification, verify
+from tpslice.verify.hazards import KINDS, MIN_GAP_FILL
 
 ROOT = Path(__file__).resolve().parents[2]
 SHARED = ROOT.parent / "shared" / "models"
@@ -52,6 +54,12 @@ class Job:
         self.printer = load_profile("snapmaker-j1s", "printer")
         self.trace = load_profile("protopasta-cdp", "material")
         self.body = load_profile("pla", "material")
+
+    @functools.cached_property
+    def verification(self) -> Verification:
+        """``tpslice verify`` of the file with its report (made once, several tests read it)."""
+        board = load_profile("arduino-uno-r4", "board")
+        return verify(self.parsed, self.printer, self.trace, board, self.report)
 
 
 @pytest.fixture(scope="module", params=CASES)
@@ -281,6 +289,15 @@ def test_the_same_command_gives_byte_identical_output(job: Job, tmp_path: Path,
     assert out.with_suffix(".json").read_bytes() == job.out.with_suffix(".json").read_bytes()
 
 
+def test_no_print_hazard_and_every_gap_between_conductors_holds_pla(job: Job) -> None:
+    # Read from the G-code alone: parking sweeps, unretracted or low conductive travels,
+    # via dots, conductive beads laid before the PLA beside them, unfilled gaps.
+    hazards = job.verification.hazards
+    assert {kind: hazards[kind] for kind in KINDS} == dict.fromkeys(KINDS, 0), hazards
+    assert hazards["gap_fill_coverage"] >= MIN_GAP_FILL
+    assert hazards["gap_fill_probe_area_mm2"] > 10.0   # there are gaps: it measured some
+
+
 def _switch_blocks(job: Job) -> list[list[str]]:
     """The commands from each switch's retraction to the new head's first extrusion."""
     lines = [line.split(";")[0].strip() for line in job.text.splitlines()]
@@ -317,8 +334,7 @@ def test_every_switch_retracts_lifts_and_parks_before_the_select_and_comes_in_hi
 
 
 def test_verify_passes_and_its_network_agrees_with_the_planner(job: Job) -> None:
-    board = load_profile("arduino-uno-r4", "board")
-    result = verify(job.parsed, job.printer, job.trace, board, job.report)
+    result = job.verification
     assert result.ok, result.problems
     assert not result.shorts and not result.opens
     planned = {(c["from"], c["to"]): c for c in _resistors(job)}
