@@ -64,11 +64,19 @@ def test_ctrl_c_while_workers_are_forked_is_never_lost_in_fork_hooks() -> None:
     # landing in the at-fork hooks used to be swallowed there ("Exception ignored in
     # _after_fork / _releaseLock"), with workers left hanging.
     code = textwrap.dedent("""
+        import signal
         from tpslice.parallel import parallel_map
-        caught = 0
-        print("ready", flush=True)
-        while caught < 30:
+        caught, ready = 0, False
+        while True:
+            # Inside the try: a Ctrl-C right after "ready" is read, or while the loop ends
+            # (the parent goes on sending until this process has exited), is caught.
             try:
+                if caught >= 30:
+                    signal.signal(signal.SIGINT, signal.SIG_IGN)
+                    break
+                if not ready:
+                    ready = True
+                    print("ready", flush=True)
                 parallel_map(abs, list(range(4)), jobs=2)
             except KeyboardInterrupt:
                 caught += 1
