@@ -37,7 +37,7 @@ CASES += [(f"{name} {wiring}", SHARED / f"{name}.stl", SHARED / f"selection_{nam
 
 def run_one(model: str, points: str, wiring: str | None, out: str) -> None:
     """Child process: run the pipeline, print stage times and peak memory as JSON."""
-    from tpslice.io.atomic import write_files_atomically
+    from tpslice.files import write_files_atomically
     from tpslice.pipeline import run_print
     from tpslice.profiles import load_profile
 

@@ -354,7 +354,7 @@ def _check_scale(scale: float) -> None:
 
 # -- slice ------------------------------------------------------------------------------------
 def _slice(args: argparse.Namespace, progress: Progress) -> int:
-    from tpslice.io.atomic import write_files_atomically
+    from tpslice.files import write_files_atomically
     from tpslice.pipeline import run_design, run_print
 
     _check_scale(args.scale)
@@ -708,7 +708,7 @@ def _sense_snr(args: argparse.Namespace, progress: Progress) -> int:
 
 
 def _sense_record(args: argparse.Namespace, progress: Progress) -> int:
-    from tpslice.io.atomic import write_files_atomically
+    from tpslice.files import write_files_atomically
     from tpslice.sensing.protocol import DeviceError, Reading, Timeout
 
     device = _device(args)
@@ -892,8 +892,8 @@ def _profile_reset(args: argparse.Namespace, progress: Progress) -> int:
 # -- coupon -----------------------------------------------------------------------------------
 def _coupon(args: argparse.Namespace, progress: Progress) -> int:
     from tpslice.calibration.coupons import CouponRequest, measurement_template, plan_coupons
+    from tpslice.files import write_files_atomically
     from tpslice.gcode.writer import render_gcode
-    from tpslice.io.atomic import write_files_atomically
 
     printer, body, trace = _profiles(args)
     csv_path = args.csv or args.output.with_suffix(".csv")
@@ -1023,7 +1023,7 @@ def _emit_table(args: argparse.Namespace, data: Any, rows: list[dict[str, Any]],
                 columns: list[str], plot: Callable[[], bytes] | None) -> None:
     import csv
 
-    from tpslice.io.atomic import write_file_atomically
+    from tpslice.files import write_file_atomically
 
     if args.plot and plot is not None:
         write_file_atomically(args.plot, plot())
@@ -1057,11 +1057,11 @@ def _check_positive(option: str, value: float | None, low: float = 0.0) -> None:
 def _analyze_scalability(args: argparse.Namespace, progress: Progress) -> int:
     from dataclasses import replace
 
+    from tpslice.deposit.beads import via_ohm_per_mm
     from tpslice.electrical.analyses import ANGLES_DEG, scalability
     from tpslice.electrical.plots import scalability_png
-    from tpslice.planning.serpentine import TraceGeometry
+    from tpslice.model.trace_geometry import TraceGeometry
     from tpslice.profiles import load_profile
-    from tpslice.verify.deposit import via_ohm_per_mm
 
     if not 2 <= args.max_n <= 200:
         raise InputError(f"--max-n {args.max_n} is out of range; use 2 to 200")

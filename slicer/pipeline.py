@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from tpslice.deposit.beads import via_ohm_per_mm, volume_resistivities
 from tpslice.electrical.capacity import (
     BEND_FACTOR,
     conductor_resistance_ohm,
@@ -40,6 +41,7 @@ from tpslice.errors import InputError, TpsliceError
 from tpslice.gcode.writer import RenderedGcode, render_gcode
 from tpslice.io.mesh import Model, load_model
 from tpslice.io.points import Points, Wiring, read_points
+from tpslice.model.trace_geometry import TraceGeometry
 from tpslice.parallel import parallel_map
 from tpslice.planning.conductive import SweptSolid
 from tpslice.planning.plan import (
@@ -51,12 +53,10 @@ from tpslice.planning.plan import (
     plan_traces,
     slice_model,
 )
-from tpslice.planning.serpentine import TraceGeometry
 from tpslice.planning.trace_network import cut_to_network, network_ohm
 from tpslice.planning.traces import ResistorTrace, TraceError
 from tpslice.profiles import Profile
 from tpslice.routing.template import CircuitTemplate, build_template
-from tpslice.verify.deposit import via_ohm_per_mm, volume_resistivities
 
 Step = Callable[[str], AbstractContextManager[None]]
 

@@ -23,7 +23,7 @@ from tpslice.electrical.search import (
     minimum_single_wire_r,
     single_wire_grid,
 )
-from tpslice.planning.serpentine import TraceGeometry
+from tpslice.model.trace_geometry import TraceGeometry
 
 ANGLES_DEG = (0, 15, 45, 90)
 

@@ -5,7 +5,7 @@ The horizontal section of a straight tube of radius R tilted θ from horizontal 
 serpentine level the trace bead must stay the insulation gap inside the tube at its bottom and
 top, so the level's region is the intersection of the sections of the tube shrunk by the gap
 at those two heights, inset by half the bead width. Each level's serpentine comes from
-`tpslice.planning.serpentine`, the same geometry the planner prints.
+`serpentine` below: parallel chords at the ray pitch joined end to end.
 """
 
 from __future__ import annotations
@@ -17,9 +17,12 @@ import numpy as np
 import shapely
 from shapely import affinity
 from shapely.geometry import Point, Polygon, box
+from shapely.geometry.base import BaseGeometry
 
+from tpslice.geometry.fill import join_zigzag, rectilinear_lines
+from tpslice.geometry.polyline import polyline_length
+from tpslice.model.trace_geometry import TraceGeometry
 from tpslice.parallel import parallel_map
-from tpslice.planning.serpentine import TraceGeometry, polyline_length, serpentine
 
 # A tube's sections are symmetric about the tube's plane: the best chords run along, across or
 # diagonally to it.
@@ -187,3 +190,32 @@ def conductor_resistance_ohm(length_mm: float, diameter_mm: float, geometry: Tra
     trace_area = geometry.width_mm * geometry.height_mm
     tube_area = math.pi * (diameter_mm / 2) ** 2
     return rho_xy_ohm_per_mm * trace_area / tube_area * length_mm
+
+
+def serpentine(region: BaseGeometry, pitch_mm: float,
+               directions_deg: tuple[float, ...] = _TUBE_DIRECTIONS_DEG) -> np.ndarray | None:
+    """The longest one-piece serpentine of chords that fits ``region``.
+
+    Parameters
+    ----------
+    region
+        Where the trace centreline may run, printer mm.
+    pitch_mm
+        Chord spacing.
+    directions_deg
+        Chord directions to try.
+
+    Returns
+    -------
+    (n, 2) array or None
+        The polyline, or None when no chord fits.
+    """
+    best: np.ndarray | None = None
+    best_length = 0.0
+    for angle in directions_deg:
+        chords = rectilinear_lines(region, pitch_mm, angle)
+        for chain in join_zigzag(chords, region, pitch_mm, angle):
+            length = polyline_length(chain)
+            if length > best_length + 1e-9:
+                best, best_length = chain, length
+    return best

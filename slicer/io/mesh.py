@@ -7,7 +7,7 @@ are merged; separate bodies (a plate with key bumps resting on it) are unioned w
 Refuses open, inconsistently wound or self-intersecting meshes (naming where the defect is),
 models whose size suggests metres or inches (with the ``--scale`` that fixes them), and models
 that do not fit the printer in any of the four 90° yaw turns. Self-intersection shows in the
-voxel grid's winding numbers (see `tpslice.routing.voxels`), which routing then reuses.
+voxel grid's winding numbers (see `tpslice.geometry.voxels`), which routing then reuses.
 """
 
 from __future__ import annotations
@@ -20,8 +20,8 @@ import numpy as np
 import trimesh
 
 from tpslice.errors import InputError
+from tpslice.geometry.voxels import VoxelGrid, voxelize
 from tpslice.profiles import Profile
-from tpslice.routing.voxels import VoxelGrid, voxelize
 
 SUPPORTED_SUFFIXES = (".stl", ".obj", ".ply", ".3mf", ".off", ".glb", ".gltf")
 

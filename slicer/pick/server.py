@@ -26,7 +26,7 @@ from urllib.parse import parse_qs, urlsplit
 import numpy as np
 
 from tpslice.errors import InputError, TpsliceError
-from tpslice.io.atomic import write_files_atomically
+from tpslice.files import write_files_atomically
 from tpslice.io.mesh import Model
 from tpslice.io.points import (
     Points,

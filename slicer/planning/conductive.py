@@ -15,8 +15,8 @@ import numpy as np
 import shapely
 from shapely.geometry.base import BaseGeometry
 
+from tpslice.geometry.fill import solid_fill
 from tpslice.model.toolpath import Feature, Toolpath
-from tpslice.planning.fill import solid_fill
 from tpslice.planning.slicing import EMPTY, resample, tube_section
 from tpslice.routing.template import CircuitTemplate
 

@@ -16,7 +16,7 @@ import numpy as np
 import shapely
 from shapely.geometry.base import BaseGeometry
 
-from tpslice.planning.fill import solid_fill
+from tpslice.geometry.fill import solid_fill
 
 #: How far a gap line may reach onto a conductive bead beside it: bead edges are rounded, so
 #: a line that only touches them leaves slivers, mm.

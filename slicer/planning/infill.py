@@ -16,7 +16,7 @@ import shapely
 from shapely.geometry import MultiLineString
 from shapely.geometry.base import BaseGeometry
 
-from tpslice.planning.fill import join_zigzag, rectilinear_lines
+from tpslice.geometry.fill import join_zigzag, rectilinear_lines
 
 #: Area of the gyroid surface in a cubic cell of side a, divided by a².
 _GYROID_AREA_PER_CELL = 3.0915

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from shapely.geometry.base import BaseGeometry
 
+from tpslice.geometry.fill import perimeter_loops
 from tpslice.model.toolpath import Feature, Toolpath
-from tpslice.planning.fill import perimeter_loops
 
 
 def wall_toolpaths(region: BaseGeometry, count: int, z_mm: float, height_mm: float,

@@ -23,7 +23,9 @@ import shapely
 from shapely.geometry.base import BaseGeometry
 
 from tpslice.errors import InputError
+from tpslice.geometry.fill import rectilinear_lines
 from tpslice.model.toolpath import Feature, PrintPlan, Toolpath
+from tpslice.model.trace_geometry import TraceGeometry
 from tpslice.parallel import parallel_map
 from tpslice.planning.conductive import (
     CircuitSolids,
@@ -32,13 +34,11 @@ from tpslice.planning.conductive import (
     conductive_toolpaths,
     union_of_sections,
 )
-from tpslice.planning.fill import rectilinear_lines
 from tpslice.planning.gap_fill import MAX_GAP_LINE_MM, channel_fill, gap_midlines
 from tpslice.planning.infill import gyroid_lines, skin_lines
 from tpslice.planning.layers import assemble_layers, first_tool, purge_lines
 from tpslice.planning.perimeters import wall_toolpaths
 from tpslice.planning.prime_tower import PRIME_SPEED_MM_S, place_towers
-from tpslice.planning.serpentine import TraceGeometry
 from tpslice.planning.slicing import (
     EMPTY,
     layer_count,

@@ -19,8 +19,8 @@ import shapely
 from shapely.geometry import box
 
 from tpslice.errors import InputError
+from tpslice.geometry.fill import join_zigzag, perimeter_loops, rectilinear_lines, solid_fill
 from tpslice.model.toolpath import Feature, Toolpath
-from tpslice.planning.fill import join_zigzag, perimeter_loops, rectilinear_lines, solid_fill
 from tpslice.profiles import Profile
 
 #: A tower stands this far from the model's bounding box, mm.

@@ -4,7 +4,7 @@ The formula ρ_xy·L + ρ_z·H counts a bead's centreline; printed beads also co
 short-chord stretch of the serpentine folds back within a bead width (current takes the short
 way across), and a via joins its two levels through one more layer interface than its height
 counts. The planner therefore measures each planned conductor with the same deposit model that
-``tpslice verify`` applies to the G-code (`tpslice.verify.deposit`), between the touchpoint
+``tpslice verify`` applies to the G-code (`tpslice.deposit.beads`), between the touchpoint
 solids at its ends, and cuts the serpentine until that network hits the target.
 """
 
@@ -12,10 +12,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from tpslice.deposit.beads import bead_elements, contacts
+from tpslice.deposit.network import terminal_resistances
 from tpslice.planning.conductive import SweptSolid
 from tpslice.planning.traces import ResistorTrace, TraceError
-from tpslice.verify.deposit import bead_elements, contacts
-from tpslice.verify.network import terminal_resistances
 
 #: Cuts tried to bring the network onto the target.
 CUT_ROUNDS = 12
@@ -54,7 +54,7 @@ def network_ohm(trace: ResistorTrace, ends: tuple[SweptSolid, SweptSolid], xy_oh
     ends
         The touchpoint solids it joins (their balls are the terminals, as in verify).
     xy_ohm_mm, z_ohm_mm
-        Volume resistivities (`tpslice.verify.deposit.volume_resistivities`), Ω·mm.
+        Volume resistivities (`tpslice.deposit.beads.volume_resistivities`), Ω·mm.
     contact_ohm
         Added as the formula adds it.
     """

@@ -32,9 +32,9 @@ from scipy.spatial import cKDTree
 from shapely import affinity
 from shapely.geometry.base import BaseGeometry
 
-from tpslice.electrical.corners import effective_length_mm
+from tpslice.deposit.corners import effective_length_mm
 from tpslice.model.toolpath import drop_close_points
-from tpslice.planning.serpentine import TraceGeometry
+from tpslice.model.trace_geometry import TraceGeometry
 
 #: Chord directions tried per conduit, degrees from +X.
 DIRECTIONS_DEG = tuple(range(0, 180, 30))
@@ -161,7 +161,7 @@ class ResistorTrace:
 
     @property
     def effective_mm(self) -> float:
-        """Horizontal length less what the bends take off (`tpslice.electrical.corners`): the
+        """Horizontal length less what the bends take off (`tpslice.deposit.corners`): the
         length of straight trace with the same resistance, mm."""
         return sum(effective_length_mm(level.points_mm, self.width_mm) for level in self.levels)
 

@@ -15,7 +15,7 @@ from typing import Any
 import tomli_w
 
 from tpslice.errors import ProfileError
-from tpslice.io.atomic import write_file_atomically
+from tpslice.files import write_file_atomically
 from tpslice.profiles.loader import (
     check_document,
     did_you_mean,

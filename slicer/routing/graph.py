@@ -15,7 +15,7 @@ import numpy as np
 from scipy import sparse
 from scipy.spatial import cKDTree
 
-from tpslice.routing.voxels import VoxelGrid
+from tpslice.geometry.voxels import VoxelGrid
 
 _HALF_NEIGHBOURHOOD = [d for d in itertools.product((-1, 0, 1), repeat=3)
                        if d > (0, 0, 0)]

@@ -19,8 +19,8 @@ import numpy as np
 from scipy.sparse.csgraph import dijkstra
 from scipy.spatial import cKDTree
 
+from tpslice.geometry.voxels import VoxelGrid
 from tpslice.routing.graph import RoutingGraph
-from tpslice.routing.voxels import VoxelGrid
 
 PENALTY_MM = 300.0
 

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from tpslice.errors import InputError
-from tpslice.io.atomic import write_files_atomically
+from tpslice.files import write_files_atomically
 from tpslice.sensing.port import Device
 from tpslice.sensing.protocol import Reading
 

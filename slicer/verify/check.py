@@ -19,12 +19,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from tpslice.electrical.circuit import touch_response
-from tpslice.electrical.design import DesignParams
-from tpslice.errors import InputError
-from tpslice.gcode.reader import ParsedGcode
-from tpslice.profiles import Profile
-from tpslice.verify.deposit import (
+from tpslice.deposit.beads import (
     Contacts,
     Elements,
     contacts,
@@ -34,8 +29,13 @@ from tpslice.verify.deposit import (
     stacked,
     volume_resistivities,
 )
+from tpslice.deposit.network import nets, terminal_resistances
+from tpslice.electrical.circuit import touch_response
+from tpslice.electrical.design import DesignParams
+from tpslice.errors import InputError
+from tpslice.gcode.reader import ParsedGcode
+from tpslice.profiles import Profile
 from tpslice.verify.hazards import find_hazards, row_nets
-from tpslice.verify.network import nets, terminal_resistances
 from tpslice.verify.printer_checks import printer_problems
 from tpslice.verify.terminals import Terminal, report_terminals, solid_terminals
 

@@ -17,17 +17,17 @@ from typing import Any
 import numpy as np
 import shapely
 
-from tpslice.gcode.reader import Extrusions, ParsedGcode, Switch
-from tpslice.profiles import Profile
-from tpslice.verify.deposit import (
+from tpslice.deposit.beads import (
     Elements,
     contacts,
     elements_of,
     segment_distance_mm,
     volume_resistivities,
 )
+from tpslice.deposit.network import nets
+from tpslice.gcode.reader import Extrusions, ParsedGcode, Switch
+from tpslice.profiles import Profile
 from tpslice.verify.gap_coverage import GapFill, gap_fill, part_rows, rows_by_layer
-from tpslice.verify.network import nets
 from tpslice.verify.printer_checks import first_lines
 
 #: Hazard kinds counted, in report order.
@@ -92,9 +92,9 @@ def row_nets(count: int, elements: Elements, label: np.ndarray) -> np.ndarray:
     count
         Extrusion rows in the file.
     elements
-        The conductive tool's elements (`tpslice.verify.deposit.elements_of`).
+        The conductive tool's elements (`tpslice.deposit.beads.elements_of`).
     label
-        (k,) net of each element (`tpslice.verify.network.nets`).
+        (k,) net of each element (`tpslice.deposit.network.nets`).
     """
     net = np.full(count, -1)
     net[elements.move] = label

@@ -16,7 +16,7 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from tpslice.verify.deposit import Contacts, Elements
+from tpslice.deposit.beads import Contacts, Elements
 
 #: Least volume of a solid region that counts as a terminal without a report, mm³.
 MIN_SOLID_MM3 = 20.0

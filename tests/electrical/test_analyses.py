@@ -16,7 +16,7 @@ from tpslice.electrical.capacity import conduit_length_for_mm, straight_conduit_
 from tpslice.electrical.circuit import Constants, touch_response
 from tpslice.electrical.design import DesignParams
 from tpslice.electrical.search import equal_chain, minimum_gap_s
-from tpslice.planning.serpentine import TraceGeometry
+from tpslice.model.trace_geometry import TraceGeometry
 from tpslice.profiles import load_profile
 
 PARAMS = DesignParams.from_board(load_profile("arduino-uno-r4"))

@@ -8,14 +8,14 @@ import numpy as np
 import pytest
 
 import tpslice.planning.plan as plan
+from tpslice.deposit.beads import volume_resistivities
+from tpslice.model.trace_geometry import TraceGeometry
 from tpslice.pipeline import run_design
 from tpslice.planning.plan import REFINE_STEPS_DEG, plan_traces, slice_model
-from tpslice.planning.serpentine import TraceGeometry
 from tpslice.planning.trace_network import network_ohm
 from tpslice.planning.traces import DIRECTIONS_DEG, best_trial, level_phases
 from tpslice.profiles import load_profile
 from tpslice.routing.template import build_template
-from tpslice.verify.deposit import volume_resistivities
 
 ROOT = Path(__file__).resolve().parents[2]
 PRINTER = load_profile("snapmaker-j1s")

@@ -8,9 +8,9 @@ from pathlib import Path
 import pytest
 
 import tpslice.planning.plan as plan
+from tpslice.model.trace_geometry import TraceGeometry
 from tpslice.pipeline import run_design
 from tpslice.planning.plan import conduit_key, plan_traces, slice_model
-from tpslice.planning.serpentine import TraceGeometry
 from tpslice.profiles import load_profile
 
 ROOT = Path(__file__).resolve().parents[2]

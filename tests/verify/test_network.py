@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 
 from tests.conftest import run_cli
+from tpslice.deposit.beads import contacts, elements_of, via_ohm_per_mm, volume_resistivities
+from tpslice.deposit.network import terminal_resistances
 from tpslice.gcode.reader import read_gcode
 from tpslice.profiles import load_profile
 from tpslice.verify.check import verify
-from tpslice.verify.deposit import contacts, elements_of, via_ohm_per_mm, volume_resistivities
-from tpslice.verify.network import terminal_resistances
 
 TRACE = load_profile("protopasta-cdp", "material")
 PRINTER = load_profile("snapmaker-j1s", "printer")
@@ -146,7 +146,7 @@ def test_verify_rejects_unusable_input_in_one_line(tmp_path: Path,
 def test_repeated_beads_overlap_by_their_own_footprint_and_others_by_intersection() -> None:
     from shapely import area, buffer, intersection, linestrings
 
-    from tpslice.verify.deposit import _overlap_area
+    from tpslice.deposit.beads import _overlap_area
 
     rng = np.random.default_rng(4)
     ends = rng.uniform(0, 5, size=(40, 2, 2))

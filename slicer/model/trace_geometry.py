@@ -1,22 +1,10 @@
-"""Serpentine resistor geometry: the longest single trace that fits a region at one level.
-
-Takes the region where a trace's centreline may run (the conduit's section, already inset by
-the insulation gap and half the trace width) and returns one polyline of parallel chords at
-the ray pitch joined end to end, in the chord direction that gives the most length.
-"""
+"""The cross-section and spacing of serpentine traces, read from the profiles."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-from shapely.geometry.base import BaseGeometry
-
-from tpslice.planning.fill import join_zigzag, rectilinear_lines
 from tpslice.profiles import Profile
-
-#: Chord directions tried at every level, degrees from +X.
-DIRECTIONS_DEG = tuple(range(0, 180, 15))
 
 
 @dataclass(frozen=True)
@@ -71,37 +59,3 @@ class TraceGeometry:
                    material["trace.layers"], material["trace.ray_pitch_mm"],
                    material["trace.level_pitch_mm"], material["trace.insulation_gap_mm"],
                    material["trace.via_size_mm"])
-
-
-def serpentine(region: BaseGeometry, pitch_mm: float,
-               directions_deg: tuple[float, ...] = DIRECTIONS_DEG) -> np.ndarray | None:
-    """The longest one-piece serpentine of chords that fits ``region``.
-
-    Parameters
-    ----------
-    region
-        Where the trace centreline may run, printer mm.
-    pitch_mm
-        Chord spacing.
-    directions_deg
-        Chord directions to try.
-
-    Returns
-    -------
-    (n, 2) array or None
-        The polyline, or None when no chord fits.
-    """
-    best: np.ndarray | None = None
-    best_length = 0.0
-    for angle in directions_deg:
-        chords = rectilinear_lines(region, pitch_mm, angle)
-        for chain in join_zigzag(chords, region, pitch_mm, angle):
-            length = polyline_length(chain)
-            if length > best_length + 1e-9:
-                best, best_length = chain, length
-    return best
-
-
-def polyline_length(points: np.ndarray) -> float:
-    """Length of an (n, 2) or (n, 3) polyline, mm."""
-    return float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())

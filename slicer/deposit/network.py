@@ -15,7 +15,7 @@ from scipy.sparse import coo_matrix, csc_matrix, diags
 from scipy.sparse.csgraph import connected_components
 from scipy.sparse.linalg import splu
 
-from tpslice.verify.deposit import Contacts
+from tpslice.deposit.beads import Contacts
 
 
 def nets(count: int, contacts: Contacts) -> np.ndarray:

@@ -15,7 +15,7 @@ import numpy as np
 import shapely
 from scipy.spatial import cKDTree
 
-from tpslice.electrical.corners import corner_saving_mm
+from tpslice.deposit.corners import corner_saving_mm
 from tpslice.gcode.reader import Extrusions
 from tpslice.profiles import Profile
 

@@ -1,0 +1,1 @@
+"""Geometry shared by the stages: area fills, voxel grids, polylines."""
