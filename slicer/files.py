@@ -1,4 +1,4 @@
-"""Atomic output: every file appears complete or not at all.
+"""Reading users' JSON files, and atomic output: every file appears complete or not at all.
 
 All outputs of a command are first written to temporary files beside their targets, and only
 renamed into place once every one of them has been written, so a failure part-way leaves no
@@ -7,10 +7,14 @@ partial output behind.
 
 from __future__ import annotations
 
+import json
 import os
 import tempfile
 from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
+
+from tpslice.errors import InputError
 
 
 def write_files_atomically(contents: Mapping[Path, str | bytes]) -> None:
@@ -52,3 +56,34 @@ def _default_file_mode() -> int:
 def write_file_atomically(path: Path, data: str | bytes) -> None:
     """Write one file atomically (see `write_files_atomically`)."""
     write_files_atomically({Path(path): data})
+
+
+def read_json(path: Path, missing: str, fix: str) -> Any:
+    """Parse a user's JSON file, turning every way it can fail into one `InputError` line.
+
+    Parameters
+    ----------
+    path
+        The file.
+    missing
+        The message when it does not exist (after ``"{path}: "``).
+    fix
+        What would fix an unreadable or broken file, ending the other messages.
+
+    Raises
+    ------
+    InputError
+        Missing, unreadable, not UTF-8, or not JSON (naming the line and column).
+    """
+    path = Path(path)
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (FileNotFoundError, NotADirectoryError):
+        raise InputError(f"{path}: {missing}") from None
+    except UnicodeDecodeError:
+        raise InputError(f"{path}: is not UTF-8 text; {fix}") from None
+    except json.JSONDecodeError as err:
+        raise InputError(f"{path}: broken JSON at line {err.lineno} column {err.colno} "
+                         f"({err.msg}); {fix}") from None
+    except (OSError, RecursionError) as err:
+        raise InputError(f"{path}: cannot be read ({err}); {fix}") from None

@@ -32,6 +32,7 @@ import numpy as np
 import trimesh
 
 from tpslice.errors import InputError
+from tpslice.files import read_json
 from tpslice.io.mesh import Model
 from tpslice.profiles import Profile
 
@@ -157,15 +158,8 @@ def points_document(points: Points) -> dict[str, Any]:
 
 
 def _load_json(path: Path) -> Any:
-    if not path.is_file():
-        raise InputError(f"{path}: the points file does not exist; check the path")
-    try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except UnicodeDecodeError:
-        raise InputError(f"{path}: is not UTF-8 text; save it as UTF-8 JSON") from None
-    except json.JSONDecodeError as err:
-        raise InputError(f"{path}: broken JSON at line {err.lineno} column {err.colno} "
-                         f"({err.msg}); fix the syntax there") from None
+    return read_json(path, "the points file does not exist; check the path",
+                     "save it as UTF-8 JSON with the syntax fixed there")
 
 
 def _unknown(where: str, keys: Any, allowed: tuple[str, ...]) -> list[str]:

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from tpslice.errors import InputError
-from tpslice.files import write_files_atomically
+from tpslice.files import read_json, write_files_atomically
 from tpslice.sensing.port import Device
 from tpslice.sensing.protocol import Reading
 
@@ -77,13 +77,8 @@ class Calibration:
         InputError
             Missing, not JSON, or malformed, naming the field.
         """
-        try:
-            data = json.loads(path.read_text(encoding="utf-8"))
-        except FileNotFoundError:
-            raise InputError(f"{path}: no such calibration; make one with 'tpslice sense "
-                             "calibrate'") from None
-        except (OSError, ValueError) as err:
-            raise InputError(f"{path}: not a calibration file ({err})") from None
+        data = read_json(path, "no such calibration; make one with 'tpslice sense calibrate'",
+                         "make a calibration file with 'tpslice sense calibrate'")
         if not isinstance(data, dict) or data.get("version") != CALIBRATION_VERSION:
             raise InputError(f"{path}: not a version {CALIBRATION_VERSION} calibration file")
         try:

@@ -21,7 +21,6 @@ overriding the script; calibration on a ``sim://`` port uses it so it runs unatt
 
 from __future__ import annotations
 
-import json
 import math
 import re
 from dataclasses import dataclass, field
@@ -31,6 +30,7 @@ from urllib.parse import parse_qs, unquote, urlsplit
 import numpy as np
 
 from tpslice.errors import InputError
+from tpslice.files import read_json
 from tpslice.sensing.protocol import frame
 
 #: The simulated board's tick, ns (an Uno R3 at 16 MHz).
@@ -202,13 +202,12 @@ def _number(url: str, key: str, text: str, units: tuple[str, ...]) -> float:
 
 
 def _report_delays(url: str, path: Path) -> tuple[list[float], list[str]]:
+    report = read_json(path, f"no design report here (from {url}); give the .json tpslice "
+                       "wrote", "give the .json tpslice wrote")
     try:
-        report = json.loads(path.read_text(encoding="utf-8"))
         points = report["touchpoints"]
         return ([float(p["predicted_delay_us"]) for p in points],
                 [str(p["name"]) for p in points])
-    except FileNotFoundError:
-        raise InputError(f"{url}: no report {path}; give the .json tpslice wrote") from None
-    except (OSError, ValueError, KeyError, TypeError) as err:
+    except (ValueError, KeyError, TypeError) as err:
         raise InputError(f"{url}: {path} is not a design report with touchpoint delays "
                          f"({err})") from None

@@ -3,13 +3,13 @@ checking, with one-line errors for what is missing or malformed."""
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from tpslice.errors import InputError
+from tpslice.files import read_json
 
 
 def read_report(path: Path) -> dict[str, Any]:
@@ -20,16 +20,8 @@ def read_report(path: Path) -> dict[str, Any]:
     InputError
         Missing file, not JSON, wrong version, or a missing or malformed field, naming it.
     """
-    try:
-        report = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError(f"{path}: no such report; give the .json that tpslice wrote beside "
-                         "the G-code, or --no-report") from None
-    except (OSError, UnicodeDecodeError) as err:
-        raise InputError(f"{path}: cannot be read ({err})") from None
-    except json.JSONDecodeError as err:
-        raise InputError(f"{path}: not JSON (line {err.lineno}: {err.msg}); give the report "
-                         "tpslice wrote, or --no-report") from None
+    report = read_json(path, "no such report; give the .json that tpslice wrote beside the "
+                       "G-code, or --no-report", "give the report tpslice wrote, or --no-report")
     problems = _problems(report)
     if problems:
         raise InputError(*(f"{path}: {p}" for p in problems))

@@ -46,7 +46,7 @@ def test_the_simulator_reads_its_delays_with_the_noise_asked_for() -> None:
     ("sim://?delays=5,x", "delays='x' is not a number"),
     ("sim://?delays=5&touch=7", "touch '7' is not a touchpoint"),
     ("sim://?delays=5&colour=red", "unknown option 'colour'"),
-    ("sim://missing.json", "no report missing.json"),
+    ("sim://missing.json", "missing.json: no design report here"),
     ("sim://", "give a design report"),
 ])
 def test_a_bad_simulator_url_says_what_is_wrong(url: str, message: str) -> None:
