@@ -44,7 +44,7 @@ def measure(path: Path) -> dict[str, float]:
     report_path = path.with_suffix(".json")
     report = json.loads(report_path.read_text()) if report_path.exists() else None
     start = time.perf_counter()
-    parsed = read_gcode(path.read_text())
+    parsed = read_gcode(path.read_text(), printer["extruder.filament_diameter_mm"])
     read_s = time.perf_counter() - start
     result = verify(parsed, printer, trace, board, report)
     total_s = time.perf_counter() - start

@@ -413,7 +413,7 @@ def _verify(args: argparse.Namespace, progress: Progress) -> int:
             raise InputError(f"{args.gcode}: no such file; give the G-code to check") from None
         except (OSError, UnicodeDecodeError) as err:
             raise InputError(f"{args.gcode}: cannot be read as G-code text ({err})") from None
-        parsed = read_gcode(text, source=str(args.gcode))
+        parsed = read_gcode(text, printer["extruder.filament_diameter_mm"], str(args.gcode))
     report = None if args.no_report or report_path is None else read_report(report_path)
     with progress.step("solving the conductor network"):
         result = verify(parsed, printer, trace, board, report, args.tolerance / 100, args.tool,

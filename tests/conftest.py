@@ -6,8 +6,9 @@ from pathlib import Path
 
 import pytest
 
+from tests.parse import parse_gcode
 from tpslice.cli import main
-from tpslice.gcode.reader import ParsedGcode, read_gcode
+from tpslice.gcode.reader import ParsedGcode
 
 SMALL_COUPONS = ["--horizontal", "20,30", "--vertical", "2,3", "--samples", "2"]
 
@@ -36,7 +37,7 @@ def _coupons(factory: pytest.TempPathFactory, name: str, *options: str
     with pytest.MonkeyPatch.context() as patch:
         patch.setenv("TPSLICE_CONFIG_DIR", str(folder / "config"))
         assert run_cli("-q", "coupon", "-o", str(out), *options) == 0
-    return out, read_gcode(out.read_text())
+    return out, parse_gcode(out.read_text())
 
 
 @pytest.fixture(scope="session")

@@ -17,7 +17,8 @@ from PIL import Image
 from pygcode.words import text2words
 
 from tests.conftest import SMALL_COUPONS, run_cli
-from tpslice.gcode.reader import ParsedGcode, read_gcode
+from tests.parse import parse_gcode
+from tpslice.gcode.reader import ParsedGcode
 from tpslice.profiles import load_profile
 
 PRINT_TEMP_C = {0: 210.0, 1: 220.0}
@@ -206,7 +207,7 @@ def test_trace_geometry_follows_the_material_profile(tmp_path: Path) -> None:
     assert run_cli("profile", "set", "protopasta-cdp", "trace.layers", "2") == 0
     out = tmp_path / "two.gcode"
     assert run_cli("-q", "coupon", "-o", str(out), *SMALL_COUPONS) == 0
-    parsed = read_gcode(out.read_text())
+    parsed = parse_gcode(out.read_text())
     traces = parsed.extrusions.select(parsed.extrusions.feature == "TRACE")
     assert len(set(traces.layer.tolist())) == 2
     assert "trace_height_mm=0.48" in out.with_suffix(".csv").read_text()
@@ -226,7 +227,7 @@ def test_writer_uses_the_printer_profile_for_retraction(tmp_path: Path) -> None:
     assert run_cli("profile", "set", "snapmaker-j1s", "retraction.length_mm", "1.5") == 0
     out = tmp_path / "r.gcode"
     assert run_cli("-q", "coupon", "-o", str(out), *SMALL_COUPONS) == 0
-    parsed = read_gcode(out.read_text())
+    parsed = parse_gcode(out.read_text())
     pulls = {round(-e.value, 5) for e in parsed.events if e.code == "E" and e.value < 0}
     assert 1.5 in pulls and 0.8 not in pulls
     assert load_profile("snapmaker-j1s")["retraction.length_mm"] == 1.5

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from tests.conftest import run_cli
+from tests.parse import parse_gcode
 from tpslice.errors import ProfileError
-from tpslice.gcode.reader import read_gcode
 from tpslice.gcode.writer import render_gcode
 from tpslice.model.toolpath import Feature, Layer, PrintPlan, Toolpath
 from tpslice.profiles import load_profile
@@ -32,7 +32,7 @@ def test_e_is_bead_volume_over_filament_area() -> None:
     (e,) = [float(line.split("E")[1].split()[0]) for line in text.splitlines()
             if line.startswith("G1 X150.000")]
     assert e == pytest.approx(0.8 * 0.24 * 100 / filament_area_mm2(1.75), abs=1e-5)
-    parsed = read_gcode(text)
+    parsed = parse_gcode(text)
     assert parsed.extrusions.width_mm[-1] == pytest.approx(0.8, abs=1e-4)
 
 
@@ -132,8 +132,8 @@ def test_estimated_time_counts_moves_heating_and_tool_changes() -> None:
     one = _render([[_line(50, 50, 150, 50, speed=10.0)]])
     two = _render([[_line(50, 50, 150, 50, speed=10.0), _line(150, 50, 250, 50, tool=1,
                                                               speed=10.0)]])
-    t1 = int(read_gcode(one).header["Estimated Print Time"])
-    t2 = int(read_gcode(two).header["Estimated Print Time"])
+    t1 = int(parse_gcode(one).header["Estimated Print Time"])
+    t2 = int(parse_gcode(two).header["Estimated Print Time"])
     assert 300 + 10 <= t1 <= 300 + 12   # heat-up plus 100 mm at 10 mm/s and a little travel
     # A tool change (5 s, a 1.2 s settle at a hot head, lifts and moves) and 100 mm more.
     assert t2 - t1 == pytest.approx(5 + 1.2 + 10, abs=2)

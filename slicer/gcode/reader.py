@@ -206,8 +206,7 @@ class ParsedGcode:
     layer_tops_mm: dict[int, float] = field(default_factory=dict)
 
 
-def read_gcode(text: str, filament_diameter_mm: float = 1.75,
-               source: str = "G-code") -> ParsedGcode:
+def read_gcode(text: str, filament_diameter_mm: float, source: str = "G-code") -> ParsedGcode:
     """Parse G-code text.
 
     Parameters
@@ -215,7 +214,7 @@ def read_gcode(text: str, filament_diameter_mm: float = 1.75,
     text
         The file's contents.
     filament_diameter_mm
-        For turning E into bead width.
+        For turning E into bead width: the printer profile's ``extruder.filament_diameter_mm``.
     source
         Name used in error messages (the file's path).
 

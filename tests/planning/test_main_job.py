@@ -20,7 +20,8 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from tests.conftest import MainJobs, run_cli
-from tpslice.gcode.reader import ParsedGcode, read_gcode
+from tests.parse import parse_gcode
+from tpslice.gcode.reader import ParsedGcode
 from tpslice.parallel import JOBS_VARIABLE
 from tpslice.profiles import load_profile
 from tpslice.verify.check import Verification, verify
@@ -50,7 +51,7 @@ class Job:
         self.model, self.out = model, out
         self.text = self.out.read_text()
         self.report = json.loads(self.out.with_suffix(".json").read_text())
-        self.parsed: ParsedGcode = read_gcode(self.text)
+        self.parsed: ParsedGcode = parse_gcode(self.text)
         self.printer = load_profile("snapmaker-j1s", "printer")
         self.trace = load_profile("protopasta-cdp", "material")
         self.body = load_profile("pla", "material")
@@ -349,6 +350,21 @@ def test_verify_passes_and_its_network_agrees_with_the_planner(job: Job) -> None
     assert len(named) == 1
     assert len(named[0]["terminals"]) == len(job.report["touchpoints"]) + len(
         job.report["connections"])
+
+
+def test_verify_measures_beads_with_the_printer_profiles_filament(
+        job: Job, capsys: pytest.CaptureFixture) -> None:
+    if job.model.parent.name != "keypad-4":
+        pytest.skip("one model shows it")
+    # The same E on 2.85 mm filament is (2.85 / 1.75)² more plastic: wider beads, less resistance.
+    capsys.readouterr()
+    assert run_cli("-q", "verify", str(job.out), "--json",
+                   "--set", "printer.extruder.filament_diameter_mm=2.85") in (0, 1)
+    wide = {(r["from"], r["to"]): r["ohm"] for r in json.loads(capsys.readouterr().out)[
+        "resistances"] if r["kind"] == "resistor"}
+    for entry in job.verification.resistances:
+        if entry["kind"] == "resistor":
+            assert wide[entry["from"], entry["to"]] < 0.7 * entry["ohm"]
 
 
 def test_a_failed_run_leaves_no_file(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:

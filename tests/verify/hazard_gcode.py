@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from tpslice.gcode.reader import read_gcode
+from tests.parse import parse_gcode
 
 FILAMENT_MM2 = math.pi * 1.75 ** 2 / 4
 HEIGHT_MM = 0.24
@@ -140,7 +140,7 @@ def good_body(conductor_first_on: tuple[int, ...] = ()) -> list[str]:
 
 def with_header(body: list[str]) -> str:
     """``body`` behind a J1 header whose line count and work range match it."""
-    e = read_gcode("\n".join(body) + "\n").extrusions
+    e = parse_gcode("\n".join(body) + "\n").extrusions
     ends = [*e.start_mm, *e.end_mm]
     low = [min(p[i] for p in ends) for i in range(2)]
     high = [max(p[i] for p in ends) for i in range(2)]

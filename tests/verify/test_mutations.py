@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 from tests.conftest import MainJobs, run_cli
+from tests.parse import parse_gcode
 from tpslice import pipeline
-from tpslice.gcode.reader import read_gcode
 from tpslice.planning.traces import ResistorTrace
 from tpslice.profiles import load_profile
 from tpslice.verify.check import Verification, verify
@@ -38,7 +38,7 @@ def good(main_jobs: MainJobs) -> tuple[list[str], dict[str, Any]]:
 
 
 def check(lines: list[str], report: dict[str, Any]) -> Verification:
-    return verify(read_gcode("\n".join(lines) + "\n"), PRINTER, TRACE, BOARD, report)
+    return verify(parse_gcode("\n".join(lines) + "\n"), PRINTER, TRACE, BOARD, report)
 
 
 def _trace_moves(lines: list[str]) -> list[tuple[int, float, float, float, tuple]]:

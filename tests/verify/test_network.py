@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from tests.conftest import run_cli
+from tests.parse import parse_gcode
 from tpslice.deposit.beads import contacts, elements_of, via_ohm_per_mm, volume_resistivities
 from tpslice.deposit.network import terminal_resistances
-from tpslice.gcode.reader import read_gcode
 from tpslice.profiles import load_profile
 from tpslice.verify.check import verify
 
@@ -41,7 +41,7 @@ def gcode(layers: list[list[np.ndarray]], width: float = 0.8) -> str:
 
 def network_ohm(text: str, first: callable, second: callable) -> float:
     """Resistance between the elements whose centres satisfy ``first`` and ``second``."""
-    elements = elements_of(read_gcode(text).extrusions, 1)
+    elements = elements_of(parse_gcode(text).extrusions, 1)
     xy, z = volume_resistivities(TRACE)
     touching = contacts(elements, xy, z)
     centre = elements.centre_mm
@@ -105,7 +105,7 @@ def _pad(x: float, y: float, size: float = 6.0) -> list[np.ndarray]:
 
 def test_without_a_report_solid_regions_are_the_terminals() -> None:
     layer = [*_pad(100, 50), line(106, 146, 52.4), *_pad(146, 50)]
-    parsed = read_gcode(gcode([layer] * 3))
+    parsed = parse_gcode(gcode([layer] * 3))
     result = verify(parsed, PRINTER, TRACE, BOARD, None)
     assert [n["terminals"] for n in result.nets] == [["S1", "S2"]]
     (pair,) = result.resistances
@@ -115,7 +115,7 @@ def test_without_a_report_solid_regions_are_the_terminals() -> None:
 
 def test_beads_closer_than_the_gap_are_reported() -> None:
     near = [line(100, 140, 50), line(100, 140, 51.0)]  # 0.2 mm edge to edge
-    parsed = read_gcode(gcode([near]))
+    parsed = parse_gcode(gcode([near]))
     result = verify(parsed, PRINTER, TRACE, BOARD, None)
     assert result.min_net_gap_mm == pytest.approx(0.2, abs=0.01)
     assert any("0.20 mm" in p for p in result.problems)

@@ -8,8 +8,9 @@ import pytest
 from pygcode.exceptions import GCodeWordStrError
 from pygcode.words import text2words
 
+from tests.parse import parse_gcode
 from tpslice.errors import InputError
-from tpslice.gcode.reader import _words, read_gcode
+from tpslice.gcode.reader import _words
 
 TEXT = """\
 M83
@@ -37,7 +38,7 @@ G0 X50 Y50 Z0.2
 
 
 def test_travels_hold_every_xy_move_without_extrusion() -> None:
-    t = read_gcode(TEXT).travels
+    t = parse_gcode(TEXT).travels
     assert t.line_no.tolist() == [4, 10, 12, 15, 21]
     assert t.start_mm.tolist() == [[0, 0], [20, 10], [22, 10], [30, 40], [80, 40]]
     assert t.end_mm.tolist() == [[10, 10], [22, 10], [30, 40], [84, 40], [50, 50]]
@@ -53,7 +54,7 @@ def test_travels_hold_every_xy_move_without_extrusion() -> None:
 
 
 def test_switches_know_where_the_heads_are() -> None:
-    parsed = read_gcode(TEXT)
+    parsed = parse_gcode(TEXT)
     first, second = parsed.switches
     assert (first.line_no, first.old_tool, first.new_tool, first.layer) == (2, 0, 0, -1)
     assert not first.after_extrusion and first.arrival_mm == (10, 10)
@@ -65,7 +66,7 @@ def test_switches_know_where_the_heads_are() -> None:
 
 
 def test_existing_tables_are_unchanged() -> None:
-    parsed = read_gcode(TEXT)
+    parsed = parse_gcode(TEXT)
     e = parsed.extrusions
     assert e.line_no.tolist() == [9, 18]
     assert [(ev.line_no, ev.code, ev.value) for ev in parsed.events if ev.code == "E"] == [
@@ -90,4 +91,4 @@ def test_the_fast_tokeniser_reads_as_pygcode_does(command: str) -> None:
 
 def test_a_bad_line_is_still_named() -> None:
     with pytest.raises(InputError, match="line 2 is not valid G-code"):
-        read_gcode("G0 X1\nG1 X-+1\n")
+        parse_gcode("G0 X1\nG1 X-+1\n")
