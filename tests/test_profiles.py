@@ -50,10 +50,14 @@ def test_every_module_and_profile_ships_inside_the_wheel(tmp_path: Path) -> None
                     "-q", "-w", str(tmp_path), str(project)], check=True)
     (wheel,) = tmp_path.glob("tpslice-*.whl")
     names = set(zipfile.ZipFile(wheel).namelist())
-    for data in ("printers/snapmaker-j1s.toml", "materials/pla.toml",
-                 "materials/protopasta-cdp.toml", "boards/arduino-uno-r4.toml",
-                 "boards/arduino-uno-r3.toml"):
-        assert f"tpslice/profiles/{data}" in names
+    # The top-level profiles/ folder ships as tpslice.profiles.shipped.
+    shipped = sorted((project / "profiles").rglob("*.toml"))
+    assert {p.relative_to(project / "profiles").as_posix() for p in shipped} >= {
+        "printers/snapmaker-j1s.toml", "materials/pla.toml", "materials/protopasta-cdp.toml",
+        "boards/arduino-uno-r4.toml", "boards/arduino-uno-r3.toml"}
+    for data in shipped:
+        assert "tpslice/profiles/shipped/" + data.relative_to(project / "profiles").as_posix() \
+            in names
     # Every module of the source tree is in the wheel (an editable install would hide one).
     for module in (project / "slicer").rglob("*.py"):
         assert "tpslice/" + module.relative_to(project / "slicer").as_posix() in names, module

@@ -64,8 +64,9 @@ class CatalogueEntry:
 
 
 def builtin_dir(kind: ProfileKind) -> Path:
-    """Folder of the built-in profiles of a kind (inside the installed package)."""
-    return Path(str(resources.files("tpslice.profiles").joinpath(_FOLDERS[kind])))
+    """Folder of the built-in profiles of a kind (the top-level ``profiles/``, shipped as
+    ``tpslice.profiles.shipped``)."""
+    return Path(str(resources.files("tpslice.profiles.shipped").joinpath(_FOLDERS[kind])))
 
 
 def user_dir(kind: ProfileKind) -> Path:

@@ -1,0 +1,1 @@
+"""The printer, material and board profiles shipped with tpslice (TOML read by tpslice.profiles)."""
