@@ -3,7 +3,8 @@
 Takes a mesh file (STL binary or ASCII, OBJ, PLY, 3MF: what trimesh reads) and the printer
 profile; returns the solid in printer coordinates with the transform from the file's
 coordinates, plus the file's triangles in file order (selection files index them). Vertices
-are merged; separate bodies (a plate with key bumps resting on it) are unioned with manifold3d.
+are merged; separate bodies (a plate with key bumps resting on it, a hollow part's inner
+shell) are joined by `tpslice.io.bodies`, which refuses loose parts.
 Refuses open, inconsistently wound or self-intersecting meshes (naming where the defect is),
 models whose size suggests metres or inches (with the ``--scale`` that fixes them), and models
 that do not fit the printer in any of the four 90° yaw turns. Self-intersection shows in the
@@ -21,6 +22,7 @@ import trimesh
 
 from tpslice.errors import InputError
 from tpslice.geometry.voxels import VoxelGrid, voxelize
+from tpslice.io.bodies import join_bodies
 from tpslice.profiles import Profile
 
 SUPPORTED_SUFFIXES = (".stl", ".obj", ".ply", ".3mf", ".off", ".glb", ".gltf")
@@ -64,7 +66,7 @@ class Model:
 
 
 def load_model(path: Path, printer: Profile, scale: float = 1.0,
-               keep_position: bool = False) -> Model:
+               keep_position: bool = False, allow_loose: bool = False) -> Model:
     """Read, check and place a model.
 
     Parameters
@@ -77,11 +79,14 @@ def load_model(path: Path, printer: Profile, scale: float = 1.0,
         Factor applied to the file's coordinates first (``--scale``).
     keep_position
         Keep the file's coordinates instead of putting the model on the bed, centred.
+    allow_loose
+        Print parts that touch no other body where they are (``--allow-loose``).
 
     Raises
     ------
     InputError
-        Unreadable file, open or inconsistently wound mesh, implausible size, does not fit.
+        Unreadable file, open or inconsistently wound mesh, a loose part or a body that cannot
+        be joined (see `tpslice.io.bodies`), implausible size, does not fit.
     """
     path = Path(path)
     raw = _read(path)
@@ -91,15 +96,15 @@ def load_model(path: Path, printer: Profile, scale: float = 1.0,
     mesh = trimesh.Trimesh(raw.vertices, raw.faces, process=True, validate=True)
     mesh.merge_vertices()
     _check_closed(path, mesh)
-    bodies = mesh.split(only_watertight=False)
-    if len(bodies) > 1:
-        mesh = trimesh.boolean.union(list(bodies), engine="manifold")
-        _check_closed(path, mesh)
     if not mesh.is_winding_consistent:
         raise InputError(f"{path}: the triangles' winding is inconsistent (some faces point "
                          "inwards); repair the mesh so that every normal points outwards")
     if mesh.volume < 0:
         mesh.invert()
+    bodies = mesh.split(only_watertight=False)
+    if len(bodies) > 1:
+        mesh = join_bodies(path, list(bodies), allow_loose)
+        _check_closed(path, mesh)
     _check_size(path, mesh, printer, scale)
     transform = _placement(path, mesh, printer, keep_position)
     mesh.apply_transform(transform)
