@@ -47,6 +47,61 @@ class Terminal:
     elements: np.ndarray
 
 
+@dataclass(frozen=True)
+class TerminalShape:
+    """Where a report's touchpoint or wiring point holds conductor, in printer coordinates.
+
+    Attributes
+    ----------
+    name, kind
+        As in `Terminal` (``touchpoint`` or ``wiring``).
+    centre_mm
+        (3,) printer mm.
+    radius_mm
+        The touchpoint ball's, or the wiring stub's, radius, mm.
+    axis
+        (3,) unit stub axis for a wiring point with a normal, else None (a ball).
+    half_length_mm
+        Half the stub's length along its axis, mm.
+    """
+
+    name: str
+    kind: str
+    centre_mm: np.ndarray
+    radius_mm: float
+    axis: np.ndarray | None
+    half_length_mm: float
+
+    def distance_mm(self, points_mm: np.ndarray) -> np.ndarray:
+        """(n,) distance of (n, 3) points from the centre (ball) or the stub's axis segment."""
+        offset = points_mm - self.centre_mm
+        if self.axis is None:
+            return np.linalg.norm(offset, axis=1)
+        along = np.clip(offset @ self.axis, -self.half_length_mm, self.half_length_mm)
+        return np.linalg.norm(offset - along[:, None] * self.axis, axis=1)
+
+
+def terminal_shapes(report: dict[str, Any], touchpoint_diameter_mm: float,
+                    wiring_diameter_mm: float, wiring_length_mm: float) -> list[TerminalShape]:
+    """The report's touchpoints (balls) then wiring points (stubs along their normals)."""
+    transform = np.asarray(report["transform"], float)
+    shapes = []
+    for entry in report["touchpoints"]:
+        at = (transform @ [*entry["position_mm"], 1.0])[:3]
+        shapes.append(TerminalShape(entry["name"], "touchpoint", at,
+                                    touchpoint_diameter_mm / 2, None, 0.0))
+    for entry in report["connections"]:
+        at = (transform @ [*entry["position_mm"], 1.0])[:3]
+        normal = entry.get("normal")
+        axis = None
+        if normal:
+            axis = transform[:3, :3] @ np.asarray(normal, float)
+            axis /= np.linalg.norm(axis)
+        shapes.append(TerminalShape(entry["name"], "wiring", at, wiring_diameter_mm / 2, axis,
+                                    wiring_length_mm / 2))
+    return shapes
+
+
 def report_terminals(report: dict[str, Any], elements: Elements, touchpoint_diameter_mm: float,
                      wiring_diameter_mm: float, wiring_length_mm: float) -> list[Terminal]:
     """The report's touchpoints then wiring points, in printer coordinates.
@@ -55,28 +110,13 @@ def report_terminals(report: dict[str, Any], elements: Elements, touchpoint_diam
     cylinder along the report's normal (a ball of the cylinder's radius without one), with
     elements whose outline reaches into it.
     """
-    transform = np.asarray(report["transform"], float)
-    centre = elements.centre_mm
-    reach = elements.width_mm / 2
     found = []
-    radius = touchpoint_diameter_mm / 2
-    for entry in report["touchpoints"]:
-        at = (transform @ [*entry["position_mm"], 1.0])[:3]
-        inside = np.flatnonzero(np.linalg.norm(centre - at, axis=1) <= radius)
-        found.append(Terminal(entry["name"], "touchpoint", at, radius, inside))
-    stub = wiring_diameter_mm / 2
-    for entry in report["connections"]:
-        at = (transform @ [*entry["position_mm"], 1.0])[:3]
-        normal = entry.get("normal")
-        if normal:
-            axis = transform[:3, :3] @ np.asarray(normal, float)
-            axis /= np.linalg.norm(axis)
-            along = np.clip((centre - at) @ axis, -wiring_length_mm / 2, wiring_length_mm / 2)
-            distance = np.linalg.norm(centre - at - along[:, None] * axis, axis=1)
-        else:
-            distance = np.linalg.norm(centre - at, axis=1)
-        inside = np.flatnonzero(distance <= stub + reach)
-        found.append(Terminal(entry["name"], "wiring", at, stub, inside))
+    for shape in terminal_shapes(report, touchpoint_diameter_mm, wiring_diameter_mm,
+                                 wiring_length_mm):
+        distance = shape.distance_mm(elements.centre_mm)
+        reach = 0.0 if shape.kind == "touchpoint" else elements.width_mm / 2
+        inside = np.flatnonzero(distance <= shape.radius_mm + reach)
+        found.append(Terminal(shape.name, shape.kind, shape.centre_mm, shape.radius_mm, inside))
     return found
 
 

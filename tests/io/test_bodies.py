@@ -5,6 +5,7 @@ from __future__ import annotations
 import functools
 from pathlib import Path
 
+import numpy as np
 import pytest
 import trimesh
 
@@ -62,7 +63,7 @@ def test_a_hollow_part_keeps_its_cavity(tmp_path: Path) -> None:
     assert model.mesh.volume == pytest.approx(40 * 40 * 20 - 20 * 20 * 10, rel=1e-6)
     centre = model.mesh.bounds.mean(axis=0)
     assert not model.mesh.contains([centre])[0]
-    assert model.mesh.contains([centre + [15, 0, 0]])[0]
+    assert model.mesh.contains([centre + np.array([15.0, 0.0, 0.0])])[0]
 
 
 def test_an_inside_out_body_outside_every_other_is_refused(tmp_path: Path) -> None:
