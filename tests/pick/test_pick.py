@@ -10,6 +10,7 @@ import subprocess
 import sys
 import time
 import urllib.error
+import urllib.parse
 import urllib.request
 from pathlib import Path
 
@@ -89,6 +90,7 @@ def _browser():
                         "installs them")
         pytest.skip("chromium and chromedriver are not installed")
     webdriver = pytest.importorskip("selenium.webdriver")
+    _need_three()
     options = webdriver.ChromeOptions()
     options.binary_location = chrome
     for flag in ("--headless=new", "--no-sandbox", "--window-size=1280,900",
@@ -96,6 +98,23 @@ def _browser():
                  "--disable-dev-shm-usage"):
         options.add_argument(flag)
     return webdriver.Chrome(service=webdriver.ChromeService(driver_path), options=options)
+
+
+def _need_three() -> None:
+    """The page needs three.js: from ``npm ci``'s node_modules, else from the CDN."""
+    from tpslice.pick import vendor
+
+    if vendor.local_three() is not None:
+        return
+    host = urllib.parse.urlparse(vendor.CDN).hostname
+    try:
+        socket.create_connection((host, 443), timeout=5).close()
+    except OSError as err:
+        reason = (f"three.js is not in node_modules (run 'npm ci') and {host} is unreachable "
+                  f"({err})")
+        if os.environ.get("CI"):
+            pytest.fail(reason)
+        pytest.skip(reason)
 
 
 def _wait(driver, script: str, seconds: float = 30.0):
