@@ -11,8 +11,9 @@ from __future__ import annotations
 import statistics
 import time
 
+from tpslice.electrical.choose import design_circuit
 from tpslice.electrical.circuit import WIRINGS, transient_functions
-from tpslice.electrical.design import CircuitRequest, ConduitRequest, DesignParams, design_circuit
+from tpslice.electrical.design import CircuitRequest, ConduitRequest, DesignParams
 from tpslice.electrical.search import single_wire_grid
 from tpslice.profiles import load_profile
 

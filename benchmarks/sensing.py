@@ -18,8 +18,9 @@ import time
 
 import numpy as np
 
+from tpslice.electrical.choose import design_circuit
 from tpslice.electrical.circuit import touch_response
-from tpslice.electrical.design import CircuitRequest, ConduitRequest, DesignParams, design_circuit
+from tpslice.electrical.design import CircuitRequest, ConduitRequest, DesignParams
 from tpslice.profiles import load_profile
 from tpslice.sensing.calibrate import Calibration, ClassStats
 from tpslice.sensing.recognize import Recognizer

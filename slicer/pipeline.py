@@ -28,13 +28,13 @@ from tpslice.electrical.capacity import (
     rate_ohm_per_mm,
     routed_conduit_capacity_ohm,
 )
+from tpslice.electrical.choose import design_circuit
 from tpslice.electrical.design import (
     CircuitRequest,
     ConduitRequest,
     DesignError,
     DesignParams,
     ElectricalDesign,
-    design_circuit,
 )
 from tpslice.electrical.search import minimum_double_wire_r, minimum_single_wire_r
 from tpslice.errors import InputError, TpsliceError

@@ -7,13 +7,13 @@ import dataclasses
 import numpy as np
 import pytest
 
+from tpslice.electrical.choose import design_circuit
 from tpslice.electrical.circuit import touch_response
 from tpslice.electrical.design import (
     CircuitRequest,
     ConduitRequest,
     DesignError,
     DesignParams,
-    design_circuit,
 )
 from tpslice.electrical.e24 import E24_MANTISSAS
 from tpslice.electrical.search import minimum_gap_s, single_wire_grid
