@@ -164,112 +164,127 @@ class PickSession:
         return {"ok": True, "written": written}
 
 
+class _PickServer(ThreadingHTTPServer):
+    """A threading HTTP server on 127.0.0.1 that knows the session it serves."""
+
+    def __init__(self, session: PickSession, port: int) -> None:
+        self.session = session
+        super().__init__(("127.0.0.1", port), _Handler)
+
 
 def make_server(session: PickSession, port: int = 0) -> ThreadingHTTPServer:
     """A server for ``session`` on 127.0.0.1 (``port`` 0: any free port)."""
+    return _PickServer(session, port)
 
-    class Handler(BaseHTTPRequestHandler):
-        server_version = "tpslice-pick"
 
-        def log_message(self, format: str, *args: Any) -> None:
-            pass
+class _Handler(BaseHTTPRequestHandler):
+    """Requests of one `_PickServer`: the page, its static files and the JSON API."""
 
-        # -- access ---------------------------------------------------------------------
-        def _allowed(self) -> bool:
-            host = self.headers.get("Host", "")
-            port_now = self.server.server_address[1]
-            if host not in (f"127.0.0.1:{port_now}", f"localhost:{port_now}"):
-                return False
-            query = parse_qs(urlsplit(self.path).query)
-            if secrets.compare_digest(query.get("token", [""])[0], session.token):
-                return True
-            cookie = SimpleCookie(self.headers.get("Cookie", ""))
-            given = cookie[COOKIE].value if COOKIE in cookie else ""
-            return secrets.compare_digest(given, session.token)
+    server_version = "tpslice-pick"
+    server: _PickServer
 
-        def _refuse(self) -> None:
-            self._send(HTTPStatus.FORBIDDEN, b"forbidden: open the URL tpslice pick printed "
-                       b"(it carries this session's token)\n", "text/plain; charset=utf-8")
+    @property
+    def session(self) -> PickSession:
+        """The session this request belongs to."""
+        return self.server.session
 
-        def _send(self, status: HTTPStatus, data: bytes, kind: str,
-                  extra: dict[str, str] | None = None) -> None:
-            self.send_response(status)
-            self.send_header("Content-Type", kind)
-            self.send_header("Content-Length", str(len(data)))
-            self.send_header("Cache-Control", "no-store")
-            for key, value in (extra or {}).items():
-                self.send_header(key, value)
-            self.end_headers()
-            self.wfile.write(data)
+    def log_message(self, format: str, *args: Any) -> None:
+        pass
 
-        def _json(self, data: Any, status: HTTPStatus = HTTPStatus.OK) -> None:
-            self._send(status, json.dumps(data).encode(), "application/json")
+    # -- access ---------------------------------------------------------------------
+    def _allowed(self) -> bool:
+        host = self.headers.get("Host", "")
+        port_now = self.server.server_address[1]
+        if host not in (f"127.0.0.1:{port_now}", f"localhost:{port_now}"):
+            return False
+        query = parse_qs(urlsplit(self.path).query)
+        if secrets.compare_digest(query.get("token", [""])[0], self.session.token):
+            return True
+        cookie = SimpleCookie(self.headers.get("Cookie", ""))
+        given = cookie[COOKIE].value if COOKIE in cookie else ""
+        return secrets.compare_digest(given, self.session.token)
 
-        # -- methods --------------------------------------------------------------------
-        def do_GET(self) -> None:
-            if not self._allowed():
-                self._refuse()
-                return
-            path = urlsplit(self.path).path
-            if path in _STATIC:
-                name, kind = _STATIC[path]
-                text = resources.files("tpslice.pick").joinpath("static", name).read_bytes()
-                cookie = f"{COOKIE}={session.token}; HttpOnly; SameSite=Strict; Path=/"
-                self._send(HTTPStatus.OK, text, kind, {"Set-Cookie": cookie})
-            elif path.startswith("/vendor/"):
-                local, remote = vendor_file(path)
-                if local is not None:
-                    self._send(HTTPStatus.OK, local.read_bytes(),
-                               "text/javascript; charset=utf-8")
-                elif remote:
-                    self.send_response(HTTPStatus.FOUND)
-                    self.send_header("Location", remote)
-                    self.send_header("Content-Length", "0")
-                    self.end_headers()
-                else:
-                    self._send(HTTPStatus.NOT_FOUND, b"not found\n", "text/plain")
-            elif path == "/api/model":
-                self._json(session.model_json())
-            elif path == "/api/points":
-                self._json(session.saved_points())
+    def _refuse(self) -> None:
+        self._send(HTTPStatus.FORBIDDEN, b"forbidden: open the URL tpslice pick printed "
+                   b"(it carries this session's token)\n", "text/plain; charset=utf-8")
+
+    def _send(self, status: HTTPStatus, data: bytes, kind: str,
+              extra: dict[str, str] | None = None) -> None:
+        self.send_response(status)
+        self.send_header("Content-Type", kind)
+        self.send_header("Content-Length", str(len(data)))
+        self.send_header("Cache-Control", "no-store")
+        for key, value in (extra or {}).items():
+            self.send_header(key, value)
+        self.end_headers()
+        self.wfile.write(data)
+
+    def _json(self, data: Any, status: HTTPStatus = HTTPStatus.OK) -> None:
+        self._send(status, json.dumps(data).encode(), "application/json")
+
+    # -- methods --------------------------------------------------------------------
+    def do_GET(self) -> None:
+        if not self._allowed():
+            self._refuse()
+            return
+        path = urlsplit(self.path).path
+        if path in _STATIC:
+            name, kind = _STATIC[path]
+            text = resources.files("tpslice.pick").joinpath("static", name).read_bytes()
+            cookie = f"{COOKIE}={self.session.token}; HttpOnly; SameSite=Strict; Path=/"
+            self._send(HTTPStatus.OK, text, kind, {"Set-Cookie": cookie})
+        elif path.startswith("/vendor/"):
+            local, remote = vendor_file(path)
+            if local is not None:
+                self._send(HTTPStatus.OK, local.read_bytes(),
+                           "text/javascript; charset=utf-8")
+            elif remote:
+                self.send_response(HTTPStatus.FOUND)
+                self.send_header("Location", remote)
+                self.send_header("Content-Length", "0")
+                self.end_headers()
             else:
                 self._send(HTTPStatus.NOT_FOUND, b"not found\n", "text/plain")
+        elif path == "/api/model":
+            self._json(self.session.model_json())
+        elif path == "/api/points":
+            self._json(self.session.saved_points())
+        else:
+            self._send(HTTPStatus.NOT_FOUND, b"not found\n", "text/plain")
 
-        def do_POST(self) -> None:
-            if not self._allowed():
-                self._refuse()
-                return
-            length = int(self.headers.get("Content-Length") or 0)
-            if length > MAX_BODY:
-                self._json({"ok": False, "problems": ["request too large"]},
-                           HTTPStatus.REQUEST_ENTITY_TOO_LARGE)
-                return
-            try:
-                body = json.loads(self.rfile.read(length) or b"{}")
-                if not isinstance(body, dict):
-                    raise ValueError("not an object")
-            except ValueError as err:
-                self._json({"ok": False, "problems": [f"bad request: {err}"]},
-                           HTTPStatus.BAD_REQUEST)
-                return
-            path = urlsplit(self.path).path
-            try:
-                if path == "/api/flags":
-                    self._json(session.flags(body))
-                elif path == "/api/check":
-                    self._json(session.check(body))
-                elif path == "/api/save":
-                    self._json(session.save(body))
-                elif path == "/api/done":
-                    self._json({"ok": True})
-                    session.done.set()
-                else:
-                    self._send(HTTPStatus.NOT_FOUND, b"not found\n", "text/plain")
-            except TpsliceError as err:
-                self._json({"ok": False, "problems": list(err.problems)},
-                           HTTPStatus.UNPROCESSABLE_ENTITY)
-
-    return ThreadingHTTPServer(("127.0.0.1", port), Handler)
+    def do_POST(self) -> None:
+        if not self._allowed():
+            self._refuse()
+            return
+        length = int(self.headers.get("Content-Length") or 0)
+        if length > MAX_BODY:
+            self._json({"ok": False, "problems": ["request too large"]},
+                       HTTPStatus.REQUEST_ENTITY_TOO_LARGE)
+            return
+        try:
+            body = json.loads(self.rfile.read(length) or b"{}")
+            if not isinstance(body, dict):
+                raise ValueError("not an object")
+        except ValueError as err:
+            self._json({"ok": False, "problems": [f"bad request: {err}"]},
+                       HTTPStatus.BAD_REQUEST)
+            return
+        path = urlsplit(self.path).path
+        try:
+            if path == "/api/flags":
+                self._json(self.session.flags(body))
+            elif path == "/api/check":
+                self._json(self.session.check(body))
+            elif path == "/api/save":
+                self._json(self.session.save(body))
+            elif path == "/api/done":
+                self._json({"ok": True})
+                self.session.done.set()
+            else:
+                self._send(HTTPStatus.NOT_FOUND, b"not found\n", "text/plain")
+        except TpsliceError as err:
+            self._json({"ok": False, "problems": list(err.problems)},
+                       HTTPStatus.UNPROCESSABLE_ENTITY)
 
 
 def serve(session: PickSession, port: int = 0, ready=None) -> None:

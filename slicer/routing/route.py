@@ -19,6 +19,7 @@ import numpy as np
 from scipy.sparse.csgraph import dijkstra
 from scipy.spatial import cKDTree
 
+from tpslice.geometry.polyline import polyline_length
 from tpslice.geometry.voxels import VoxelGrid
 from tpslice.routing.graph import RoutingGraph
 
@@ -152,20 +153,20 @@ def _route_one(graph: RoutingGraph, grid: VoxelGrid, endpoints: list[Endpoint], 
     # Smoothing shortens a path a little: lengthen with a growing margin until the
     # smoothed centreline is long enough.
     for aim in (1.1, 1.25, 1.5):
-        if needed <= 0 or _length(line) >= needed:
+        if needed <= 0 or polyline_length(line) >= needed:
             break
         longer = _lengthen(graph, first, last, blocked, penalty, needed * aim,
                            spacing_mm)
         if longer is not None:
             smoothed = _smooth(positions[longer], grid, keep_out_mm)
-            line = smoothed if _length(smoothed) > _length(line) else line
-    if needed > 0 and _length(line) < min(needed, at_least):
+            line = smoothed if polyline_length(smoothed) > polyline_length(line) else line
+    if needed > 0 and polyline_length(line) < min(needed, at_least):
         fixes = ("move the two touchpoints farther apart, use fewer touchpoints, or use "
                  "double-wire" if double_wire_helps else
                  "move the two touchpoints farther apart or use fewer touchpoints")
         raise RoutingError(
             f"the longest conduit found between {a.name!r} and {b.name!r} is "
-            f"{_length(line):.1f} mm but its resistor needs {needed:.1f} mm; {fixes}")
+            f"{polyline_length(line):.1f} mm but its resistor needs {needed:.1f} mm; {fixes}")
     return line
 
 
@@ -308,7 +309,7 @@ def _through(graph: RoutingGraph, start: int, end: int, waypoint: int, previous:
     if second is None:
         return None
     path = first + second[1:]
-    if _length(positions[path]) >= aim:
+    if polyline_length(positions[path]) >= aim:
         return path
     return None
 
@@ -327,14 +328,10 @@ def _tree_lengths(positions: np.ndarray, distances: np.ndarray,
     return np.where(np.isfinite(distances), total, np.inf)
 
 
-def _length(points: np.ndarray) -> float:
-    return float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
-
-
 def _smooth(points: np.ndarray, grid: VoxelGrid, keep_out_mm: float,
             step_mm: float = 1.0, passes: int = 4) -> np.ndarray:
     """Resample at about 1 mm and relax the lattice's kinks, ends fixed and keep-out kept."""
-    length = _length(points)
+    length = polyline_length(points)
     if length < 1e-9:
         return points
     along = np.concatenate([[0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])

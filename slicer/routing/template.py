@@ -18,8 +18,9 @@ from scipy.spatial import cKDTree
 from shapely.geometry import Point as ShapelyPoint
 
 from tpslice.errors import InputError
+from tpslice.geometry.polyline import polyline_length
 from tpslice.io.mesh import Model
-from tpslice.io.points import Points
+from tpslice.io.points import Point, Points
 from tpslice.profiles import Profile
 from tpslice.routing.graph import build_graph
 from tpslice.routing.route import Endpoint, RoutingError, route_chain
@@ -75,7 +76,7 @@ class ConduitPath:
     @property
     def length_mm(self) -> float:
         """Centreline length, mm."""
-        return float(np.linalg.norm(np.diff(self.centreline_mm, axis=0), axis=1).sum())
+        return polyline_length(self.centreline_mm)
 
 
 @dataclass(frozen=True, eq=False)
@@ -166,8 +167,6 @@ def build_template(model: Model, points: Points, printer: Profile,
     keep_out = printer["template.keep_out_mm"]
     diameter = printer["template.conduit_diameter_mm"]
     radius_tp = printer["template.touchpoint_diameter_mm"] / 2
-    wire_r = printer["template.wiring_diameter_mm"] / 2
-    wire_len = printer["template.wiring_length_mm"]
     grid = model.grid
     pitch = grid.pitch_mm
     stride = max(1, round(_LATTICE_FRACTION * diameter / pitch))
@@ -175,50 +174,15 @@ def build_template(model: Model, points: Points, printer: Profile,
     if len(graph.positions_mm) == 0:
         raise InputError(f"{model.path}: no part of the model is {keep_out:g} mm inside its "
                          "surface, so no conduit fits; use a thicker model")
-
-    def to_printer(point) -> tuple[np.ndarray, np.ndarray]:
-        position = model.to_printer(np.array([point.position_mm]))[0]
-        normal = model.directions_to_printer(np.array([point.normal]))[0]
-        return position, normal / np.linalg.norm(normal)
-
-    connections, endpoints_wire = [], []
-    for wire in points.connections:
-        position, normal = to_printer(wire)
-        connections.append(PointSolid(wire.name, "wiring", position, normal,
-                                      _cylinder(position, normal, wire_r, wire_len)))
-        inner = position - normal * wire_len / 2
-        # The conductor starts within three quarters of its radius of the cylinder's inner
-        # end, so its tube overlaps the cylinder.
-        endpoints_wire.append(Endpoint(wire.name, tuple(inner), 0.75 * diameter / 2,
-                                       wire_r + diameter / 2 + insulation_gap_mm))
-    touchpoints, endpoints_tp = [], []
-    for tp in points.touchpoints:
-        position, normal = to_printer(tp)
-        r = tp.radius_mm or radius_tp
-        sphere = trimesh.creation.icosphere(subdivisions=3, radius=r)
-        sphere.apply_translation(position)
-        solid = trimesh.boolean.intersection([sphere, model.mesh], engine="manifold")
-        touchpoints.append(PointSolid(tp.name, "touchpoint", position, normal, solid))
-        # A conduit may end up to a quarter diameter outside the sphere: its tube still
-        # overlaps the touchpoint solid by a quarter diameter.
-        endpoints_tp.append(Endpoint(tp.name, tuple(position), r + diameter / 4,
-                                     r + diameter / 2 + insulation_gap_mm))
+    connections, endpoints_wire = _wiring_solids(model, points, printer, insulation_gap_mm)
+    touchpoints, endpoints_tp = _touchpoint_solids(model, points, printer, insulation_gap_mm)
     spacing = diameter + 2 * insulation_gap_mm
-    orders = [list(range(len(touchpoints)))]
-    if points.order == "auto":
-        # Nearest-neighbour first; if it cannot be routed, a few seeded shuffles.
-        rng = np.random.default_rng(seed)
-        orders += [[int(i) for i in rng.permutation(len(touchpoints))]
-                   for _ in range(_AUTO_ORDER_TRIES)]
+    orders = _orders_to_try(points, len(touchpoints), seed)
     failures: list[str] = []
     for order in orders:
         chain = [endpoints_wire[0], *(endpoints_tp[i] for i in order), *endpoints_wire[1:]]
-        kinds = ["conductor"] + ["resistor"] * (len(order) - 1)
-        if points.wiring == "double":
-            kinds.append("conductor")
-        lengths = iter(np.broadcast_to(np.asarray(resistor_min_length_mm, float),
-                                       (len(order) - 1,)).tolist())
-        minimum = [next(lengths) if k == "resistor" else 0.0 for k in kinds]
+        kinds, minimum = _kinds_and_minima(points.wiring, len(order) - 1,
+                                           resistor_min_length_mm)
         names = tuple(touchpoints[i].name for i in order)
         reuse = None
         if earlier is not None and tuple(t.name for t in earlier.touchpoints) == names:
@@ -238,6 +202,76 @@ def build_template(model: Model, points: Points, printer: Profile,
                                tuple(minimum))
     tried = f" (tried {len(orders)} touchpoint orders)" if len(orders) > 1 else ""
     raise InputError(f"{points.source}: {failures[0]}{tried}")
+
+
+def _in_printer(model: Model, point: Point) -> tuple[np.ndarray, np.ndarray]:
+    """A point's position and outward unit normal in printer coordinates."""
+    position = model.to_printer(np.array([point.position_mm]))[0]
+    normal = model.directions_to_printer(np.array([point.normal]))[0]
+    return position, normal / np.linalg.norm(normal)
+
+
+def _wiring_solids(model: Model, points: Points, printer: Profile, insulation_gap_mm: float
+                   ) -> tuple[list[PointSolid], list[Endpoint]]:
+    """Each wiring point's cylinder and the routing endpoint at its inner end."""
+    diameter = printer["template.conduit_diameter_mm"]
+    wire_r = printer["template.wiring_diameter_mm"] / 2
+    wire_len = printer["template.wiring_length_mm"]
+    connections, endpoints_wire = [], []
+    for wire in points.connections:
+        position, normal = _in_printer(model, wire)
+        connections.append(PointSolid(wire.name, "wiring", position, normal,
+                                      _cylinder(position, normal, wire_r, wire_len)))
+        inner = position - normal * wire_len / 2
+        # The conductor starts within three quarters of its radius of the cylinder's inner
+        # end, so its tube overlaps the cylinder.
+        endpoints_wire.append(Endpoint(wire.name, tuple(inner), 0.75 * diameter / 2,
+                                       wire_r + diameter / 2 + insulation_gap_mm))
+    return connections, endpoints_wire
+
+
+def _touchpoint_solids(model: Model, points: Points, printer: Profile,
+                       insulation_gap_mm: float) -> tuple[list[PointSolid], list[Endpoint]]:
+    """Each touchpoint's sphere clipped to the model and its routing endpoint."""
+    diameter = printer["template.conduit_diameter_mm"]
+    radius_tp = printer["template.touchpoint_diameter_mm"] / 2
+    touchpoints, endpoints_tp = [], []
+    for tp in points.touchpoints:
+        position, normal = _in_printer(model, tp)
+        r = tp.radius_mm or radius_tp
+        sphere = trimesh.creation.icosphere(subdivisions=3, radius=r)
+        sphere.apply_translation(position)
+        solid = trimesh.boolean.intersection([sphere, model.mesh], engine="manifold")
+        touchpoints.append(PointSolid(tp.name, "touchpoint", position, normal, solid))
+        # A conduit may end up to a quarter diameter outside the sphere: its tube still
+        # overlaps the touchpoint solid by a quarter diameter.
+        endpoints_tp.append(Endpoint(tp.name, tuple(position), r + diameter / 4,
+                                     r + diameter / 2 + insulation_gap_mm))
+    return touchpoints, endpoints_tp
+
+
+def _orders_to_try(points: Points, count: int, seed: int) -> list[list[int]]:
+    """Touchpoint orders to route, first the series order."""
+    orders = [list(range(count))]
+    if points.order == "auto":
+        # Nearest-neighbour first; if it cannot be routed, a few seeded shuffles.
+        rng = np.random.default_rng(seed)
+        orders += [[int(i) for i in rng.permutation(count)]
+                   for _ in range(_AUTO_ORDER_TRIES)]
+    return orders
+
+
+def _kinds_and_minima(wiring: str, resistors: int,
+                      resistor_min_length_mm: float | Sequence[float]
+                      ) -> tuple[list[str], list[float]]:
+    """Each conduit's kind in series order and the length it must reach (0 for a conductor),
+    mm."""
+    kinds = ["conductor"] + ["resistor"] * resistors
+    if wiring == "double":
+        kinds.append("conductor")
+    lengths = iter(np.broadcast_to(np.asarray(resistor_min_length_mm, float),
+                                   (resistors,)).tolist())
+    return kinds, [next(lengths) if k == "resistor" else 0.0 for k in kinds]
 
 
 def _check_spacing(conduits: tuple[ConduitPath, ...], targets: dict[str, np.ndarray],
