@@ -41,12 +41,11 @@ from tpslice.errors import InputError, TpsliceError
 from tpslice.gcode.writer import RenderedGcode, render_gcode
 from tpslice.io.mesh import Model, load_model
 from tpslice.io.points import Points, Wiring, read_points
+from tpslice.model.toolpath import BODY_TOOL, CONDUCTIVE_TOOL
 from tpslice.model.trace_geometry import TraceGeometry
 from tpslice.parallel import parallel_map
 from tpslice.planning.conductive import SweptSolid
 from tpslice.planning.plan import (
-    BODY,
-    CONDUCTIVE,
     Slices,
     conduit_key,
     plan_print,
@@ -214,11 +213,47 @@ def run_print(model_path: Path, points_path: Path, printer: Profile, body: Profi
     TpsliceError
         Bad inputs, unroutable conduits, infeasible designs.
     """
-    rho_xy, rho_z = trace["resistivity.xy_ohm_per_mm"], via_ohm_per_mm(trace)
-    contact = trace["calibration.xy_contact_ohm"]
-    xy_ohm_mm, z_ohm_mm = volume_resistivities(trace)
     prepared = _prepare(model_path, points_path, printer, trace, board, wiring, scale,
                         keep_position, seed, step)
+    designed = _design_on_planned(prepared, model_path, points_path, printer, trace, board,
+                                  wiring, scale, keep_position, seed, step)
+    cuts = _cut_serpentines(designed, trace, points_path, step)
+    prepared, design = designed.prepared, designed.design
+    traces = tuple(trace for trace, _ in cuts)
+    title = f"tpslice {prepared.model.path.name} {len(prepared.points.touchpoints)} touchpoints"
+    with step("planning the layers"):
+        plan = plan_print(designed.slices, traces, printer, body, trace, title)
+    with step("writing the G-code"):
+        gcode = render_gcode(plan, printer, {BODY_TOOL: body, CONDUCTIVE_TOOL: trace})
+    report = _print_report(prepared, design, cuts, len(plan.layers), gcode)
+    design_run = DesignRun(prepared.model, prepared.points, prepared.template, design, report)
+    return PrintRun(design_run, traces, gcode, report)
+
+
+@dataclass(frozen=True, eq=False)
+class _Designed:
+    """The serpentines threaded at full length, what each holds, and the design made on it."""
+
+    prepared: _Prepared
+    slices: Slices
+    full: tuple[ResistorTrace, ...]
+    capacity: list[float]
+    design: ElectricalDesign
+
+
+def _design_on_planned(prepared: _Prepared, model_path: Path, points_path: Path,
+                       printer: Profile, trace: Profile, board: Profile,
+                       wiring: Wiring | None, scale: float, keep_position: bool, seed: int,
+                       step: Step) -> _Designed:
+    """Slice, thread every serpentine at full length, measure what each holds and design on
+    that, routing again with longer conduits (up to `REROUTE_ATTEMPTS` times) while the
+    design fails or a serpentine cannot be threaded.
+
+    Raises
+    ------
+    TpsliceError
+        The first failure, when no attempt succeeds.
+    """
     resistors = max(len(prepared.points.touchpoints) - 1, 0)
     # Per resistor conduit: how much longer than the minimum resistance needs it is routed.
     margin = np.full(resistors, LENGTH_MARGIN)
@@ -254,22 +289,7 @@ def run_print(model_path: Path, points_path: Path, printer: Profile, body: Profi
             # What each conduit holds and the least it can be cut to, measured as the
             # network their beads make (as verify measures the G-code).
             with step("measuring the serpentines"):
-                keys = [conduit_key(slices, conduit, prepared.geometry)
-                        for conduit in slices.solids.resistors]
-                new = {key: t for key, t in zip(keys, full, strict=True)
-                       if key not in measured}
-
-                def measure(t: ResistorTrace, slices: Slices = slices) -> tuple[float, float]:
-                    # The least: a little above the shortest cut, so the cut always finds
-                    # the target.
-                    ends = _ends(slices, t)
-                    return (network_ohm(t, ends, xy_ohm_mm, z_ohm_mm, contact),
-                            1.01 * network_ohm(t.shortest, ends, xy_ohm_mm, z_ohm_mm, contact))
-
-                measured.update(zip(new, parallel_map(measure, list(new.values())),
-                                    strict=True))
-                capacity = [measured[key][0] for key in keys]
-                least = [measured[key][1] for key in keys]
+                capacity, least = _measure(slices, prepared.geometry, full, trace, measured)
             with step("designing the resistances"):
                 design = design_circuit(_request(prepared, printer, trace, capacity, least),
                                         prepared.params, seed=seed)
@@ -278,15 +298,57 @@ def run_print(model_path: Path, points_path: Path, printer: Profile, body: Profi
             first_error = first_error or error
             if attempt == REROUTE_ATTEMPTS:
                 raise first_error from None
-            held = np.array(capacity) if isinstance(error, DesignError) else np.zeros(0)
-            short = held < prepared.needed_ohm
-            if len(held) == resistors and short.any():
-                growth = np.where(short, 1.05 * prepared.needed_ohm / np.maximum(held, 1e-9),
-                                  1.0)
-                margin = margin * np.clip(growth, np.where(short, 1.05, 1.0), MAX_MARGIN_STEP)
-            else:
-                margin = margin * 1.1
-    targets = [d.target_ohm for d in design.conduits if d.kind == "resistor"]
+            margin = _longer_margin(margin, error, capacity, prepared.needed_ohm, resistors)
+    return _Designed(prepared, slices, full, capacity, design)
+
+
+def _measure(slices: Slices, geometry: TraceGeometry, full: tuple[ResistorTrace, ...],
+             trace: Profile, measured: dict[bytes, tuple[float, float]]
+             ) -> tuple[list[float], list[float]]:
+    """Per resistor conduit in series order: what its full-length serpentine holds and the
+    least it can be cut to, Ω. ``measured`` (conduit key → both) is reused and filled in."""
+    contact = trace["calibration.xy_contact_ohm"]
+    xy_ohm_mm, z_ohm_mm = volume_resistivities(trace)
+    keys = [conduit_key(slices, conduit, geometry) for conduit in slices.solids.resistors]
+    new = {key: t for key, t in zip(keys, full, strict=True) if key not in measured}
+
+    def measure(t: ResistorTrace, slices: Slices = slices) -> tuple[float, float]:
+        # The least: a little above the shortest cut, so the cut always finds
+        # the target.
+        ends = _ends(slices, t)
+        return (network_ohm(t, ends, xy_ohm_mm, z_ohm_mm, contact),
+                1.01 * network_ohm(t.shortest, ends, xy_ohm_mm, z_ohm_mm, contact))
+
+    measured.update(zip(new, parallel_map(measure, list(new.values())), strict=True))
+    return [measured[key][0] for key in keys], [measured[key][1] for key in keys]
+
+
+def _longer_margin(margin: np.ndarray, error: TpsliceError, capacity: list[float],
+                   needed_ohm: float, resistors: int) -> np.ndarray:
+    """(R,) margins to route again with after ``error``: the conduits that held less than
+    ``needed_ohm`` longer (by what they lacked, at most `MAX_MARGIN_STEP`), else all 10 %."""
+    held = np.array(capacity) if isinstance(error, DesignError) else np.zeros(0)
+    short = held < needed_ohm
+    if len(held) == resistors and short.any():
+        growth = np.where(short, 1.05 * needed_ohm / np.maximum(held, 1e-9), 1.0)
+        return margin * np.clip(growth, np.where(short, 1.05, 1.0), MAX_MARGIN_STEP)
+    return margin * 1.1
+
+
+def _cut_serpentines(designed: _Designed, trace: Profile, points_path: Path, step: Step
+                     ) -> list[tuple[ResistorTrace, float]]:
+    """Each full-length serpentine cut to its designed resistance, with what it holds then.
+
+    Raises
+    ------
+    InputError
+        When a serpentine cannot be cut to its target.
+    """
+    rho_xy, rho_z = trace["resistivity.xy_ohm_per_mm"], via_ohm_per_mm(trace)
+    contact = trace["calibration.xy_contact_ohm"]
+    xy_ohm_mm, z_ohm_mm = volume_resistivities(trace)
+    slices = designed.slices
+    targets = [d.target_ohm for d in designed.design.conduits if d.kind == "resistor"]
     try:
         with step("cutting the serpentines to their resistance"):
             def cut(job: tuple[ResistorTrace, float, float]) -> tuple[ResistorTrace, float]:
@@ -294,16 +356,18 @@ def run_print(model_path: Path, points_path: Path, printer: Profile, body: Profi
                 return cut_to_network(t, min(target, held), _ends(slices, t), rho_xy, rho_z,
                                       contact, xy_ohm_mm, z_ohm_mm, held)
 
-            cuts = parallel_map(cut, list(zip(full, targets, capacity, strict=True)))
+            return parallel_map(cut, list(zip(designed.full, targets, designed.capacity,
+                                              strict=True)))
     except TraceError as err:
         raise InputError(f"{points_path}: a resistor {err}; route a shorter conduit by "
                          "moving its touchpoints closer") from None
-    traces = tuple(trace for trace, _ in cuts)
-    title = f"tpslice {prepared.model.path.name} {len(prepared.points.touchpoints)} touchpoints"
-    with step("planning the layers"):
-        plan = plan_print(slices, traces, printer, body, trace, title)
-    with step("writing the G-code"):
-        gcode = render_gcode(plan, printer, {BODY: body, CONDUCTIVE: trace})
+
+
+def _print_report(prepared: _Prepared, design: ElectricalDesign,
+                  cuts: list[tuple[ResistorTrace, float]], layers: int,
+                  gcode: RenderedGcode) -> dict[str, Any]:
+    """The design report with each resistor's planned resistance and size and the print's
+    ``print`` part (layers, tool changes, time, filament per tool)."""
     report = design_report(prepared.points, prepared.template, design)
     planned = iter(cuts)
     for entry in report["conduits"]:
@@ -314,13 +378,12 @@ def run_print(model_path: Path, points_path: Path, printer: Profile, body: Profi
         entry["planned_ohm"] = round(ohm, 3)
         entry["trace_length_mm"] = round(resistor.horizontal_mm, 3)
         entry["via_height_mm"] = round(resistor.vertical_mm, 3)
-    report["print"] = {"layers": len(plan.layers), "tool_changes": gcode.tool_changes,
+    report["print"] = {"layers": layers, "tool_changes": gcode.tool_changes,
                        "estimated_time_s": round(gcode.estimated_time_s, 1),
                        "heat_wait_s": round(gcode.heat_wait_s, 1),
                        "filament_mm": {f"T{tool}": round(mm, 1)
                                        for tool, mm in sorted(gcode.filament_mm.items())}}
-    design_run = DesignRun(prepared.model, prepared.points, prepared.template, design, report)
-    return PrintRun(design_run, traces, gcode, report)
+    return report
 
 
 def _ends(slices: Slices, trace: ResistorTrace) -> tuple[SweptSolid, SweptSolid]:
