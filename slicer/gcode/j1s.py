@@ -16,6 +16,11 @@ from tpslice.profiles import Profile
 HEADER_START = ";Header Start"
 HEADER_END = ";Header End"
 END_MARKER = ";--- End G-code Begin ---"
+#: Header keys the J1S touchscreen reads (`header_lines` writes each).
+HEADER_KEYS = ("Version", "Printer", "Estimated Print Time", "Lines", "Extruder Mode",
+               "Extruder(s) Used", "Work Range - Min X", "Work Range - Min Y",
+               "Work Range - Min Z", "Work Range - Max X", "Work Range - Max Y",
+               "Work Range - Max Z", "Thumbnail")
 
 
 @dataclass(frozen=True)

@@ -34,6 +34,7 @@ from tpslice.electrical.circuit import touch_response
 from tpslice.electrical.design import DesignParams
 from tpslice.errors import InputError
 from tpslice.gcode.reader import ParsedGcode
+from tpslice.model.toolpath import CONDUCTIVE_TOOL
 from tpslice.profiles import Profile
 from tpslice.verify.hazards import find_hazards, row_nets
 from tpslice.verify.printer_checks import printer_problems
@@ -75,7 +76,7 @@ class Verification:
 
 def verify(parsed: ParsedGcode, printer: Profile, trace: Profile, board: Profile,
            report: dict[str, Any] | None = None, tolerance: float = 0.05,
-           tool: int = 1, source: str = "G-code") -> Verification:
+           tool: int = CONDUCTIVE_TOOL, source: str = "G-code") -> Verification:
     """Check a parsed G-code file.
 
     Parameters

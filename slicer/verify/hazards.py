@@ -26,6 +26,7 @@ from tpslice.deposit.beads import (
 )
 from tpslice.deposit.network import nets
 from tpslice.gcode.reader import Extrusions, ParsedGcode, Switch
+from tpslice.model.toolpath import CONDUCTIVE_TOOL
 from tpslice.profiles import Profile
 from tpslice.verify.gap_coverage import GapFill, gap_fill, part_rows, rows_by_layer
 from tpslice.verify.printer_checks import first_lines
@@ -101,7 +102,8 @@ def row_nets(count: int, elements: Elements, label: np.ndarray) -> np.ndarray:
     return net
 
 
-def find_hazards(parsed: ParsedGcode, printer: Profile, trace: Profile, tool: int = 1,
+def find_hazards(parsed: ParsedGcode, printer: Profile, trace: Profile,
+                 tool: int = CONDUCTIVE_TOOL,
                  net_of_row: np.ndarray | None = None) -> Hazards:
     """Every hazard of a parsed file.
 
@@ -344,7 +346,7 @@ def _near_earlier(start: np.ndarray, end: np.ndarray, layer: np.ndarray, line_no
     return np.concatenate(found_path), np.concatenate(found_row)
 
 
-def describe(hazards: dict[str, Any], tool: int = 1) -> list[str]:
+def describe(hazards: dict[str, Any], tool: int = CONDUCTIVE_TOOL) -> list[str]:
     """Text lines of `Hazards.to_dict` output for ``tpslice verify``: a count per kind, then
     the gap cover."""
     names = {"parking_sweeps": "tool switches dragging a head or too low",

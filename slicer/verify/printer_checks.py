@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from tpslice.gcode.j1s import HEADER_KEYS
 from tpslice.gcode.reader import ParsedGcode
 from tpslice.profiles import Profile
 
@@ -16,22 +17,15 @@ COLD_EXTRUSION_C = 170.0
 MAX_RETRACTION_MM = 2.0
 #: Longest filament push in one move, mm.
 MAX_E_MOVE_MM = 200.0
-#: Commands must stay shorter than this once their comment is cut (J1S firmware).
-MAX_COMMAND_CHARS = 96
 #: Work range may differ from the extrusions by this much (rounding, wipes), mm.
 WORK_RANGE_SLACK_MM = 1.0
-#: Header keys the J1S touchscreen reads.
-HEADER_KEYS = ("Version", "Printer", "Estimated Print Time", "Lines", "Extruder Mode",
-               "Extruder(s) Used", "Work Range - Min X", "Work Range - Min Y",
-               "Work Range - Min Z", "Work Range - Max X", "Work Range - Max Y",
-               "Work Range - Max Z", "Thumbnail")
 #: Problems of one kind listed before the rest are counted.
 SHOWN = 3
 
 
 def printer_problems(parsed: ParsedGcode, printer: Profile) -> list[str]:
     """Every printer-safety problem of a parsed file."""
-    return [*_temperatures(parsed), *_area(parsed, printer), *_commands(parsed),
+    return [*_temperatures(parsed), *_area(parsed, printer), *_commands(parsed, printer),
             *_header(parsed), *_e_moves(parsed)]
 
 
@@ -72,9 +66,11 @@ def _area(parsed: ParsedGcode, printer: Profile) -> list[str]:
                   f"{printer['bed.max_z_mm']:g} mm); move the part onto the bed")
 
 
-def _commands(parsed: ParsedGcode) -> list[str]:
-    long = np.array([n for n, text in parsed.commands if len(text) >= MAX_COMMAND_CHARS])
-    return first_lines(long, f"{{lines}} are {MAX_COMMAND_CHARS} characters or longer without "
+def _commands(parsed: ParsedGcode, printer: Profile) -> list[str]:
+    # The limit the writer keeps (the J1S firmware's).
+    limit = printer["gcode.max_command_chars"]
+    long = np.array([n for n, text in parsed.commands if len(text) >= limit])
+    return first_lines(long, f"{{lines}} are {limit} characters or longer without "
                         "their comment (the J1S firmware drops the rest); shorten them")
 
 
