@@ -11,22 +11,16 @@ import pytest
 from PIL import Image
 
 from tests.conftest import run_cli
+from tests.shipped import geometry, params
 from tpslice.electrical.analyses import optimise_single_wire, robustness, scalability
 from tpslice.electrical.capacity import conduit_length_for_mm, straight_conduit_resistance_ohm
 from tpslice.electrical.circuit import Constants, touch_response
-from tpslice.electrical.design import DesignParams
 from tpslice.electrical.search import equal_chain, minimum_gap_s
-from tpslice.model.trace_geometry import TraceGeometry
-from tpslice.profiles import load_profile
-
-PARAMS = DesignParams.from_board(load_profile("arduino-uno-r4"))
-GEOMETRY = TraceGeometry.from_profiles(load_profile("snapmaker-j1s"),
-                                       load_profile("protopasta-cdp"))
 
 
 @pytest.fixture(scope="module")
 def rows() -> list[dict]:
-    return scalability(8, PARAMS, GEOMETRY, 256.0, 1013.0, 5.0, safety=0.9)
+    return scalability(8, params(), geometry(), 256.0, 1013.0, 5.0, safety=0.9)
 
 
 def test_scalability_rows_meet_their_constraints(rows: list[dict]) -> None:
@@ -34,13 +28,13 @@ def test_scalability_rows_meet_their_constraints(rows: list[dict]) -> None:
                                                      for w in ("single", "double")}
     for row in rows:
         n, r, r1 = row["n"], row["r_ohm"], row["r1_ohm"]
-        response = touch_response(row["wiring"], equal_chain(r1, r, n), PARAMS.constants)
+        response = touch_response(row["wiring"], equal_chain(r1, r, n), params().constants)
         delays = response.delay_s
         if row["wiring"] == "single":
             assert response.initial_v.max() <= 0.9 * 2.5 + 1e-9
             assert minimum_gap_s(delays) >= 5e-6 * (1 - 1e-6)
             # r is the minimum: 1 % less and the gap is lost for this r_1.
-            smaller = touch_response("single", equal_chain(r1, 0.99 * r, n), PARAMS.constants)
+            smaller = touch_response("single", equal_chain(r1, 0.99 * r, n), params().constants)
             assert minimum_gap_s(smaller.delay_s) < 5e-6
         else:
             assert np.diff(np.concatenate([[0], delays])).min() >= 5e-6 * (1 - 1e-6)
@@ -63,9 +57,9 @@ def test_scalability_is_monotonic_as_the_physics_says(rows: list[dict]) -> None:
 def test_a_larger_minimum_gap_needs_more_resistance() -> None:
     from dataclasses import replace
 
-    wider = replace(PARAMS, limits=replace(PARAMS.limits, min_gap_s=10e-6))
-    low = scalability(3, PARAMS, GEOMETRY, 256.0, 1013.0, 5.0)
-    high = scalability(3, wider, GEOMETRY, 256.0, 1013.0, 5.0)
+    wider = replace(params(), limits=replace(params().limits, min_gap_s=10e-6))
+    low = scalability(3, params(), geometry(), 256.0, 1013.0, 5.0)
+    high = scalability(3, wider, geometry(), 256.0, 1013.0, 5.0)
     for a, b in zip(low, high, strict=True):
         assert b["r_ohm"] > a["r_ohm"]
     double = next(r for r in high if r["wiring"] == "double")
@@ -74,20 +68,20 @@ def test_a_larger_minimum_gap_needs_more_resistance() -> None:
 
 def test_straight_conduit_capacity_grows_with_length_and_diameter() -> None:
     for angle in (0, 45, 90):
-        short = straight_conduit_resistance_ohm(20, angle, 5.0, GEOMETRY, 256, 1013)
-        long = straight_conduit_resistance_ohm(40, angle, 5.0, GEOMETRY, 256, 1013)
-        wide = straight_conduit_resistance_ohm(20, angle, 7.0, GEOMETRY, 256, 1013)
+        short = straight_conduit_resistance_ohm(20, angle, 5.0, geometry(), 256, 1013)
+        long = straight_conduit_resistance_ohm(40, angle, 5.0, geometry(), 256, 1013)
+        wide = straight_conduit_resistance_ohm(20, angle, 7.0, geometry(), 256, 1013)
         assert 0 < short < long and wide > short
     # A 5 mm vertical tube: 0.4 mm gap and a 0.8 mm trace leave a 3.4 mm circle for
     # centrelines; three chords at 1.2 mm pitch (2.41 + 3.40 + 2.41 mm, joined by 2 × 1.2 mm)
     # per 1.2 mm level, and a 0.48 mm via between levels.
     per_level = 2 * 2 * np.sqrt(1.7**2 - 1.2**2) + 3.4 + 2 * 1.2
     expected = (256 * per_level + 1013 * 0.48) / 1.2
-    measured = (straight_conduit_resistance_ohm(60, 90, 5.0, GEOMETRY, 256, 1013)
-                - straight_conduit_resistance_ohm(30, 90, 5.0, GEOMETRY, 256, 1013)) / 30
+    measured = (straight_conduit_resistance_ohm(60, 90, 5.0, geometry(), 256, 1013)
+                - straight_conduit_resistance_ohm(30, 90, 5.0, geometry(), 256, 1013)) / 30
     assert measured == pytest.approx(expected, rel=0.03)
-    length = conduit_length_for_mm(150e3, 90, 5.0, GEOMETRY, 256, 1013)
-    assert straight_conduit_resistance_ohm(length + 1.2, 90, 5.0, GEOMETRY, 256, 1013) >= 150e3
+    length = conduit_length_for_mm(150e3, 90, 5.0, geometry(), 256, 1013)
+    assert straight_conduit_resistance_ohm(length + 1.2, 90, 5.0, geometry(), 256, 1013) >= 150e3
 
 
 def test_robustness_bounds_follow_the_midpoints_and_accuracy_falls_with_sigma() -> None:
@@ -118,7 +112,7 @@ def test_robustness_is_seeded() -> None:
 
 
 def test_optimise_matches_the_grid_search_and_its_constraints() -> None:
-    result = optimise_single_wire(16, 2e6, PARAMS)
+    result = optimise_single_wire(16, 2e6, params())
     assert result["feasible"] and result["r1_ohm"] == 9.4e6 and result["r_ohm"] == 550e3
     assert max(result["initial_v"]) <= 0.9 * 2.5
     assert result["min_gap_us"] == pytest.approx(np.diff(np.sort(result["delays_us"])).min())

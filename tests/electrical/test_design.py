@@ -7,19 +7,16 @@ import dataclasses
 import numpy as np
 import pytest
 
+from tests.shipped import params
 from tpslice.electrical.choose import design_circuit
 from tpslice.electrical.circuit import touch_response
 from tpslice.electrical.design import (
     CircuitRequest,
     ConduitRequest,
     DesignError,
-    DesignParams,
 )
 from tpslice.electrical.e24 import E24_MANTISSAS
 from tpslice.electrical.search import minimum_gap_s, single_wire_grid
-from tpslice.profiles import load_profile
-
-PARAMS = DesignParams.from_board(load_profile("arduino-uno-r4"))
 
 
 def _request(wiring: str, maxima: list[float], lead_ohm: float = 2e3) -> CircuitRequest:
@@ -39,17 +36,17 @@ def _is_e24(value: float) -> bool:
 
 
 def test_grid_search_for_16_touchpoints_is_the_best_feasible_cell() -> None:
-    limits = PARAMS.limits
-    grid = single_wire_grid(16, 2.0e6, PARAMS.constants, limits)
+    limits = params().limits
+    grid = single_wire_grid(16, 2.0e6, params().constants, limits)
     assert grid is not None
     best = np.array([grid.r1_ohm] + [grid.r_ohm] * 15)
-    response = touch_response("single", best, PARAMS.constants)
+    response = touch_response("single", best, params().constants)
     assert np.all(response.initial_v <= 0.9 * 2.5)
     assert minimum_gap_s(response.delay_s) == pytest.approx(grid.min_gap_s)
     # Every other cell, evaluated on its own: none is feasible with a larger minimum gap.
     for r1 in grid.r1_grid_ohm:
         for r in grid.r_grid_ohm:
-            cell = touch_response("single", np.array([r1] + [r] * 15), PARAMS.constants)
+            cell = touch_response("single", np.array([r1] + [r] * 15), params().constants)
             if np.all(cell.initial_v <= 0.9 * 2.5):
                 assert minimum_gap_s(cell.delay_s) <= grid.min_gap_s + 1e-15
     assert grid.r1_grid_ohm[0] == 200e3 and grid.r1_grid_ohm[-1] == pytest.approx(10e6)
@@ -63,7 +60,7 @@ def test_per_conduit_design_is_never_worse_than_equal_resistances(wiring: str,
     rng = np.random.default_rng(seed)
     n = int(rng.integers(3, 10))
     maxima = list(rng.uniform(0.8e6, 3e6, size=n - 1))
-    design = design_circuit(_request(wiring, maxima), PARAMS)
+    design = design_circuit(_request(wiring, maxima), params())
     paper, per_conduit = design.candidates
     assert per_conduit.worst_shift_f >= paper.worst_shift_f
     assert design.tolerated_shift_pf == pytest.approx(
@@ -74,7 +71,7 @@ def test_per_conduit_design_is_never_worse_than_equal_resistances(wiring: str,
 
 
 def test_per_conduit_design_is_strictly_better_for_nine_single_wire_touchpoints() -> None:
-    design = design_circuit(_request("single", [1.5e6] * 8), PARAMS)
+    design = design_circuit(_request("single", [1.5e6] * 8), params())
     paper, per_conduit = design.candidates
     assert design.method == "per-conduit"
     assert per_conduit.worst_shift_f > 2 * paper.worst_shift_f
@@ -85,11 +82,11 @@ def test_per_conduit_design_is_strictly_better_for_nine_single_wire_touchpoints(
 @pytest.mark.parametrize("wiring", ["single", "double"])
 def test_the_chosen_design_keeps_every_constraint(wiring: str) -> None:
     request = _request(wiring, [2.0e6, 1.2e6, 1.8e6, 2.5e6, 1.1e6])
-    design = design_circuit(request, PARAMS)
+    design = design_circuit(request, params())
     assert _is_e24(design.external_resistor_ohm)
     chain = np.array([design.external_resistor_ohm]
                      + [c.target_ohm for c in design.conduits if c.kind == "resistor"])
-    response = touch_response(wiring, chain, PARAMS.constants, 2e3, 2e3 if wiring == "double"
+    response = touch_response(wiring, chain, params().constants, 2e3, 2e3 if wiring == "double"
                               else 0.0)
     delays = response.delay_s
     assert [t.delay_us for t in design.touchpoints] == pytest.approx(delays * 1e6)
@@ -107,12 +104,12 @@ def test_the_chosen_design_keeps_every_constraint(wiring: str) -> None:
 
 def test_same_seed_same_design() -> None:
     request = _request("single", [1.5e6, 2.1e6, 1.7e6, 1.9e6])
-    assert design_circuit(request, PARAMS, seed=5) == design_circuit(request, PARAMS, seed=5)
+    assert design_circuit(request, params(), seed=5) == design_circuit(request, params(), seed=5)
 
 
 def test_a_conduit_too_short_for_its_resistance_is_named() -> None:
     with pytest.raises(DesignError) as caught:
-        design_circuit(_request("double", [500e3, 30e3, 400e3]), PARAMS)
+        design_circuit(_request("double", [500e3, 30e3, 400e3]), params())
     problems = caught.value.problems
     assert any("conduit tp2 → tp3 can hold at most 30 kΩ but needs 72" in p for p in problems)
     assert "longer conduits" in problems[-1] and "a higher-resistivity filament" in problems[-1]
@@ -120,7 +117,7 @@ def test_a_conduit_too_short_for_its_resistance_is_named() -> None:
 
 def test_single_wire_with_weak_conduits_names_them_and_suggests_double_wire() -> None:
     with pytest.raises(DesignError) as caught:
-        design_circuit(_request("single", [60e3, 2e6, 2e6]), PARAMS)
+        design_circuit(_request("single", [60e3, 2e6, 2e6]), params())
     problems = caught.value.problems
     assert any(p.startswith("conduit tp1 → tp2 can hold at most 60 kΩ but needs 1") for p in
                problems)
@@ -130,7 +127,7 @@ def test_single_wire_with_weak_conduits_names_them_and_suggests_double_wire() ->
 def test_too_many_single_wire_touchpoints_for_the_resistor_range() -> None:
     with pytest.raises(DesignError, match="no external resistor from 200 kΩ to 10 MΩ gives 80 "
                                           "touchpoints"):
-        design_circuit(_request("single", [50e6] * 79), PARAMS, optimise=False)
+        design_circuit(_request("single", [50e6] * 79), params(), optimise=False)
 
 
 def test_single_wire_unequal_conduits_rescue_a_design_the_paper_cannot_make() -> None:
@@ -138,14 +135,14 @@ def test_single_wire_unequal_conduits_rescue_a_design_the_paper_cannot_make() ->
     # its own capacity, do (keypad_4's first routing held about this much).
     maxima = [112e3, 125e3, 110e3]
     with pytest.raises(DesignError, match="can hold at most 110 kΩ but needs 1"):
-        design_circuit(_request("single", maxima), PARAMS, optimise=False)
-    design = design_circuit(_request("single", maxima), PARAMS)
+        design_circuit(_request("single", maxima), params(), optimise=False)
+    design = design_circuit(_request("single", maxima), params())
     assert design.method == "per-conduit" and len(design.candidates) == 1
     targets = [c.target_ohm for c in design.conduits if c.kind == "resistor"]
     assert all(t <= m * (1 + 1e-9) for t, m in zip(targets, maxima, strict=True))
     assert _is_e24(design.external_resistor_ohm)
     response = touch_response("single", np.array([design.external_resistor_ohm, *targets]),
-                              PARAMS.constants, 2e3)
+                              params().constants, 2e3)
     assert np.all(response.initial_v <= 0.9 * 2.5)
     assert minimum_gap_s(response.delay_s) >= 5e-6 * (1 - 1e-9)
 
@@ -155,10 +152,10 @@ def test_double_wire_minimum_is_the_smallest_equal_r_that_gives_the_gap(gap_us: 
     from tpslice.electrical.search import minimum_double_wire_r
 
     def smallest_gap_s(r: float) -> float:
-        delays = touch_response("double", np.full(4, r), PARAMS.constants).delay_s
+        delays = touch_response("double", np.full(4, r), params().constants).delay_s
         return float(np.min(np.diff(np.concatenate([[0.0], delays]))))
 
-    r = minimum_double_wire_r(4, PARAMS.constants, gap_us * 1e-6)
+    r = minimum_double_wire_r(4, params().constants, gap_us * 1e-6)
     # 400 µs needs megaohms per conduit, where the 100 MΩ receive pin already bends the
     # delays: the answer is still the first r that gives the gap.
     assert smallest_gap_s(r) >= gap_us * 1e-6 * (1 - 1e-9)
@@ -169,9 +166,9 @@ def test_double_wire_minimum_is_the_smallest_equal_r_that_gives_the_gap(gap_us: 
 def test_a_double_wire_gap_no_resistance_gives_is_named() -> None:
     from tpslice.electrical.search import minimum_double_wire_r
 
-    params = dataclasses.replace(PARAMS, limits=dataclasses.replace(PARAMS.limits,
+    strict = dataclasses.replace(params(), limits=dataclasses.replace(params().limits,
                                                                    min_gap_s=40e-3))
-    assert minimum_double_wire_r(4, params.constants, 40e-3) == np.inf
+    assert minimum_double_wire_r(4, strict.constants, 40e-3) == np.inf
     with pytest.raises(DesignError, match=r"no conduit resistance gives 4 double-wire "
                                           r"touchpoints a 40000 µs gap.*fewer touchpoints"):
-        design_circuit(_request("double", [1e9, 1e9, 1e9]), params)
+        design_circuit(_request("double", [1e9, 1e9, 1e9]), strict)

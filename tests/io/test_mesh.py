@@ -10,11 +10,10 @@ import pytest
 import trimesh
 
 from tests.conftest import run_cli
+from tests.shipped import printer
 from tpslice.errors import InputError
 from tpslice.io.mesh import load_model
-from tpslice.profiles import load_profile
 
-PRINTER = load_profile("snapmaker-j1s")
 SHARED = Path(__file__).resolve().parents[3] / "shared" / "models"
 
 
@@ -25,8 +24,8 @@ def _save(mesh: trimesh.Trimesh, path: Path, file_type: str | None = None) -> Pa
 
 def test_binary_and_ascii_stl_give_the_same_solid(tmp_path: Path) -> None:
     box = trimesh.creation.box((40, 30, 20))
-    binary = load_model(_save(box, tmp_path / "b.stl"), PRINTER)
-    text = load_model(_save(box, tmp_path / "a.stl", "stl_ascii"), PRINTER)
+    binary = load_model(_save(box, tmp_path / "b.stl"), printer())
+    text = load_model(_save(box, tmp_path / "a.stl", "stl_ascii"), printer())
     assert (tmp_path / "a.stl").read_text().startswith("solid")
     for model in (binary, text):
         assert model.mesh.is_watertight and model.mesh.volume == pytest.approx(24000)
@@ -37,7 +36,7 @@ def test_binary_and_ascii_stl_give_the_same_solid(tmp_path: Path) -> None:
 def test_the_model_is_put_on_the_bed_centred(tmp_path: Path) -> None:
     box = trimesh.creation.box((40, 30, 20))
     box.apply_translation([500, -300, 77])
-    model = load_model(_save(box, tmp_path / "m.stl"), PRINTER)
+    model = load_model(_save(box, tmp_path / "m.stl"), printer())
     low, high = model.mesh.bounds
     assert low[2] == pytest.approx(0.0)
     assert (low[0] + high[0]) / 2 == pytest.approx(162.0)
@@ -47,7 +46,7 @@ def test_the_model_is_put_on_the_bed_centred(tmp_path: Path) -> None:
 
 
 def test_a_model_too_long_for_y_is_turned_90_degrees(tmp_path: Path) -> None:
-    model = load_model(_save(trimesh.creation.box((150, 250, 10)), tmp_path / "m.stl"), PRINTER)
+    model = load_model(_save(trimesh.creation.box((150, 250, 10)), tmp_path / "m.stl"), printer())
     assert model.mesh.extents == pytest.approx([250, 150, 10])
     assert model.transform[:3, :3] == pytest.approx(np.array([[0, -1, 0], [1, 0, 0],
                                                               [0, 0, 1]]), abs=1e-12)
@@ -58,7 +57,7 @@ def test_separate_bodies_are_unioned(tmp_path: Path) -> None:
     bump = trimesh.creation.box((10, 10, 2))
     bump.apply_translation([0, 0, 6])  # rests on the plate, sharing its top face area
     model = load_model(_save(trimesh.util.concatenate([plate, bump]), tmp_path / "m.stl"),
-                       PRINTER)
+                       printer())
     assert model.bodies == 2
     assert model.mesh.is_watertight and model.mesh.volume == pytest.approx(36000 + 200)
     assert len(model.mesh.split()) == 1
@@ -67,7 +66,7 @@ def test_separate_bodies_are_unioned(tmp_path: Path) -> None:
 @pytest.mark.skipif(not SHARED.is_dir(), reason="../shared/models is absent")
 @pytest.mark.parametrize(("name", "bodies"), [("keypad_4", 5), ("keypad_9", 10)])
 def test_reference_keypads_union_into_one_solid(name: str, bodies: int) -> None:
-    model = load_model(SHARED / f"{name}.stl", PRINTER)
+    model = load_model(SHARED / f"{name}.stl", printer())
     assert model.bodies == bodies and model.mesh.is_watertight
     assert len(model.mesh.split()) == 1
     assert model.mesh.extents[2] == pytest.approx(18.6, abs=1e-3)
@@ -140,7 +139,7 @@ def test_unreadable_files_are_refused(tmp_path: Path, name: str, content: bytes,
     path = tmp_path / name
     path.write_bytes(content)
     with pytest.raises(InputError, match=message.replace(".", r"\.")):
-        load_model(path, PRINTER)
+        load_model(path, printer())
 
 
 def _pentagram(radius: float = 30.0, height: float = 20.0) -> trimesh.Trimesh:
@@ -165,7 +164,7 @@ def test_a_self_intersecting_surface_is_refused_with_where(
     path = _save(star, tmp_path / "star.stl")
     _refused(path, "the surface intersects itself: the region around x, y, z = ", capsys)
     with pytest.raises(InputError) as caught:
-        load_model(path, PRINTER)
+        load_model(path, printer())
     # The doubly enclosed pentagon lies within the star's inner radius (about 11.5 mm).
     numbers = [float(v) for v in re.findall(r"-?\d+\.\d", caught.value.problems[0])[:4]]
     assert all(abs(v) < 13 for v in numbers)

@@ -10,11 +10,10 @@ import pytest
 import trimesh
 
 from tests.conftest import run_cli
+from tests.shipped import printer
 from tpslice.io.mesh import load_model
 from tpslice.io.points import read_points
-from tpslice.profiles import load_profile
 
-PRINTER = load_profile("snapmaker-j1s")
 SHARED = Path(__file__).resolve().parents[3] / "shared" / "models"
 
 
@@ -41,8 +40,8 @@ def _write(tmp_path: Path, document: object) -> Path:
 
 
 def test_a_good_file_is_read_with_normals_filled_in(tmp_path: Path, model_path: Path) -> None:
-    model = load_model(model_path, PRINTER)
-    points = read_points(_write(tmp_path, _good()), model, PRINTER)
+    model = load_model(model_path, printer())
+    points = read_points(_write(tmp_path, _good()), model, printer())
     assert points.wiring == "single" and points.order == "given"
     assert [p.name for p in points.touchpoints] == ["left", "middle", "right"]
     assert points.touchpoints[0].normal == pytest.approx((0, 0, 1))
@@ -171,8 +170,8 @@ def test_a_touchpoint_on_a_thin_fin_is_refused(tmp_path: Path,
 @pytest.mark.parametrize(("name", "keys"), [("keypad_4", 4), ("keypad_9", 9)])
 @pytest.mark.parametrize("wiring", ["single", "double"])
 def test_reference_selection_files(name: str, keys: int, wiring: str) -> None:
-    model = load_model(SHARED / f"{name}.stl", PRINTER)
-    points = read_points(SHARED / f"selection_{name}.json", model, PRINTER, wiring)
+    model = load_model(SHARED / f"{name}.stl", printer())
+    points = read_points(SHARED / f"selection_{name}.json", model, printer(), wiring)
     assert len(points.touchpoints) == keys
     assert len(points.connections) == (1 if wiring == "single" else 2)
     assert bool(points.notes) == (wiring == "single")

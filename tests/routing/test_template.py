@@ -12,15 +12,12 @@ import trimesh
 from scipy.spatial import cKDTree
 
 from tests.conftest import run_cli
+from tests.shipped import board, printer, trace
 from tpslice.pipeline import DesignRun, run_design
-from tpslice.profiles import load_profile
 from tpslice.routing.template import build_template
 
 ROOT = Path(__file__).resolve().parents[2]
 SHARED = ROOT.parent / "shared" / "models"
-PRINTER = load_profile("snapmaker-j1s")
-TRACE = load_profile("protopasta-cdp")
-BOARD = load_profile("arduino-uno-r4")
 
 CASES = [pytest.param((SHARED / f"{m}.stl", SHARED / f"selection_{m}.json", w), id=f"{m}-{w}",
                       marks=pytest.mark.skipif(not SHARED.is_dir(),
@@ -34,7 +31,7 @@ CASES += [pytest.param((ROOT / "examples" / e / "model.stl",
 @pytest.fixture(scope="module", params=CASES)
 def run(request: pytest.FixtureRequest) -> DesignRun:
     model, points, wiring = request.param
-    return run_design(model, points, PRINTER, TRACE, BOARD, wiring)
+    return run_design(model, points, printer(), trace(), board(), wiring)
 
 
 def test_every_conduit_is_found_in_series_order(run: DesignRun) -> None:
@@ -111,8 +108,8 @@ def test_the_design_is_reported(run: DesignRun) -> None:
 
 def test_same_inputs_same_template(tmp_path: Path) -> None:
     example = ROOT / "examples" / "keypad-4"
-    first = run_design(example / "model.stl", example / "points.json", PRINTER, TRACE, BOARD)
-    second = run_design(example / "model.stl", example / "points.json", PRINTER, TRACE, BOARD)
+    first = run_design(example / "model.stl", example / "points.json", printer(), trace(), board())
+    second = run_design(example / "model.stl", example / "points.json", printer(), trace(), board())
     assert json.dumps(first.report) == json.dumps(second.report)
 
 
@@ -200,7 +197,7 @@ def test_auto_order_chains_nearest_first_and_is_seeded(tmp_path: Path) -> None:
     document["touchpoints"] = document["touchpoints"][::-1]  # four, three, two, one
     points = tmp_path / "points.json"
     points.write_text(json.dumps(document))
-    runs = [run_design(example / "model.stl", points, PRINTER, TRACE, BOARD, seed=3)
+    runs = [run_design(example / "model.stl", points, printer(), trace(), board(), seed=3)
             for _ in range(2)]
     template = runs[0].template
     order = [t.name for t in template.touchpoints]
@@ -216,21 +213,21 @@ def test_auto_order_chains_nearest_first_and_is_seeded(tmp_path: Path) -> None:
 
 def test_routing_again_reuses_the_conduits_before_the_first_longer_one() -> None:
     example = ROOT / "examples" / "keypad-4"
-    first = run_design(example / "model.stl", example / "points.json", PRINTER, TRACE, BOARD)
+    first = run_design(example / "model.stl", example / "points.json", printer(), trace(), board())
     template = first.template
     lengths = [m for m, c in zip(template.min_lengths_mm, template.conduits, strict=True)
                if c.kind == "resistor"]
     assert len(lengths) == 3 and min(lengths) > 0
-    same = build_template(template.model, first.points, PRINTER, lengths, earlier=template)
+    same = build_template(template.model, first.points, printer(), lengths, earlier=template)
     assert all(a.centreline_mm is b.centreline_mm
                for a, b in zip(same.conduits, template.conduits, strict=True))
-    longer = build_template(template.model, first.points, PRINTER,
+    longer = build_template(template.model, first.points, printer(),
                             [lengths[0], lengths[1], 1.15 * lengths[2]], earlier=template)
     assert [a.centreline_mm is b.centreline_mm for a, b in
             zip(longer.conduits, template.conduits, strict=True)] == [True, True, True, False]
     assert longer.conduits[3].length_mm >= 1.15 * lengths[2]
     # Routed from scratch, the same lengths give the same conduits.
-    fresh = build_template(template.model, first.points, PRINTER,
+    fresh = build_template(template.model, first.points, printer(),
                            [lengths[0], lengths[1], 1.15 * lengths[2]])
     assert all(np.array_equal(a.centreline_mm, b.centreline_mm)
                for a, b in zip(fresh.conduits, longer.conduits, strict=True))
@@ -241,7 +238,7 @@ def test_the_growing_search_radius_routes_what_the_whole_graph_search_routes(
     from tpslice.routing import route
 
     example = ROOT / "examples" / "keypad-4"
-    first = run_design(example / "model.stl", example / "points.json", PRINTER, TRACE, BOARD)
+    first = run_design(example / "model.stl", example / "points.json", printer(), trace(), board())
     template = first.template
     lengths = [m for m, c in zip(template.min_lengths_mm, template.conduits, strict=True)
                if c.kind == "resistor"]
@@ -262,10 +259,10 @@ def test_the_growing_search_radius_routes_what_the_whole_graph_search_routes(
 
     monkeypatch.setattr(route, "_search_radii", recorded)
     monkeypatch.setattr(route, "_lengthen", recorded_lengthen)
-    searched = build_template(template.model, first.points, PRINTER, lengths)
+    searched = build_template(template.model, first.points, printer(), lengths)
     # Conduits were lengthened, and most searches ended within a radius.
     assert lengthened and sum(np.isinf(radii)) < sum(np.isfinite(radii))
     monkeypatch.setattr(route, "_search_radii", lambda first_mm: iter([np.inf]))
-    whole = build_template(template.model, first.points, PRINTER, lengths)
+    whole = build_template(template.model, first.points, printer(), lengths)
     assert all(np.array_equal(a.centreline_mm, b.centreline_mm)
                for a, b in zip(searched.conduits, whole.conduits, strict=True))

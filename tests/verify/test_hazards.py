@@ -12,18 +12,14 @@ import pytest
 
 from tests.conftest import run_cli
 from tests.parse import parse_gcode
+from tests.shipped import board, printer, trace
 from tests.verify.hazard_gcode import good_body, with_header
-from tpslice.profiles import load_profile
 from tpslice.verify.check import Verification, verify
 from tpslice.verify.hazards import KINDS, MIN_GAP_FILL, find_hazards
 
-PRINTER = load_profile("snapmaker-j1s", "printer")
-TRACE = load_profile("protopasta-cdp", "material")
-BOARD = load_profile("arduino-uno-r4", "board")
-
 
 def check(body: list[str]) -> Verification:
-    return verify(parse_gcode(with_header(body)), PRINTER, TRACE, BOARD)
+    return verify(parse_gcode(with_header(body)), printer(), trace(), board())
 
 
 def line_number(body: list[str], index: int) -> int:
@@ -163,5 +159,5 @@ def test_text_output_shows_the_hazards(tmp_path: Path, capsys: pytest.CaptureFix
 
 def test_the_nets_are_found_when_not_given() -> None:
     body, _, index = low_travel_over_other_net(good_body())
-    hazards = find_hazards(parse_gcode(with_header(body)), PRINTER, TRACE)
+    hazards = find_hazards(parse_gcode(with_header(body)), printer(), trace())
     assert hazards.to_dict()["lines"]["t1_travels_over_other_nets"] == [line_number(body, index)]

@@ -13,20 +13,18 @@ import numpy as np
 import pytest
 
 from tests.conftest import MainJobs, run_cli
+from tests.groups import example_group
 from tests.parse import parse_gcode
+from tests.shipped import board, printer, trace
 from tpslice import pipeline
 from tpslice.planning.traces import ResistorTrace
-from tpslice.profiles import load_profile
 from tpslice.verify.check import Verification, verify
 
 ROOT = Path(__file__).resolve().parents[2]
 KEYPAD = ROOT / "examples" / "keypad-4"
-PRINTER = load_profile("snapmaker-j1s", "printer")
-TRACE = load_profile("protopasta-cdp", "material")
-BOARD = load_profile("arduino-uno-r4", "board")
 FILAMENT = math.pi * 1.75 ** 2 / 4
 # With the main-job tests of the same example, so its run is shared.
-pytestmark = pytest.mark.xdist_group("example-keypad-4")
+pytestmark = pytest.mark.xdist_group(example_group("keypad-4"))
 MOVE = re.compile(r"^G1 X(?P<x>[-\d.]+) Y(?P<y>[-\d.]+) E(?P<e>[\d.]+)")
 XY = re.compile(r"^G[01] .*X(?P<x>[-\d.]+) Y(?P<y>[-\d.]+)")
 
@@ -38,7 +36,7 @@ def good(main_jobs: MainJobs) -> tuple[list[str], dict[str, Any]]:
 
 
 def check(lines: list[str], report: dict[str, Any]) -> Verification:
-    return verify(parse_gcode("\n".join(lines) + "\n"), PRINTER, TRACE, BOARD, report)
+    return verify(parse_gcode("\n".join(lines) + "\n"), printer(), trace(), board(), report)
 
 
 def _trace_moves(lines: list[str]) -> list[tuple[int, float, float, float, tuple]]:

@@ -11,18 +11,21 @@ import pytest
 
 from tests.conftest import run_cli
 from tests.parse import parse_gcode
+from tests.shipped import board, printer, trace
 from tpslice.deposit.beads import contacts, elements_of, via_ohm_per_mm, volume_resistivities
 from tpslice.deposit.network import terminal_resistances
-from tpslice.profiles import load_profile
 from tpslice.verify.check import verify
 
-TRACE = load_profile("protopasta-cdp", "material")
-PRINTER = load_profile("snapmaker-j1s", "printer")
-BOARD = load_profile("arduino-uno-r4", "board")
-RHO_XY = TRACE["resistivity.xy_ohm_per_mm"]
-RHO_Z = TRACE["resistivity.z_ohm_per_mm"]
 H = 0.24
 FILAMENT = math.pi * 1.75 ** 2 / 4
+
+
+def _rho_xy() -> float:
+    return trace()["resistivity.xy_ohm_per_mm"]
+
+
+def _rho_z() -> float:
+    return trace()["resistivity.z_ohm_per_mm"]
 
 
 def gcode(layers: list[list[np.ndarray]], width: float = 0.8) -> str:
@@ -42,7 +45,7 @@ def gcode(layers: list[list[np.ndarray]], width: float = 0.8) -> str:
 def network_ohm(text: str, first: callable, second: callable) -> float:
     """Resistance between the elements whose centres satisfy ``first`` and ``second``."""
     elements = elements_of(parse_gcode(text).extrusions, 1)
-    xy, z = volume_resistivities(TRACE)
+    xy, z = volume_resistivities(trace())
     touching = contacts(elements, xy, z)
     centre = elements.centre_mm
     ends = [np.flatnonzero(first(centre)), np.flatnonzero(second(centre))]
@@ -58,13 +61,13 @@ def test_a_straight_trace_is_rho_times_its_length() -> None:
     text = gcode([[line(100, 100 + length, 50)]] * 3)  # the calibrated 3-layer trace
     ohm = network_ohm(text, lambda c: c[:, 0] < 101, lambda c: c[:, 0] > 99 + length)
     # Terminals are the first and last 1 mm element: their centres are 1 mm less apart.
-    assert ohm == pytest.approx(RHO_XY * (length - 1.0), rel=0.01)
+    assert ohm == pytest.approx(_rho_xy() * (length - 1.0), rel=0.01)
 
 
 def test_a_single_layer_bead_has_three_times_the_resistance_of_the_three_layer_trace() -> None:
     text = gcode([[line(100, 140, 50)]])
     ohm = network_ohm(text, lambda c: c[:, 0] < 101, lambda c: c[:, 0] > 139)
-    assert ohm == pytest.approx(3 * RHO_XY * 39.0, rel=0.01)
+    assert ohm == pytest.approx(3 * _rho_xy() * 39.0, rel=0.01)
 
 
 def test_two_traces_in_parallel_halve_the_resistance() -> None:
@@ -79,14 +82,14 @@ def test_two_traces_in_parallel_halve_the_resistance() -> None:
 def test_a_via_column_is_rho_z_times_its_height(size_key: str) -> None:
     # ρ_z was measured on vias of the calibrated size; the design's vias are larger (a 1.2 mm
     # bead, which lands), so their ρ_z is scaled by the footprints.
-    bead = line(100, 100 + TRACE[size_key] - TRACE["trace.width_mm"], 50)
+    bead = line(100, 100 + trace()[size_key] - trace()["trace.width_mm"], 50)
     count = 20
     text = gcode([[bead]] * count)
     ohm = network_ohm(text, lambda c: c[:, 2] < H, lambda c: c[:, 2] > (count - 1) * H)
-    rho_z = RHO_Z if size_key.startswith("calibration") else via_ohm_per_mm(TRACE)
+    rho_z = _rho_z() if size_key.startswith("calibration") else via_ohm_per_mm(trace())
     assert ohm == pytest.approx(rho_z * H * (count - 1), rel=0.01)
     if size_key.startswith("trace"):
-        assert rho_z == pytest.approx(RHO_Z * (0.4 * 0.8 + np.pi * 0.16) / (1.2 * 0.8
+        assert rho_z == pytest.approx(_rho_z() * (0.4 * 0.8 + np.pi * 0.16) / (1.2 * 0.8
                                                                              + np.pi * 0.16))
 
 
@@ -95,7 +98,7 @@ def test_a_square_bend_conducts_as_the_corner_rule_says() -> None:
     text = gcode([[bent]] * 3)
     ohm = network_ohm(text, lambda c: c[:, 0] < 101,
                       lambda c: (c[:, 1] > 69) & (c[:, 0] > 119))
-    assert ohm == pytest.approx(RHO_XY * (40.0 - 1.0 - 0.44 * 0.8), rel=0.01)
+    assert ohm == pytest.approx(_rho_xy() * (40.0 - 1.0 - 0.44 * 0.8), rel=0.01)
 
 
 def _pad(x: float, y: float, size: float = 6.0) -> list[np.ndarray]:
@@ -106,17 +109,17 @@ def _pad(x: float, y: float, size: float = 6.0) -> list[np.ndarray]:
 def test_without_a_report_solid_regions_are_the_terminals() -> None:
     layer = [*_pad(100, 50), line(106, 146, 52.4), *_pad(146, 50)]
     parsed = parse_gcode(gcode([layer] * 3))
-    result = verify(parsed, PRINTER, TRACE, BOARD, None)
+    result = verify(parsed, printer(), trace(), board(), None)
     assert [n["terminals"] for n in result.nets] == [["S1", "S2"]]
     (pair,) = result.resistances
     # 40 mm of trace between the pads, less where its round ends overlap them.
-    assert RHO_XY * 38 < pair["ohm"] < RHO_XY * 40
+    assert _rho_xy() * 38 < pair["ohm"] < _rho_xy() * 40
 
 
 def test_beads_closer_than_the_gap_are_reported() -> None:
     near = [line(100, 140, 50), line(100, 140, 51.0)]  # 0.2 mm edge to edge
     parsed = parse_gcode(gcode([near]))
-    result = verify(parsed, PRINTER, TRACE, BOARD, None)
+    result = verify(parsed, printer(), trace(), board(), None)
     assert result.min_net_gap_mm == pytest.approx(0.2, abs=0.01)
     assert any("0.20 mm" in p for p in result.problems)
 

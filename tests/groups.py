@@ -1,0 +1,9 @@
+"""xdist group names, one place for each: tests that share a main-job run share a worker
+(``--dist loadgroup``), so the run is made once."""
+
+from __future__ import annotations
+
+
+def example_group(name: str) -> str:
+    """The group of the tests that check the main job on ``examples/<name>``."""
+    return f"example-{name}"
