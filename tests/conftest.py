@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -11,6 +12,16 @@ from tpslice.cli import main
 from tpslice.gcode.reader import ParsedGcode
 
 SMALL_COUPONS = ["--horizontal", "20,30", "--vertical", "2,3", "--samples", "2"]
+
+
+@pytest.fixture(autouse=True, scope="session")
+def isolated_session_config(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
+    """An empty user config directory for the whole session, so session- and module-scoped
+    fixtures (set up before any test's own `isolated_config`) are isolated too."""
+    with pytest.MonkeyPatch.context() as patch:
+        config = tmp_path_factory.mktemp("session-config")
+        patch.setenv("TPSLICE_CONFIG_DIR", str(config))
+        yield config
 
 
 @pytest.fixture(autouse=True)

@@ -1,8 +1,8 @@
 """The shipped profiles the tests use, loaded on first use and then kept.
 
-Call these inside tests or fixtures, never at import time: the autouse ``isolated_config``
-fixture points the user config directory at an empty folder only once tests run. A test that
-edits its config directory loads its profiles itself.
+Call these inside tests or fixtures, never at import time: the autouse fixtures of
+``tests/conftest.py`` point the user config directory at an empty folder only once tests run.
+A test that edits its config directory loads its profiles itself.
 """
 
 from __future__ import annotations
