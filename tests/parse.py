@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
+from tests import shipped
 from tpslice.gcode.reader import ParsedGcode, read_gcode
-from tpslice.profiles import load_profile
 
 
 def parse_gcode(text: str) -> ParsedGcode:
     """Parse G-code text with the shipped J1S profile's filament diameter."""
-    printer = load_profile("snapmaker-j1s", "printer")
-    return read_gcode(text, printer["extruder.filament_diameter_mm"])
+    return read_gcode(text, shipped.printer()["extruder.filament_diameter_mm"])

@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
+from tests import shipped
 from tests.parse import parse_gcode
 from tpslice.deposit.beads import volume_resistivities
-from tpslice.profiles import load_profile
 from tpslice.verify.field_check import field_resistances
 
 FILAMENT_MM2 = math.pi * 1.75 ** 2 / 4
@@ -39,8 +39,7 @@ def _report(a: float, b: float, y: float, z: float) -> dict:
 
 def test_a_straight_trace_between_two_touchpoints_is_rho_over_its_section_between_them(
         ) -> None:
-    printer = load_profile("snapmaker-j1s", "printer")
-    trace = load_profile("protopasta-cdp", "material")
+    printer, trace = shipped.printer(), shipped.trace()
     radius = printer["template.touchpoint_diameter_mm"] / 2
     layers = 3
     parsed = parse_gcode(_trace_gcode(40.0, 100.0, 50.0, layers, None))
@@ -56,8 +55,7 @@ def test_a_straight_trace_between_two_touchpoints_is_rho_over_its_section_betwee
 
 
 def test_a_trace_broken_in_the_middle_is_an_open() -> None:
-    printer = load_profile("snapmaker-j1s", "printer")
-    trace = load_profile("protopasta-cdp", "material")
+    printer, trace = shipped.printer(), shipped.trace()
     parsed = parse_gcode(_trace_gcode(40.0, 100.0, 50.0, 3, gap_at=70.0))
     (solved,) = field_resistances(parsed, _report(40.0, 100.0, 50.0, 0.36), printer, trace)
     assert solved.ohm == math.inf and solved.to_dict()["field_ohm"] is None
