@@ -16,6 +16,11 @@ from dataclasses import dataclass, replace
 import numpy as np
 from shapely.geometry import box
 
+from tpslice.calibration.defaults import (
+    DEFAULT_HORIZONTAL_MM,
+    DEFAULT_SAMPLES,
+    DEFAULT_VERTICAL_MM,
+)
 from tpslice.errors import InputError
 from tpslice.geometry.fill import solid_fill
 from tpslice.model.toolpath import Feature, PrintPlan, Toolpath
@@ -49,9 +54,9 @@ class CouponRequest:
         Copies of each length.
     """
 
-    horizontal_mm: tuple[float, ...] = (40.0, 80.0, 120.0, 160.0)
-    vertical_mm: tuple[float, ...] = (10.0, 20.0, 30.0, 40.0)
-    samples: int = 3
+    horizontal_mm: tuple[float, ...] = DEFAULT_HORIZONTAL_MM
+    vertical_mm: tuple[float, ...] = DEFAULT_VERTICAL_MM
+    samples: int = DEFAULT_SAMPLES
 
 
 @dataclass(frozen=True)

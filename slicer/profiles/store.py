@@ -18,13 +18,12 @@ from tpslice.errors import ProfileError
 from tpslice.files import write_file_atomically
 from tpslice.profiles.loader import (
     check_document,
-    did_you_mean,
     find_entry,
     load_profile,
     read_document,
     user_dir,
 )
-from tpslice.profiles.schema import SCHEMAS, parse_value
+from tpslice.profiles.overrides import SettingError, parse_setting
 
 
 def user_file(name: str) -> tuple[Path, str]:
@@ -42,17 +41,12 @@ def set_value(name: str, key: str, text: str) -> tuple[Path, Any]:
         The user file written and the parsed value stored.
     """
     path, kind = user_file(name)
-    schema = SCHEMAS[kind]
-    spec = schema.get(key)
-    if spec is None:
-        raise ProfileError(f"{name}: unknown key {key!r}{did_you_mean(key, list(schema))}")
     try:
-        value = parse_value(spec, text)
-    except ValueError as err:
-        raise ProfileError(f"{name}: {key} {err}") from None
-    problems = spec.problems(value)
-    if problems:
-        raise ProfileError(*(f"{name}: {key} {p}" for p in problems))
+        value = parse_setting(kind, key, text)
+    except SettingError as err:
+        if not err.known:
+            raise ProfileError(f"{name}: unknown key {key!r}{err.hint}") from None
+        raise ProfileError(*(f"{name}: {key} {p}" for p in err.problems)) from None
     return path, set_values(name, {key: value})[key]
 
 

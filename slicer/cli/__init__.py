@@ -1,0 +1,76 @@
+"""The ``tpslice`` command line: parse arguments, run a command, print, exit.
+
+The only package that prints results or exits. User errors (`TpsliceError`) become one line
+each on stderr and exit status 2; results go to stdout (``--json`` where a result is data);
+progress goes to stderr.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from tpslice import __version__
+from tpslice.cli.commands import analyze, calibrate, coupon, pick, profile, sense, verify
+from tpslice.cli.commands import slice as slice_
+from tpslice.cli.options import Parser, common_options
+from tpslice.cli.output import progress_for
+from tpslice.errors import TpsliceError
+
+COMMANDS = ("slice", "verify", "sense", "pick", "profile", "coupon", "calibrate", "analyze")
+#: The commands in the order ``tpslice --help`` lists them.
+_LISTED = (slice_, verify, pick, profile, sense, coupon, calibrate, analyze)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run tpslice with ``argv`` (default: the process's arguments); return the exit status."""
+    args_list = list(sys.argv[1:] if argv is None else argv)
+    args_list = _with_default_command(args_list)
+    parser = _build_parser()
+    args = parser.parse_args(args_list)
+    if not getattr(args, "handler", None):
+        parser.print_help()
+        return 2
+    progress = progress_for(args)
+    try:
+        return int(args.handler(args, progress) or 0)
+    except TpsliceError as err:
+        for problem in err.problems:
+            print(f"tpslice: error: {problem}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("tpslice: interrupted; no output was written", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        # The reader of stdout went away (e.g. `| head`): stop quietly, as other tools do.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
+
+
+def _with_default_command(argv: list[str]) -> list[str]:
+    """``tpslice MODEL POINTS …`` means ``tpslice slice MODEL POINTS …``."""
+    first = next((i for i, a in enumerate(argv) if not a.startswith("-")), None)
+    if first is None or argv[first] in COMMANDS:
+        return argv
+    if Path(argv[first]).is_file():
+        return [*argv[:first], "slice", *argv[first:]]
+    return argv
+
+
+def _build_parser() -> argparse.ArgumentParser:
+    # Subcommands take -q/-v too; their default must not overwrite the top level's value.
+    common = common_options(argparse.SUPPRESS)
+    parser = Parser(
+        prog="tpslice", parents=[common_options(False)],
+        description="G-code for 3D-printed objects with capacitive touchpoints "
+                    "(Snapmaker J1S, conductive PLA on T1).",
+        epilog="Run 'tpslice MODEL POINTS -o OUT.gcode' to slice (MODEL is an existing file), "
+               "or one of the commands above.")
+    parser.add_argument("--version", action="version", version=f"tpslice {__version__}")
+    commands = parser.add_subparsers(title="commands", metavar="COMMAND", parser_class=Parser)
+    for command in _LISTED:
+        command.add_parser(commands, common)
+    return parser

@@ -1,0 +1,1 @@
+"""One module per ``tpslice`` command: its parser next to its handler."""

@@ -1,0 +1,107 @@
+"""``tpslice slice MODEL POINTS`` (also ``tpslice MODEL POINTS``): design and G-code."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from tpslice.cli.options import (
+    add_board_option,
+    add_profile_options,
+    add_set_option,
+    check_scale,
+    load_run_profiles_with_overrides,
+)
+from tpslice.cli.output import duration
+from tpslice.errors import InputError
+from tpslice.progress import Progress
+
+
+def add_parser(commands: Any, common: argparse.ArgumentParser) -> None:
+    """The ``slice`` subparser."""
+    slice_ = commands.add_parser("slice", parents=[common], help="slice MODEL with POINTS "
+                                 "(also: tpslice MODEL POINTS -o OUT)")
+    slice_.add_argument("model", type=Path, help="closed 3D model (STL), mm")
+    slice_.add_argument("points", type=Path, help="points.json with touchpoints and wiring")
+    slice_.add_argument("-o", "--output", type=Path, help="G-code to write")
+    slice_.add_argument("--design-only", action="store_true",
+                        help="route and design only: write the report, no G-code")
+    slice_.add_argument("--report", type=Path, help="design report to write (JSON; default: "
+                        "OUT.json beside the G-code)")
+    slice_.add_argument("--preview", type=Path, metavar="PNG",
+                        help="also draw the conduits and points in three views")
+    add_board_option(slice_, "board profile with the design parameters")
+    slice_.add_argument("--seed", type=int, default=0, help="seed of the optimisation")
+    slice_.add_argument("--wiring", choices=("single", "double"),
+                        help="one wire or two (default: the points file's, else single)")
+    slice_.add_argument("--scale", type=float, default=1.0,
+                        help="multiply the model's coordinates first (e.g. 25.4 for inches)")
+    slice_.add_argument("--keep-position", action="store_true",
+                        help="keep the model where the file puts it instead of centring it on "
+                             "the bed")
+    add_set_option(slice_)
+    add_profile_options(slice_)
+    slice_.set_defaults(handler=_slice)
+
+
+def _slice(args: argparse.Namespace, progress: Progress) -> int:
+    """Design (and unless --design-only, print) the model; write the files; summarise."""
+    from tpslice.files import write_files_atomically
+    from tpslice.pipeline import run_design, run_print
+
+    check_scale(args.scale)
+    if args.output is None and not args.design_only:
+        raise InputError("give -o OUT.gcode, or --design-only --report design.json")
+    report_path = args.report or (args.output.with_suffix(".json") if args.output else None)
+    if args.design_only and report_path is None:
+        raise InputError("--design-only needs --report design.json (where to write the design)")
+    if args.output is not None and report_path == args.output:
+        raise InputError(f"--report {report_path} is the G-code file; give another name")
+    printer, body, trace, board = load_run_profiles_with_overrides(args)
+    if args.design_only:
+        run = run_design(args.model, args.points, printer, trace, board, args.wiring,
+                         args.scale, args.keep_position, args.seed, progress.step)
+        outputs: dict[Path, str | bytes] = {}
+    else:
+        result = run_print(args.model, args.points, printer, body, trace, board, args.wiring,
+                           args.scale, args.keep_position, args.seed, progress.step)
+        run = result.design_run
+        outputs = {args.output: result.gcode.text}
+    for note in run.points.notes:
+        print(f"tpslice: note: {note}", file=sys.stderr)
+    outputs[report_path] = json.dumps(run.report, indent=1, ensure_ascii=False) + "\n"
+    if args.preview:
+        from tpslice.preview import preview_png
+
+        with progress.step("drawing the preview"):
+            outputs[args.preview] = preview_png(run.template)
+    write_files_atomically(outputs)
+    _print_design_summary(run, report_path, args.output if not args.design_only else None)
+    return 0
+
+
+def _print_design_summary(run: Any, report_path: Path, gcode_path: Path | None) -> None:
+    from tpslice.electrical.e24 import format_ohm
+
+    design = run.design
+    print(f"buy a {format_ohm(design.external_resistor_ohm)} resistor (E24) for the "
+          f"{design.wiring}-wire connection; minimum delay gap {design.min_gap_us:.1f} µs, "
+          f"tolerates ±{design.tolerated_shift_pf:.1f} pF ({design.method} design)")
+    for touchpoint in design.touchpoints:
+        print(f"  {touchpoint.name:<12} {touchpoint.delay_us:8.1f} µs")
+    for conduit, entry in zip(design.conduits, run.report["conduits"], strict=True):
+        planned = entry.get("planned_ohm")
+        what = (f"planned {format_ohm(planned)}" if planned is not None and
+                conduit.kind == "resistor" else f"holds {format_ohm(conduit.max_ohm)}")
+        print(f"  {conduit.from_name} → {conduit.to_name}: {conduit.kind}, "
+              f"{format_ohm(conduit.target_ohm)} ({what})")
+    printed = run.report.get("print")
+    if gcode_path is not None and printed:
+        print(f"print: {printed['layers']} layers, {duration(printed['estimated_time_s'])}, "
+              f"{printed['tool_changes']} tool changes")
+        print(f"wrote {gcode_path} and {report_path}")
+    else:
+        print(f"wrote {report_path}")
