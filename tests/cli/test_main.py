@@ -1,17 +1,15 @@
-"""The command line: help, the default command, one-line errors, no partial output."""
+"""The command line: help everywhere, both entry points, one-line usage errors."""
 
 from __future__ import annotations
 
-import json
 import os
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
-import trimesh
 
-from tests.conftest import SMALL_COUPONS, run_cli
+from tests.conftest import run_cli
 
 
 @pytest.mark.parametrize("command", [[], ["coupon"], ["calibrate"], ["profile"],
@@ -30,79 +28,7 @@ def test_console_script_and_module_both_run(tmp_path: Path) -> None:
         assert done.returncode == 0 and done.stdout.startswith("tpslice "), command
 
 
-def test_an_existing_model_file_means_slice(tmp_path: Path,
-                                            capsys: pytest.CaptureFixture[str]) -> None:
-    model, points = tmp_path / "m.stl", tmp_path / "p.json"
-    trimesh.creation.box((120, 60, 20)).export(model)
-    points.write_text(json.dumps({
-        "version": 1, "connections": [{"name": "wire", "position": [-60, 0, 0]}],
-        "touchpoints": [{"name": "a", "position": [-35, 0, 10]},
-                        {"name": "b", "position": [35, 0, 10]}]}))
-    report = tmp_path / "design.json"
-    assert run_cli("-q", str(model), str(points), "--design-only", "--report", str(report)) == 0
-    assert "buy a" in capsys.readouterr().out
-    assert json.loads(report.read_text())["version"] == 1
-
-
-def test_a_missing_points_file_is_named(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    model = tmp_path / "m.stl"
-    trimesh.creation.box((60, 40, 20)).export(model)
-    assert run_cli(str(model), str(tmp_path / "none.json"), "-o", "x.gcode") == 2
-    assert "none.json: the points file does not exist" in capsys.readouterr().err
-
-
 def test_unknown_command_is_one_line(capsys: pytest.CaptureFixture[str]) -> None:
     assert run_cli("cupon") == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "invalid choice: 'cupon'" in err[0]
-
-
-@pytest.mark.parametrize(("args", "message"), [
-    (["--horizontal", "40,abc"], "'abc' is not a length in mm"),
-    (["--horizontal", "40,-5"], "-5 mm must be a positive length"),
-    (["--samples", "0"], "--samples 0 is out of range; use 1 to 20"),
-    (["--horizontal", "40,400"], "coupons need"),
-    (["--horizontal", "40", "--vertical", "none"], "--horizontal has a single length"),
-    (["--vertical", "10,500"], "--vertical length 500 mm does not fit"),
-    (["--horizontal", "none", "--vertical", "none"], "no coupons asked for"),
-    (["--trace-material", "pla"], "--trace-material pla is not conductive"),
-    (["--printer", "snapmaker-j1"], "--printer: there is no printer profile named "
-                                    "'snapmaker-j1'; did you mean 'snapmaker-j1s'?"),
-])
-def test_bad_coupon_requests_are_refused_without_output(
-        args: list[str], message: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
-    out = tmp_path / "c.gcode"
-    assert run_cli("coupon", "-o", str(out), *args) == 2
-    err = capsys.readouterr().err
-    assert message in err and "Traceback" not in err
-    assert list(tmp_path.iterdir()) == []
-
-
-def test_a_broken_user_profile_stops_coupon_with_its_path(
-        tmp_path: Path, isolated_config: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    broken = isolated_config / "profiles" / "materials" / "pla.toml"
-    broken.parent.mkdir(parents=True)
-    broken.write_text("[temperature\n")
-    out = tmp_path / "out" / "c.gcode"
-    assert run_cli("coupon", "-o", str(out)) == 2
-    assert f"--body-material: {broken}: broken TOML" in capsys.readouterr().err
-    assert not out.parent.exists() or list(out.parent.iterdir()) == []
-
-
-def test_coupon_json_and_quiet(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    out = tmp_path / "c.gcode"
-    assert run_cli("-q", "coupon", "-o", str(out), "--json", *SMALL_COUPONS) == 0
-    captured = capsys.readouterr()
-    assert captured.err == ""
-    result = json.loads(captured.out)
-    assert result["gcode"] == str(out) and Path(result["csv"]).is_file()
-    assert len(result["coupons"]) == 8
-    assert result["geometry"]["trace_width_mm"] == 0.8
-    assert result["tool_changes"] > 0
-
-
-def test_verbose_times_every_step(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    assert run_cli("-v", "coupon", "-o", str(tmp_path / "c.gcode"), *SMALL_COUPONS) == 0
-    err = capsys.readouterr().err
-    assert "tpslice: planning coupons:" in err and "tpslice: writing G-code:" in err

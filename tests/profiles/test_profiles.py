@@ -45,7 +45,7 @@ def test_every_schema_key_is_documented_once() -> None:
 
 
 def test_every_module_and_profile_ships_inside_the_wheel(tmp_path: Path) -> None:
-    project = Path(__file__).resolve().parents[1]
+    project = Path(__file__).resolve().parents[2]
     subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation",
                     "-q", "-w", str(tmp_path), str(project)], check=True)
     (wheel,) = tmp_path.glob("tpslice-*.whl")

@@ -18,6 +18,7 @@ from tpslice.sensing.calibrate import Calibration, ClassStats, calibrate
 from tpslice.sensing.port import Device, PortInfo, open_port, pick_port
 from tpslice.sensing.protocol import Reading, frame
 from tpslice.sensing.recognize import Recognizer
+from tpslice.sensing.session import recognise
 from tpslice.sensing.simulator import board_from_url
 from tpslice.sensing.snr import snr_matrix
 
@@ -158,13 +159,9 @@ def _calibration(noise: float = 0.2) -> Calibration:
 def _events(url: str, recognizer: Recognizer, seconds: float) -> list[str | None]:
     device = Device(url)
     unit = device.request_info().unit_ns
-    start, states = device.clock(), [None]
-    while device.clock() - start < seconds:
-        for message in device.messages():
-            if isinstance(message, Reading):
-                state = recognizer.feed(message.delay_us(unit))
-                if state.changed:
-                    states.append(state.touchpoint)
+    states = [None]
+    states += [e.state.touchpoint for e in recognise(device, recognizer, unit, seconds)
+               if e.state is not None and e.state.changed]
     device.close()
     return states
 
@@ -264,13 +261,10 @@ def test_calibrate_run_and_snr_through_a_pty_with_an_unplug(tmp_path: Path) -> N
         board.forced = None
         pty.started = time.monotonic()
         board.next_reading_s = 0.0
-        recognizer = Recognizer(calibration)
         states: list[str | None] = [None]
-        unit = calibration.unit_ns
-        start = time.monotonic()
         phase = "before"
-        while time.monotonic() - start < 7.6:
-            if phase == "before" and time.monotonic() - start > 3.0:
+        for event in recognise(device, Recognizer(calibration), calibration.unit_ns, 7.6):
+            if phase == "before" and event.t_s > 3.0:
                 # Noise and a line cut short by pulling the cable for half a second.
                 pty.extra = b"garbage\n\x00\xff\n$TP,1,99,R,12"
                 phase = "noise"
@@ -278,11 +272,8 @@ def test_calibrate_run_and_snr_through_a_pty_with_an_unplug(tmp_path: Path) -> N
                 pty.unplug()
                 threading.Timer(0.5, pty.plug).start()
                 phase = "unplugged"
-            for message in device.messages():
-                if isinstance(message, Reading):
-                    state = recognizer.feed(message.delay_us(unit))
-                    if state.changed:
-                        states.append(state.touchpoint)
+            if event.state is not None and event.state.changed:
+                states.append(event.state.touchpoint)
         device.close()
     finally:
         pty.stop()

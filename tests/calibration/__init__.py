@@ -1,0 +1,1 @@
+"""Tests of the resistance coupons and the resistivity fit."""

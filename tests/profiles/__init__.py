@@ -1,0 +1,1 @@
+"""Tests of the profiles: loading, storing and overriding."""
