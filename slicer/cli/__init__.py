@@ -20,9 +20,9 @@ from tpslice.cli.options import Parser, common_options
 from tpslice.cli.output import progress_for
 from tpslice.errors import TpsliceError
 
-COMMANDS = ("slice", "verify", "sense", "pick", "profile", "coupon", "calibrate", "analyze")
-#: The commands in the order ``tpslice --help`` lists them.
+#: The command modules, in the order ``tpslice --help`` lists them; each is named as its command.
 _LISTED = (slice_, verify, pick, profile, sense, coupon, calibrate, analyze)
+COMMANDS = tuple(module.__name__.rpartition(".")[2] for module in _LISTED)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

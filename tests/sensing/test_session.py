@@ -71,8 +71,9 @@ def test_recognise_reads_a_simulated_board_for_its_simulated_seconds() -> None:
     finally:
         device.close()
     readings = [e for e in events if isinstance(e.message, Reading)]
-    # 100 readings per simulated second; the last may still wait in the port when time is up.
-    assert 150 <= len(readings) <= 300
+    # 100 readings per simulated second, from t = 0; the last read may bring a few past 3 s,
+    # and under load the last may still wait in the port when the time is up.
     assert max(e.t_s for e in events) < 3.2
+    assert 150 <= len(readings) <= 321
     changes = [e.state.touchpoint for e in readings if e.state.changed]
     assert changes == ["a", None]
