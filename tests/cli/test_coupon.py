@@ -1,60 +1,13 @@
-"""The command line: help, the default command, one-line errors, no partial output."""
+"""``tpslice coupon``: refused requests leave no output; --json, -q and -v."""
 
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
-import trimesh
 
 from tests.conftest import SMALL_COUPONS, run_cli
-
-
-@pytest.mark.parametrize("command", [[], ["coupon"], ["calibrate"], ["profile"],
-                                     ["profile", "show"], ["profile", "set"], ["slice"]])
-def test_help_everywhere(command: list[str], capsys: pytest.CaptureFixture[str]) -> None:
-    assert run_cli(*command, "--help") == 0
-    assert "usage: tpslice" in capsys.readouterr().out
-
-
-def test_console_script_and_module_both_run(tmp_path: Path) -> None:
-    env = {**os.environ, "TPSLICE_CONFIG_DIR": str(tmp_path)}
-    script = Path(sys.executable).with_name("tpslice")
-    for command in ([str(script)], [sys.executable, "-m", "tpslice"]):
-        done = subprocess.run([*command, "--version"], capture_output=True, text=True, env=env,
-                              check=False)
-        assert done.returncode == 0 and done.stdout.startswith("tpslice "), command
-
-
-def test_an_existing_model_file_means_slice(tmp_path: Path,
-                                            capsys: pytest.CaptureFixture[str]) -> None:
-    model, points = tmp_path / "m.stl", tmp_path / "p.json"
-    trimesh.creation.box((120, 60, 20)).export(model)
-    points.write_text(json.dumps({
-        "version": 1, "connections": [{"name": "wire", "position": [-60, 0, 0]}],
-        "touchpoints": [{"name": "a", "position": [-35, 0, 10]},
-                        {"name": "b", "position": [35, 0, 10]}]}))
-    report = tmp_path / "design.json"
-    assert run_cli("-q", str(model), str(points), "--design-only", "--report", str(report)) == 0
-    assert "buy a" in capsys.readouterr().out
-    assert json.loads(report.read_text())["version"] == 1
-
-
-def test_a_missing_points_file_is_named(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    model = tmp_path / "m.stl"
-    trimesh.creation.box((60, 40, 20)).export(model)
-    assert run_cli(str(model), str(tmp_path / "none.json"), "-o", "x.gcode") == 2
-    assert "none.json: the points file does not exist" in capsys.readouterr().err
-
-
-def test_unknown_command_is_one_line(capsys: pytest.CaptureFixture[str]) -> None:
-    assert run_cli("cupon") == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "invalid choice: 'cupon'" in err[0]
 
 
 @pytest.mark.parametrize(("args", "message"), [
