@@ -39,7 +39,7 @@ from tpslice.electrical.design import (
 from tpslice.electrical.search import minimum_double_wire_r, minimum_single_wire_r
 from tpslice.errors import InputError, TpsliceError
 from tpslice.gcode.writer import RenderedGcode, render_gcode
-from tpslice.io.mesh import Model, load_model
+from tpslice.io.mesh import Model, ModelOptions, load_model
 from tpslice.io.points import Points, Wiring, read_points
 from tpslice.model.toolpath import BODY_TOOL, CONDUCTIVE_TOOL
 from tpslice.model.trace_geometry import TraceGeometry
@@ -99,7 +99,7 @@ class _Prepared:
 
 
 def _prepare(model_path: Path, points_path: Path, printer: Profile, trace: Profile,
-             board: Profile, wiring: Wiring | None, scale: float, keep_position: bool,
+             board: Profile, wiring: Wiring | None, options: ModelOptions,
              seed: int, step: Step, margin: float | np.ndarray = LENGTH_MARGIN,
              loaded: tuple[Model, Points] | None = None,
              earlier: CircuitTemplate | None = None) -> _Prepared:
@@ -109,7 +109,8 @@ def _prepare(model_path: Path, points_path: Path, printer: Profile, trace: Profi
     conduits are reused up to the first whose length changes."""
     if loaded is None:
         with step("reading the model"):
-            model = load_model(model_path, printer, scale, keep_position)
+            model = load_model(model_path, printer, options.scale, options.keep_position,
+                               options.allow_loose)
         with step("reading the points"):
             points = read_points(points_path, model, printer, wiring)
     else:
@@ -168,7 +169,8 @@ def _request(prepared: _Prepared, printer: Profile, trace: Profile,
 
 def run_design(model_path: Path, points_path: Path, printer: Profile, trace: Profile,
                board: Profile, wiring: Wiring | None = None, scale: float = 1.0,
-               keep_position: bool = False, seed: int = 0, step: Step = _no_step) -> DesignRun:
+               keep_position: bool = False, seed: int = 0, step: Step = _no_step,
+               allow_loose: bool = False) -> DesignRun:
     """Template and electrical design of one object (capacities estimated, no planning).
 
     Raises
@@ -176,8 +178,9 @@ def run_design(model_path: Path, points_path: Path, printer: Profile, trace: Pro
     TpsliceError
         Bad inputs, unroutable conduits, infeasible designs.
     """
-    prepared = _prepare(model_path, points_path, printer, trace, board, wiring, scale,
-                        keep_position, seed, step)
+    options = ModelOptions(scale, keep_position, allow_loose)
+    prepared = _prepare(model_path, points_path, printer, trace, board, wiring, options, seed,
+                        step)
     with step("rating conduit capacity"):
         # The estimate rates every segment at its slope (`run_print` measures instead).
         rate_all_slopes(printer["template.conduit_diameter_mm"], prepared.geometry,
@@ -201,7 +204,7 @@ class PrintRun:
 def run_print(model_path: Path, points_path: Path, printer: Profile, body: Profile,
               trace: Profile, board: Profile, wiring: Wiring | None = None,
               scale: float = 1.0, keep_position: bool = False, seed: int = 0,
-              step: Step = _no_step) -> PrintRun:
+              step: Step = _no_step, allow_loose: bool = False) -> PrintRun:
     """Template, planned traces, electrical design on the planned capacities, print plan and
     G-code.
 
@@ -213,10 +216,11 @@ def run_print(model_path: Path, points_path: Path, printer: Profile, body: Profi
     TpsliceError
         Bad inputs, unroutable conduits, infeasible designs.
     """
-    prepared = _prepare(model_path, points_path, printer, trace, board, wiring, scale,
-                        keep_position, seed, step)
+    options = ModelOptions(scale, keep_position, allow_loose)
+    prepared = _prepare(model_path, points_path, printer, trace, board, wiring, options, seed,
+                        step)
     designed = _design_on_planned(prepared, model_path, points_path, printer, trace, board,
-                                  wiring, scale, keep_position, seed, step)
+                                  wiring, options, seed, step)
     cuts = _cut_serpentines(designed, trace, points_path, step)
     prepared, design = designed.prepared, designed.design
     traces = tuple(trace for trace, _ in cuts)
@@ -243,7 +247,7 @@ class _Designed:
 
 def _design_on_planned(prepared: _Prepared, model_path: Path, points_path: Path,
                        printer: Profile, trace: Profile, board: Profile,
-                       wiring: Wiring | None, scale: float, keep_position: bool, seed: int,
+                       wiring: Wiring | None, options: ModelOptions, seed: int,
                        step: Step) -> _Designed:
     """Slice, thread every serpentine at full length, measure what each holds and design on
     that, routing again with longer conduits (up to `REROUTE_ATTEMPTS` times) while the
@@ -272,7 +276,7 @@ def _design_on_planned(prepared: _Prepared, model_path: Path, points_path: Path,
             # fit, try half as much longer.
             try:
                 prepared = _prepare(model_path, points_path, printer, trace, board, wiring,
-                                    scale, keep_position, seed, step, margin,
+                                    options, seed, step, margin,
                                     (prepared.model, prepared.points), prepared.template)
                 routed_margin = margin.copy()
             except InputError:

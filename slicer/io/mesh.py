@@ -65,6 +65,25 @@ class Model:
         return np.asarray(vectors, float).reshape(-1, 3) @ self.transform[:3, :3].T
 
 
+@dataclass(frozen=True)
+class ModelOptions:
+    """How to read a model (the slice command's model options).
+
+    Attributes
+    ----------
+    scale
+        Factor applied to the file's coordinates first (``--scale``).
+    keep_position
+        Keep the file's coordinates instead of centring the model on the bed.
+    allow_loose
+        Print parts that touch no other body where they are (``--allow-loose``).
+    """
+
+    scale: float = 1.0
+    keep_position: bool = False
+    allow_loose: bool = False
+
+
 def load_model(path: Path, printer: Profile, scale: float = 1.0,
                keep_position: bool = False, allow_loose: bool = False) -> Model:
     """Read, check and place a model.

@@ -42,6 +42,9 @@ def add_parser(commands: Any, common: argparse.ArgumentParser) -> None:
     slice_.add_argument("--keep-position", action="store_true",
                         help="keep the model where the file puts it instead of centring it on "
                              "the bed")
+    slice_.add_argument("--allow-loose", action="store_true",
+                        help="print parts that touch no other body where they are (refused "
+                             "by default: they would print in mid-air)")
     add_set_option(slice_)
     add_profile_options(slice_)
     slice_.set_defaults(handler=_slice)
@@ -63,11 +66,13 @@ def _slice(args: argparse.Namespace, progress: Progress) -> int:
     printer, body, trace, board = load_run_profiles_with_overrides(args)
     if args.design_only:
         run = run_design(args.model, args.points, printer, trace, board, args.wiring,
-                         args.scale, args.keep_position, args.seed, progress.step)
+                         args.scale, args.keep_position, args.seed, progress.step,
+                         args.allow_loose)
         outputs: dict[Path, str | bytes] = {}
     else:
         result = run_print(args.model, args.points, printer, body, trace, board, args.wiring,
-                           args.scale, args.keep_position, args.seed, progress.step)
+                           args.scale, args.keep_position, args.seed, progress.step,
+                           args.allow_loose)
         run = result.design_run
         outputs = {args.output: result.gcode.text}
     for note in run.points.notes:
