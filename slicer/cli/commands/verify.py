@@ -36,6 +36,10 @@ def add_parser(commands: Any, common: argparse.ArgumentParser) -> None:
     verify.add_argument("--tolerance", type=float, default=5.0, metavar="PERCENT",
                         help="allowed resistor deviation from its target (default 5)")
     verify.add_argument("--tool", type=int, default=1, help="conductive tool (default 1)")
+    verify.add_argument("--field", action="store_true",
+                        help="also field-solve every resistor (conduction through the "
+                             "rasterised deposit, independent of the bead network; needs the "
+                             "report; seconds per conduit)")
     add_board_option(verify, "board profile with the electrical constants")
     add_set_option(verify, "override a profile value, as for slicing")
     add_profile_options(verify)
@@ -65,18 +69,48 @@ def _verify(args: argparse.Namespace, progress: Progress) -> int:
             raise InputError(f"{args.gcode}: cannot be read as G-code text ({err})") from None
         parsed = read_gcode(text, printer["extruder.filament_diameter_mm"], str(args.gcode))
     report = None if args.no_report or report_path is None else read_report(report_path)
+    if args.field and report is None:
+        raise InputError(f"{args.gcode}: --field needs the design report (the .json tpslice "
+                         "wrote beside the G-code, or --report); drop --no-report")
     with progress.step("solving the conductor network"):
         result = verify(parsed, printer, trace, board, report, args.tolerance / 100, args.tool,
                         str(args.gcode))
+    field = []
+    if args.field:
+        from tpslice.verify.field_check import field_resistances
+
+        with progress.step("field-solving the resistors"):
+            field = field_resistances(parsed, report, printer, trace, args.tool)
     if args.json:
-        print_json(result.to_dict())
+        data = result.to_dict()
+        if args.field:
+            data["field"] = [f.to_dict() for f in field]
+        print_json(data)
     else:
         from tpslice.verify.hazards import describe
 
         print(f"{args.gcode}: printing hazards read from the moves")
         print("\n".join(describe(result.hazards, args.tool)))
         _print_verification(result, args.gcode, report_path if report is not None else None)
+        if args.field:
+            _print_field(field, report, args.tolerance)
     return 0 if result.ok else 1
+
+
+def _print_field(field: list[Any], report: dict[str, Any], tolerance_percent: float) -> None:
+    from tpslice.electrical.e24 import format_ohm
+
+    targets = {(c["from"], c["to"]): c["target_ohm"] for c in report["conduits"]}
+    print("  field solve (conduction through the deposit, independent of the bead network):")
+    for f in field:
+        target = targets[f.from_name, f.to_name]
+        if f.ohm == float("inf"):
+            print(f"  {f.from_name + ' → ' + f.to_name:<28} {'open':>10}")
+            continue
+        off = 100 * (f.ohm / target - 1)
+        flag = f"  warning: {off:+.1f} % from the target" if abs(off) > tolerance_percent else ""
+        print(f"  {f.from_name + ' → ' + f.to_name:<28} {format_ohm(f.ohm):>10} "
+              f"{format_ohm(target):>10} ({f.seconds:.0f} s){flag}")
 
 
 def _print_verification(result: Any, gcode: Path, report: Path | None) -> None:
