@@ -12,6 +12,11 @@ from enum import StrEnum
 
 import numpy as np
 
+#: Tool (extruder) that prints the body material.
+BODY_TOOL = 0
+#: Tool (extruder) that prints the conductive material.
+CONDUCTIVE_TOOL = 1
+
 
 class Feature(StrEnum):
     """What a toolpath prints; the value is the ``;TYPE:`` comment G-code viewers colour by."""
