@@ -19,9 +19,9 @@ from shapely.geometry import box
 from tpslice.errors import InputError
 from tpslice.geometry.fill import solid_fill
 from tpslice.model.toolpath import Feature, PrintPlan, Toolpath
-from tpslice.planning.labels import text_strokes, text_width_mm
-from tpslice.planning.layers import assemble_layers, first_tool, purge_lines
-from tpslice.planning.prime_tower import PRIME_SPEED_MM_S, place_towers, tower_room_mm
+from tpslice.planning.body.labels import text_strokes, text_width_mm
+from tpslice.planning.body.layers import assemble_layers, first_tool, purge_lines
+from tpslice.planning.body.prime_tower import PRIME_SPEED_MM_S, place_towers, tower_room_mm
 from tpslice.profiles import Profile
 
 PAD_MM = 7.0

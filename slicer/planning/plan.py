@@ -5,7 +5,7 @@ conduit really holds); ``plan_print`` takes the traces cut to their targets and 
 `PrintPlan`: per layer the conductive solids (T1, 100 % rectilinear), the traces and vias
 (T1), the resistor tubes printed solid in PLA around their traces with a PLA line in every gap
 between neighbouring chords, and the body (T0: walls, top and bottom skins, sparse infill),
-grouped by tool and ordered by `tpslice.planning.layers`. It writes no files and knows no
+grouped by tool and ordered by `tpslice.planning.body.layers`. It writes no files and knows no
 G-code.
 """
 
@@ -27,6 +27,11 @@ from tpslice.geometry.fill import rectilinear_lines
 from tpslice.model.toolpath import Feature, PrintPlan, Toolpath
 from tpslice.model.trace_geometry import TraceGeometry
 from tpslice.parallel import parallel_map
+from tpslice.planning.body.gap_fill import MAX_GAP_LINE_MM, channel_fill, gap_midlines
+from tpslice.planning.body.infill import gyroid_lines, skin_lines
+from tpslice.planning.body.layers import assemble_layers, first_tool, purge_lines
+from tpslice.planning.body.perimeters import wall_toolpaths
+from tpslice.planning.body.prime_tower import PRIME_SPEED_MM_S, place_towers
 from tpslice.planning.conductive import (
     CircuitSolids,
     SweptSolid,
@@ -34,11 +39,6 @@ from tpslice.planning.conductive import (
     conductive_toolpaths,
     union_of_sections,
 )
-from tpslice.planning.gap_fill import MAX_GAP_LINE_MM, channel_fill, gap_midlines
-from tpslice.planning.infill import gyroid_lines, skin_lines
-from tpslice.planning.layers import assemble_layers, first_tool, purge_lines
-from tpslice.planning.perimeters import wall_toolpaths
-from tpslice.planning.prime_tower import PRIME_SPEED_MM_S, place_towers
 from tpslice.planning.slicing import (
     EMPTY,
     layer_count,

@@ -12,8 +12,8 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from tpslice.model.toolpath import Feature, Layer, Toolpath
-from tpslice.planning.ordering import order_by_travel, tool_sequence
-from tpslice.planning.prime_tower import PrimeTower, tower_toolpaths
+from tpslice.planning.body.ordering import order_by_travel, tool_sequence
+from tpslice.planning.body.prime_tower import PrimeTower, tower_toolpaths
 from tpslice.profiles import Profile
 
 

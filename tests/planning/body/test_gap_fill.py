@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import shapely
 
-from tpslice.planning.gap_fill import OVERLAP_MM, channel_fill, gap_midlines
+from tpslice.planning.body.gap_fill import OVERLAP_MM, channel_fill, gap_midlines
 
 WIDTH, PITCH, BODY = 0.8, 1.2, 0.45
 
