@@ -53,8 +53,9 @@ from tpslice.planning.plan import (
     plan_traces,
     slice_model,
 )
-from tpslice.planning.trace_network import cut_to_network, network_ohm
-from tpslice.planning.traces import ResistorTrace, TraceError
+from tpslice.planning.resistor.conductor import TraceError
+from tpslice.planning.resistor.measure import cut_to_network, network_ohm
+from tpslice.planning.resistor.trace import ResistorTrace
 from tpslice.profiles import Profile
 from tpslice.routing.template import CircuitTemplate, build_template
 

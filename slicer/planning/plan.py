@@ -39,22 +39,22 @@ from tpslice.planning.conductive import (
     conductive_toolpaths,
     union_of_sections,
 )
+from tpslice.planning.resistor.conductor import TraceError
+from tpslice.planning.resistor.search import (
+    DIRECTIONS_DEG,
+    Trial,
+    best_trial,
+    level_phases,
+    thread_phase,
+)
+from tpslice.planning.resistor.space import ConduitSpace
+from tpslice.planning.resistor.trace import ResistorTrace
 from tpslice.planning.slicing import (
     EMPTY,
     layer_count,
     layer_middles_mm,
     mesh_sections,
     resample,
-)
-from tpslice.planning.traces import (
-    DIRECTIONS_DEG,
-    ConduitSpace,
-    ResistorTrace,
-    TraceError,
-    Trial,
-    best_trial,
-    level_phases,
-    thread_phase,
 )
 from tpslice.profiles import Profile
 from tpslice.routing.template import CircuitTemplate

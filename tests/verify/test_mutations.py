@@ -15,7 +15,7 @@ import pytest
 from tests.conftest import MainJobs, run_cli
 from tests.parse import parse_gcode
 from tpslice import pipeline
-from tpslice.planning.traces import ResistorTrace
+from tpslice.planning.resistor.trace import ResistorTrace
 from tpslice.profiles import load_profile
 from tpslice.verify.check import Verification, verify
 

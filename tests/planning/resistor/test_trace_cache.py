@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 from pathlib import Path
 
 import pytest
@@ -11,26 +12,31 @@ import tpslice.planning.plan as plan
 from tpslice.model.trace_geometry import TraceGeometry
 from tpslice.pipeline import run_design
 from tpslice.planning.plan import conduit_key, plan_traces, slice_model
-from tpslice.profiles import load_profile
+from tpslice.profiles import Profile, load_profile
 
-ROOT = Path(__file__).resolve().parents[2]
-PRINTER = load_profile("snapmaker-j1s")
-TRACE = load_profile("protopasta-cdp")
+ROOT = Path(__file__).resolve().parents[3]
+
+
+@functools.cache
+def _profiles() -> tuple[Profile, Profile]:
+    """The printer and conductive material profiles (loaded once tests run)."""
+    return load_profile("snapmaker-j1s"), load_profile("protopasta-cdp")
 
 
 def test_threaded_conduits_are_kept_by_what_their_trace_depends_on(
         monkeypatch: pytest.MonkeyPatch) -> None:
+    printer, material = _profiles()
     example = ROOT / "examples" / "keypad-4"
-    design = run_design(example / "model.stl", example / "points.json", PRINTER, TRACE,
+    design = run_design(example / "model.stl", example / "points.json", printer, material,
                         load_profile("arduino-uno-r4"))
-    geometry = TraceGeometry.from_profiles(PRINTER, TRACE)
-    slices = slice_model(design.template, PRINTER)
+    geometry = TraceGeometry.from_profiles(printer, material)
+    slices = slice_model(design.template, printer)
     cache: dict = {}
     traces = plan_traces(slices, geometry, cache)
     keys = [conduit_key(slices, c, geometry) for c in slices.solids.resistors]
     assert len(set(keys)) == len(keys) == len(traces) == len(cache)
     # Sliced again (sections reused), nothing is threaded again and nothing changes.
-    again = slice_model(design.template, PRINTER, slices.sections)
+    again = slice_model(design.template, printer, slices.sections)
     assert [conduit_key(again, c, geometry) for c in again.solids.resistors] == keys
 
     def no_threading(*args: object) -> None:

@@ -15,7 +15,8 @@ import numpy as np
 from tpslice.deposit.beads import bead_elements, contacts
 from tpslice.deposit.network import terminal_resistances
 from tpslice.planning.conductive import SweptSolid
-from tpslice.planning.traces import ResistorTrace, TraceError
+from tpslice.planning.resistor.conductor import TraceError
+from tpslice.planning.resistor.trace import ResistorTrace
 
 #: Cuts tried to bring the network onto the target.
 CUT_ROUNDS = 12

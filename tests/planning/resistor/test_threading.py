@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 import numpy as np
@@ -12,23 +13,28 @@ from tpslice.deposit.beads import volume_resistivities
 from tpslice.model.trace_geometry import TraceGeometry
 from tpslice.pipeline import run_design
 from tpslice.planning.plan import REFINE_STEPS_DEG, plan_traces, slice_model
-from tpslice.planning.trace_network import network_ohm
-from tpslice.planning.traces import DIRECTIONS_DEG, best_trial, level_phases
-from tpslice.profiles import load_profile
+from tpslice.planning.resistor.measure import network_ohm
+from tpslice.planning.resistor.search import DIRECTIONS_DEG, best_trial, level_phases
+from tpslice.profiles import Profile, load_profile
 from tpslice.routing.template import build_template
 
-ROOT = Path(__file__).resolve().parents[2]
-PRINTER = load_profile("snapmaker-j1s")
-TRACE = load_profile("protopasta-cdp")
+ROOT = Path(__file__).resolve().parents[3]
+
+
+@functools.cache
+def _profiles() -> tuple[Profile, Profile]:
+    """The printer and conductive material profiles (loaded once tests run)."""
+    return load_profile("snapmaker-j1s"), load_profile("protopasta-cdp")
 
 
 def test_each_conduit_closes_in_on_its_best_direction(monkeypatch: pytest.MonkeyPatch) -> None:
+    printer, material = _profiles()
     monkeypatch.setenv("TPSLICE_JOBS", "1")  # the spy below sees every job in this process
     example = ROOT / "examples" / "keypad-4"
-    design = run_design(example / "model.stl", example / "points.json", PRINTER, TRACE,
+    design = run_design(example / "model.stl", example / "points.json", printer, material,
                         load_profile("arduino-uno-r4"))
-    geometry = TraceGeometry.from_profiles(PRINTER, TRACE)
-    slices = slice_model(design.template, PRINTER)
+    geometry = TraceGeometry.from_profiles(printer, material)
+    slices = slice_model(design.template, printer)
     jobs: dict[str, list] = {}
     thread_phase = plan.thread_phase
 
@@ -65,13 +71,14 @@ def test_every_trial_joins_both_touchpoint_solids(monkeypatch: pytest.MonkeyPatc
     # Conduits routed straight (no length asked) leave some first levels no way in from
     # their touchpoint: such a trial must lead in from a later level or fail, never start
     # unjoined.
+    printer, material = _profiles()
     monkeypatch.setenv("TPSLICE_JOBS", "1")
     example = ROOT / "examples" / "keypad-4"
-    design = run_design(example / "model.stl", example / "points.json", PRINTER, TRACE,
+    design = run_design(example / "model.stl", example / "points.json", printer, material,
                         load_profile("arduino-uno-r4"))
-    template = build_template(design.template.model, design.points, PRINTER, 0.0)
-    geometry = TraceGeometry.from_profiles(PRINTER, TRACE)
-    slices = slice_model(template, PRINTER)
+    template = build_template(design.template.model, design.points, printer, 0.0)
+    geometry = TraceGeometry.from_profiles(printer, material)
+    slices = slice_model(template, printer)
     trials: list = []
     thread_phase = plan.thread_phase
 
@@ -82,7 +89,7 @@ def test_every_trial_joins_both_touchpoint_solids(monkeypatch: pytest.MonkeyPatc
 
     monkeypatch.setattr(plan, "thread_phase", recorded)
     plan_traces(slices, geometry)
-    xy_ohm_mm, z_ohm_mm = volume_resistivities(TRACE)
+    xy_ohm_mm, z_ohm_mm = volume_resistivities(material)
     found = [t.trace for t in trials if t.trace is not None]
     assert len(found) > 10
     for trace in found:

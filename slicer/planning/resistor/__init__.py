@@ -1,0 +1,1 @@
+"""The resistor planner: serpentine conductors threaded through conduits and cut to target."""

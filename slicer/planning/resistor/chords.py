@@ -1,0 +1,147 @@
+"""Chord lines: the frame they share across a conduit's levels, the chord pieces of a level's
+region on them, and those pieces sampled along the lines with the nearest centreline point.
+
+All levels of a conduit use the same chord lines (one direction, one spacing), which is what
+lets a via sit on a chord below and a chord above at once. Chords of one level are a ray pitch
+apart.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+import shapely
+from scipy.spatial import cKDTree
+from shapely import affinity
+from shapely.geometry.base import BaseGeometry
+
+from tpslice.model.trace_geometry import TraceGeometry
+
+if TYPE_CHECKING:
+    from tpslice.planning.resistor.space import ConduitSpace
+
+
+@dataclass(frozen=True)
+class Frame:
+    """Chord-line frame: u along the lines, v across (v = line index × pitch)."""
+
+    cos_a: float
+    sin_a: float
+
+    def xy(self, u: np.ndarray | float, v: np.ndarray | float) -> np.ndarray:
+        """Printer XY, mm, of frame coordinates: (2,) for one point, (..., 2) for arrays."""
+        if isinstance(u, float | int) and isinstance(v, float | int):
+            # One point (most calls): the same arithmetic without numpy's array overhead.
+            return np.array([u * self.cos_a - v * self.sin_a, u * self.sin_a + v * self.cos_a])
+        u, v = np.asarray(u, float), np.asarray(v, float)
+        return np.stack([u * self.cos_a - v * self.sin_a, u * self.sin_a + v * self.cos_a],
+                        axis=-1)
+
+    def u(self, xy: np.ndarray) -> float:
+        """Position along the chord lines of a (2,) printer point, mm."""
+        return float(xy[0] * self.cos_a + xy[1] * self.sin_a)
+
+
+def _scan(region: BaseGeometry, angle_deg: float, pitch_mm: float
+          ) -> list[tuple[int, float, float]]:
+    """(line index, u_low, u_high) of every chord piece of the region on the global lines."""
+    rotated = affinity.rotate(region, -angle_deg, origin=(0, 0))
+    xmin, ymin, xmax, ymax = rotated.bounds
+    first, last = math.ceil(ymin / pitch_mm - 1e-9), math.floor(ymax / pitch_mm + 1e-9)
+    if last < first:
+        return []
+    ns = np.arange(first, last + 1)
+    ys = ns * pitch_mm
+    lines = shapely.linestrings(np.stack([np.column_stack([np.full_like(ys, xmin - 1), ys]),
+                                          np.column_stack([np.full_like(ys, xmax + 1), ys])],
+                                         axis=1))
+    out = []
+    for n, clipped in zip(ns, shapely.intersection(lines, rotated), strict=True):
+        for part in shapely.get_parts(clipped):
+            if isinstance(part, shapely.LineString) and part.length > 1e-6:
+                xs = np.asarray(part.coords)[:, 0]
+                out.append((int(n), float(xs.min()), float(xs.max())))
+    return out
+
+
+
+@dataclass(frozen=True)
+class LevelSamples:
+    """A level's chord pieces sampled along u, all in one array.
+
+    Attributes
+    ----------
+    line
+        (k,) chord line of each sample.
+    u
+        (k,) position along the line, mm.
+    arc
+        (k,) arc length of the centreline point nearest each sample, mm.
+    first, last
+        (c,) index of each chord piece's first and last sample.
+    """
+
+    line: np.ndarray
+    u: np.ndarray
+    arc: np.ndarray
+    first: np.ndarray
+    last: np.ndarray
+
+    def chords_between(self, s_low: float, s_high: float, separation_mm: float
+                       ) -> dict[int, tuple[float, float]]:
+        """Per chord line, the longest part of its chords whose nearest centreline point
+        lies in [s_low, s_high), kept half the separation away from where a chord leaves
+        that stretch (line → (u_low, u_high))."""
+        inside = (self.arc >= s_low) & (self.arc < s_high)
+        chord_start = np.zeros(len(inside), bool)
+        chord_start[self.first] = True
+        chord_end = np.zeros(len(inside), bool)
+        chord_end[self.last] = True
+        before = np.concatenate([[False], inside[:-1]]) & ~chord_start
+        after = np.concatenate([inside[1:], [False]]) & ~chord_end
+        starts = np.flatnonzero(inside & ~before)
+        ends = np.flatnonzero(inside & ~after)
+        low = self.u[starts] + np.where(chord_start[starts], 0.0, separation_mm / 2)
+        high = self.u[ends] - np.where(chord_end[ends], 0.0, separation_mm / 2)
+        keep = (high - low > 1e-3) | (chord_start[starts] & chord_end[ends])
+        lines, low, high = self.line[starts][keep], low[keep], high[keep]
+        # The longest part per line; of equal ones the first.
+        order = np.lexsort((np.arange(len(lines)), -(high - low), lines))
+        best = order[np.concatenate([[True], lines[order][1:] != lines[order][:-1]])] \
+            if len(order) else order
+        return {int(lines[i]): (float(low[i]), float(high[i])) for i in best}
+
+
+
+def level_sampler(space: ConduitSpace, geometry: TraceGeometry,
+                   regions: dict[int, BaseGeometry], s: np.ndarray, tree: cKDTree,
+                   frame: Frame, angle_deg: float) -> Callable[[int], LevelSamples | None]:
+    """``sampled(j)``: level ``j``'s chords at ``angle_deg`` sampled every 0.1 mm, with the
+    arc length ``s`` of the nearest centreline point (``tree``) at each sample (cached)."""
+    pitch = geometry.ray_pitch_mm
+    samples: dict[int, LevelSamples | None] = {}
+
+    def sampled(j: int) -> LevelSamples | None:
+        if j not in samples:
+            z = (j + geometry.layers / 2) * geometry.layer_height_mm
+            rows = [(n, np.linspace(u0, u1, max(2, math.ceil((u1 - u0) / 0.1) + 1)))
+                    for n, u0, u1 in _scan(regions[j], angle_deg, pitch)]
+            if rows:
+                u_all = np.concatenate([u for _, u in rows])
+                v_all = np.concatenate([np.full(len(u), n * pitch) for n, u in rows])
+                xy = frame.xy(u_all, v_all)
+                nearest = tree.query(np.column_stack([xy, np.full(len(u_all), z)]))[1]
+                counts = np.array([len(u) for _, u in rows])
+                samples[j] = LevelSamples(np.repeat([n for n, _ in rows], counts), u_all,
+                                           s[nearest], np.cumsum(counts) - counts,
+                                           np.cumsum(counts) - 1)
+            else:
+                samples[j] = None
+        return samples[j]
+
+    return sampled
+
