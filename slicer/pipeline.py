@@ -41,21 +41,18 @@ from tpslice.errors import InputError, TpsliceError
 from tpslice.gcode.writer import RenderedGcode, render_gcode
 from tpslice.io.mesh import Model, load_model
 from tpslice.io.points import Points, Wiring, read_points
+from tpslice.model.toolpath import BODY_TOOL as BODY
+from tpslice.model.toolpath import CONDUCTIVE_TOOL as CONDUCTIVE
 from tpslice.model.trace_geometry import TraceGeometry
 from tpslice.parallel import parallel_map
 from tpslice.planning.conductive import SweptSolid
-from tpslice.planning.plan import (
-    BODY,
-    CONDUCTIVE,
-    Slices,
-    conduit_key,
-    plan_print,
-    plan_traces,
-    slice_model,
-)
+from tpslice.planning.print_plan import plan_print
 from tpslice.planning.resistor.conductor import TraceError
 from tpslice.planning.resistor.measure import cut_to_network, network_ohm
+from tpslice.planning.resistor.search import plan_traces
+from tpslice.planning.resistor.space import conduit_key
 from tpslice.planning.resistor.trace import ResistorTrace
+from tpslice.planning.slices import Slices, slice_model
 from tpslice.profiles import Profile
 from tpslice.routing.template import CircuitTemplate, build_template
 

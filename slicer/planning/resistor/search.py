@@ -1,25 +1,37 @@
-"""Searching a resistor conduit for its longest conductor: one trial per level phase, over a
-set of chord directions (`tpslice.planning.resistor.thread`); the best trial is its trace."""
+"""Trace planning stage: the longest conductor every resistor conduit holds.
+
+Each conduit is threaded (`tpslice.planning.resistor.thread`) at every level phase and over a
+set of chord directions, then closer in around the best; the best trial is its trace. The
+trials of all conduits spread over the CPUs.
+"""
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.spatial import cKDTree
+from shapely.geometry.base import BaseGeometry
 
+from tpslice.errors import InputError
 from tpslice.model.trace_geometry import TraceGeometry
+from tpslice.parallel import parallel_map
 from tpslice.planning.resistor.chords import Frame, level_sampler
 from tpslice.planning.resistor.conductor import TraceError
 from tpslice.planning.resistor.leads import EndSolids, SolidTarget
-from tpslice.planning.resistor.space import ConduitSpace
+from tpslice.planning.resistor.space import ConduitSpace, conduit_key, conduit_space
 from tpslice.planning.resistor.stretches import STRETCH_MM, monotone_runs, stretches
 from tpslice.planning.resistor.thread import thread
 from tpslice.planning.resistor.trace import ResistorTrace
+from tpslice.planning.slices import Slices
 
 #: Chord directions tried per conduit, degrees from +X.
 DIRECTIONS_DEG = tuple(range(0, 180, 30))
+#: After the directions `DIRECTIONS_DEG` and those halfway between, the best phase is tried
+#: this far either side of its best direction, each step from the best so far, degrees.
+REFINE_STEPS_DEG = (7.5,)
 
 
 @dataclass(frozen=True)
@@ -30,7 +42,7 @@ class Trial:
     A conduit's conductor is the best trial over every phase (`level_phases`) at the chord
     directions `DIRECTIONS_DEG`, then at the best phase with the directions halfway between,
     then either side of the best direction so far by each step of
-    `tpslice.planning.plan.REFINE_STEPS_DEG` (see `tpslice.planning.plan.plan_traces`).
+    `REFINE_STEPS_DEG` (see `plan_traces`).
     """
 
     phase: int
@@ -99,3 +111,73 @@ def thread_phase(space: ConduitSpace, geometry: TraceGeometry, phase: int,
                 best, best_score, best_angle = trace, score, float(angle)
             break
     return Trial(phase, best, best_score, tuple(reasons), best_angle)
+
+
+def _known(regions: dict[int, BaseGeometry], region: Callable[[int], BaseGeometry]
+           ) -> Callable[[int], BaseGeometry]:
+    """``region`` answered from ``regions`` where they hold the layer."""
+    return lambda j: regions[j] if j in regions else region(j)
+
+
+def plan_traces(slices: Slices, geometry: TraceGeometry,
+                cache: dict[bytes, ResistorTrace] | None = None) -> tuple[ResistorTrace, ...]:
+    """The longest conductor found in every resistor conduit, in series order (uncut).
+
+    ``cache`` (by `conduit_key`) keeps the traces of earlier calls: a conduit that routing
+    left as it was, among neighbours left as they were, is not threaded again.
+
+    Raises
+    ------
+    InputError
+        When a conduit's shape leaves no continuous serpentine, naming it.
+    """
+    cache = {} if cache is None else cache
+    conduits = {conduit_key(slices, conduit, geometry): conduit
+                for conduit in slices.solids.resistors}
+    spaces = {key: conduit_space(slices, conduit, geometry)
+              for key, conduit in conduits.items() if key not in cache}
+
+    def regions_of(key: bytes) -> dict[int, BaseGeometry]:
+        first, last = spaces[key].layers
+        return {j: spaces[key].region(j) for j in range(first, last + 1)}
+
+    # Each conduit's regions once (they share the sections of their neighbours), so the
+    # phases, threaded in other workers, need not section anything again.
+    for key, regions in zip(list(spaces), parallel_map(regions_of, list(spaces)), strict=True):
+        spaces[key] = replace(spaces[key], region=_known(regions, spaces[key].region))
+
+    def thread_job(job: tuple[bytes, int, tuple[float, ...]]) -> Trial:
+        key, phase, angles = job
+        return thread_phase(spaces[key], geometry, phase, angles)
+
+    trials: dict[bytes, list[Trial]] = {key: [] for key in spaces}
+
+    def run(jobs: list[tuple[bytes, int, tuple[float, ...]]]) -> None:
+        # Every round's (conduit, phase, directions) jobs spread over the CPUs.
+        for (key, _, _), trial in zip(jobs, parallel_map(thread_job, jobs), strict=True):
+            trials[key].append(trial)
+
+    def at_best(angles: Callable[[Trial], tuple[float, ...]]
+                ) -> list[tuple[bytes, int, tuple[float, ...]]]:
+        return [(key, best.phase, angles(best)) for key in spaces
+                if (best := best_trial(trials[key])).trace is not None]
+
+    # Every conduit's level phases, then its best phase at the directions in between
+    # (`Trial`); the length a conduit holds changes sharply with the direction, so then
+    # either side of the best one, closing in.
+    run([(key, phase, DIRECTIONS_DEG) for key in spaces
+         for phase in range(level_phases(geometry))])
+    half = (DIRECTIONS_DEG[1] - DIRECTIONS_DEG[0]) / 2
+    run(at_best(lambda best: tuple(a + half for a in DIRECTIONS_DEG)))
+    for step in REFINE_STEPS_DEG:
+        run(at_best(lambda best, step=step: ((best.angle_deg - step) % 180,
+                                             (best.angle_deg + step) % 180)))
+    for key, conduit in conduits.items():
+        if key in cache:
+            continue
+        try:
+            cache[key] = best_trial(trials[key]).result()
+        except TraceError as err:
+            raise InputError(f"conduit {conduit.name}: {err}; move the touchpoints apart or "
+                             "choose another order") from None
+    return tuple(cache[key] for key in conduits)

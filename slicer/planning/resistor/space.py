@@ -5,11 +5,19 @@ touchpoint solids at its two ends."""
 
 from __future__ import annotations
 
+import hashlib
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+import shapely
 from shapely.geometry.base import BaseGeometry
+
+from tpslice.model.trace_geometry import TraceGeometry
+from tpslice.planning.conductive import SweptSolid
+from tpslice.planning.slices import Slices
+from tpslice.planning.slicing import EMPTY, resample
 
 
 @dataclass(frozen=True)
@@ -38,3 +46,55 @@ class ConduitSpace:
     solid_from: Callable[[int], BaseGeometry]
     solid_to: Callable[[int], BaseGeometry]
     layers: tuple[int, int]
+
+
+def _near_solids(slices: Slices, conduit: SweptSolid, gap_mm: float) -> list[SweptSolid]:
+    """The other solids whose grown outline may reach the conduit's (by bounding boxes)."""
+    others = [s for s in slices.solids.points + slices.solids.conduits if s is not conduit]
+    box = shapely.box(*conduit.xy_bounds(gap_mm))
+    return [s for s in others if shapely.box(*s.xy_bounds(gap_mm)).intersects(box)]
+
+
+def conduit_key(slices: Slices, conduit: SweptSolid, geometry: TraceGeometry) -> bytes:
+    """A digest of everything a conduit's planned trace depends on (its tube, its ends'
+    solids, the solids near it, the layer grid): equal keys give the same trace."""
+    digest = hashlib.sha256(repr((slices.count, slices.layer_height_mm, geometry)).encode())
+    ends = [slices.solids.point(name) for name in conduit.ends]
+    for solid in [conduit, *ends, *_near_solids(slices, conduit, geometry.insulation_gap_mm)]:
+        digest.update(solid.kind.encode())
+        digest.update(np.float64(solid.radius_mm).tobytes())
+        digest.update(np.ascontiguousarray(solid.samples_mm, np.float64).tobytes())
+    return digest.digest()
+
+
+def conduit_space(slices: Slices, conduit: SweptSolid, geometry: TraceGeometry) -> ConduitSpace:
+    """Where the trace of one resistor conduit may run (see `ConduitSpace`)."""
+    h, gap, width = geometry.layer_height_mm, geometry.insulation_gap_mm, geometry.width_mm
+    near = _near_solids(slices, conduit, gap)
+
+    def region(j: int) -> BaseGeometry:
+        z_low, z_high = j * h, (j + geometry.layers) * h
+        inner = conduit.section(z_low + 1e-6, -gap).intersection(
+            conduit.section(z_high - 1e-6, -gap))
+        if inner.is_empty:
+            return EMPTY
+        heights = [round(z_low - gap, 6), *(round((j + k) * h, 6)
+                                            for k in range(geometry.layers + 1)),
+                   round(z_high + gap, 6)]
+        forbidden = [slices.section(solid, z, gap) for solid in near for z in heights]
+        forbidden = [f for f in forbidden if not f.is_empty]
+        allowed = inner.difference(shapely.union_all(forbidden)) if forbidden else inner
+        return allowed.buffer(-width / 2)
+
+    start, end = (slices.solids.point(name) for name in conduit.ends)
+    low, high = conduit.z_range()
+    first = max(0, math.floor(low / h))
+    last = min(slices.count - geometry.layers, math.ceil(high / h))
+    # The conductor starts and ends in the touchpoint solids: thread it from their centres.
+    samples = np.vstack([resample(np.vstack([start.samples_mm[0], conduit.samples_mm[0]]))[:-1],
+                         conduit.samples_mm,
+                         resample(np.vstack([conduit.samples_mm[-1], end.samples_mm[0]]))[1:]])
+    return ConduitSpace(conduit.ends[0], conduit.ends[1], samples, region,
+                        lambda layer: slices.printed_solid(start, layer),
+                        lambda layer: slices.printed_solid(end, layer), (first, last))
+

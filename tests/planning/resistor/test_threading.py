@@ -8,13 +8,19 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import tpslice.planning.plan as plan
+import tpslice.planning.resistor.search as search
 from tpslice.deposit.beads import volume_resistivities
 from tpslice.model.trace_geometry import TraceGeometry
 from tpslice.pipeline import run_design
-from tpslice.planning.plan import REFINE_STEPS_DEG, plan_traces, slice_model
 from tpslice.planning.resistor.measure import network_ohm
-from tpslice.planning.resistor.search import DIRECTIONS_DEG, best_trial, level_phases
+from tpslice.planning.resistor.search import (
+    DIRECTIONS_DEG,
+    REFINE_STEPS_DEG,
+    best_trial,
+    level_phases,
+    plan_traces,
+)
+from tpslice.planning.slices import slice_model
 from tpslice.profiles import Profile, load_profile
 from tpslice.routing.template import build_template
 
@@ -36,7 +42,7 @@ def test_each_conduit_closes_in_on_its_best_direction(monkeypatch: pytest.Monkey
     geometry = TraceGeometry.from_profiles(printer, material)
     slices = slice_model(design.template, printer)
     jobs: dict[str, list] = {}
-    thread_phase = plan.thread_phase
+    thread_phase = search.thread_phase
 
     def recorded(space, geometry, phase, angles):
         trial = thread_phase(space, geometry, phase, angles)
@@ -44,7 +50,7 @@ def test_each_conduit_closes_in_on_its_best_direction(monkeypatch: pytest.Monkey
             (phase, angles, trial))
         return trial
 
-    monkeypatch.setattr(plan, "thread_phase", recorded)
+    monkeypatch.setattr(search, "thread_phase", recorded)
     traces = plan_traces(slices, geometry)
     half = (DIRECTIONS_DEG[1] - DIRECTIONS_DEG[0]) / 2
     rounds = 2 + len(REFINE_STEPS_DEG)
@@ -80,14 +86,14 @@ def test_every_trial_joins_both_touchpoint_solids(monkeypatch: pytest.MonkeyPatc
     geometry = TraceGeometry.from_profiles(printer, material)
     slices = slice_model(template, printer)
     trials: list = []
-    thread_phase = plan.thread_phase
+    thread_phase = search.thread_phase
 
     def recorded(space, geometry, phase, angles):
         trial = thread_phase(space, geometry, phase, angles)
         trials.append(trial)
         return trial
 
-    monkeypatch.setattr(plan, "thread_phase", recorded)
+    monkeypatch.setattr(search, "thread_phase", recorded)
     plan_traces(slices, geometry)
     xy_ohm_mm, z_ohm_mm = volume_resistivities(material)
     found = [t.trace for t in trials if t.trace is not None]

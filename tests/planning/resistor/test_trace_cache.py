@@ -8,10 +8,12 @@ from pathlib import Path
 
 import pytest
 
-import tpslice.planning.plan as plan
+import tpslice.planning.resistor.search as search
 from tpslice.model.trace_geometry import TraceGeometry
 from tpslice.pipeline import run_design
-from tpslice.planning.plan import conduit_key, plan_traces, slice_model
+from tpslice.planning.resistor.search import plan_traces
+from tpslice.planning.resistor.space import conduit_key
+from tpslice.planning.slices import slice_model
 from tpslice.profiles import Profile, load_profile
 
 ROOT = Path(__file__).resolve().parents[3]
@@ -42,7 +44,7 @@ def test_threaded_conduits_are_kept_by_what_their_trace_depends_on(
     def no_threading(*args: object) -> None:
         raise AssertionError("threaded again")
 
-    monkeypatch.setattr(plan, "thread_phase", no_threading)
+    monkeypatch.setattr(search, "thread_phase", no_threading)
     assert all(a is b for a, b in zip(plan_traces(again, geometry, cache), traces,
                                       strict=True))
     # Any change to the space it depends on gives another key.

@@ -1,0 +1,165 @@
+"""Print plan stage: the print plan of a model with its circuit.
+
+``plan_print`` takes the traces cut to their targets (`tpslice.planning.resistor`) and
+returns the `PrintPlan`: per layer the conductive solids (T1, 100 % rectilinear), the traces
+and vias (T1), the resistor tubes printed solid in PLA around their traces with a PLA line in
+every gap between neighbouring chords, and the body (T0: walls, top and bottom skins, sparse
+infill), grouped by tool and ordered by `tpslice.planning.body.layers`. It writes no files and
+knows no G-code.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+from shapely.geometry.base import BaseGeometry
+
+from tpslice.model.toolpath import BODY_TOOL, CONDUCTIVE_TOOL, Feature, PrintPlan, Toolpath
+from tpslice.model.trace_geometry import TraceGeometry
+from tpslice.parallel import parallel_map
+from tpslice.planning.body.gap_fill import MAX_GAP_LINE_MM, channel_fill, gap_midlines
+from tpslice.planning.body.layers import assemble_layers, first_tool, purge_lines
+from tpslice.planning.body.prime_tower import PRIME_SPEED_MM_S, place_towers
+from tpslice.planning.body.region import body_paths, interiors
+from tpslice.planning.conductive import conductive_toolpaths, union_of_sections
+from tpslice.planning.resistor.trace import ResistorTrace
+from tpslice.planning.slices import Slices
+from tpslice.planning.slicing import EMPTY
+from tpslice.planning.speeds import Speeds, plan_speeds
+from tpslice.profiles import Profile
+
+
+def plan_print(slices: Slices, traces: tuple[ResistorTrace, ...], printer: Profile,
+               body: Profile, trace: Profile, title: str = "") -> PrintPlan:
+    """Per-layer toolpaths of the whole object (see the module docstring).
+
+    Parameters
+    ----------
+    slices
+        From `tpslice.planning.slices.slice_model`.
+    traces
+        Every resistor conduit's conductor, cut to its target.
+    printer, body, trace
+        Printer profile, body (T0) material and conductive (T1) material.
+    title
+        Comment for the G-code.
+    """
+    geometry = TraceGeometry.from_profiles(printer, trace)
+    work = _LayerWork(slices, geometry, plan_speeds(printer, body, trace),
+                      interiors(slices.sections, printer["body.bottom_layers"],
+                                printer["body.top_layers"]),
+                      _trace_beads(traces, geometry), body["line.width_mm"],
+                      trace["line.width_mm"], printer["body.wall_count"],
+                      printer["body.infill_pattern"], printer["body.infill_percent"] / 100)
+    # Layers are independent given the traces: planned on every CPU, in order.
+    layer_paths = parallel_map(functools.partial(_layer_toolpaths, work), range(slices.count))
+    while layer_paths and not layer_paths[-1]:
+        layer_paths.pop()
+    return _assemble(slices, layer_paths, printer, body, trace, title)
+
+
+@dataclass(frozen=True, eq=False)
+class _LayerWork:
+    """What planning any one layer takes (forked workers inherit it)."""
+
+    slices: Slices
+    geometry: TraceGeometry
+    speeds: Speeds
+    interior: list[BaseGeometry]
+    beads: dict[int, list[tuple[Feature, np.ndarray]]]
+    body_width: float
+    cond_width: float
+    walls: int
+    pattern: str
+    density: float
+
+
+def _layer_toolpaths(work: _LayerWork, layer: int) -> list[Toolpath]:
+    """One layer's toolpaths, in any order."""
+    slices, geometry, speeds = work.slices, work.geometry, work.speeds
+    h, body_width = slices.layer_height_mm, work.body_width
+    z_top, z_mid = (layer + 1) * h, slices.z_middle(layer)
+    section = slices.sections[layer]
+    first = layer == 0
+
+    def speed(value: float, first: bool = first) -> float:
+        return min(value, speeds.first_layer) if first else value
+
+    paths: list[Toolpath] = []
+    conductive = slices.solids.conductive
+    touch = _union([slices.printed_solid(s, layer) for s in conductive
+                    if s.kind == "touchpoint"])
+    other = _union([slices.printed_solid(s, layer) for s in conductive
+                    if s.kind != "touchpoint"]).difference(touch)
+    solid = _union([touch, other])
+    angle = 45.0 if layer % 2 == 0 else -45.0
+    for region, feature in ((touch, Feature.TOUCHPOINT), (other, Feature.CONDUCTOR)):
+        paths += conductive_toolpaths(region, z_top, h, feature, CONDUCTIVE_TOOL,
+                                      work.cond_width, speed(speeds.conductive), angle)
+    traced = work.beads.get(layer, [])
+    for feature, points in traced:
+        paths.append(Toolpath(points, z_top, feature, CONDUCTIVE_TOOL, geometry.width_mm, h,
+                              speed(speeds.trace)))
+    bead_area = _union([shapely.buffer(shapely.linestrings(p), geometry.width_mm / 2)
+                        for _, p in traced])
+    tubes = union_of_sections(slices.solids.resistors, z_mid).intersection(section)
+    occupied = shapely.union_all([solid, bead_area])
+    # T0 prints the tubes solid and fills every gap between chords (`channel_fill`).
+    midlines = gap_midlines([p for _, p in traced], geometry.width_mm, MAX_GAP_LINE_MM)
+    gap_lines, loops, lines = channel_fill(tubes.difference(occupied), midlines,
+                                           body_width, 45.0 if layer % 2 else -45.0)
+    paths += [Toolpath(line, z_top, Feature.FILL, BODY_TOOL, width, h, speed(speeds.trace))
+              for line, width in gap_lines]
+    paths += [Toolpath(ring, z_top, Feature.SKIN, BODY_TOOL, body_width, h, speed(speeds.wall),
+                       closed=True) for ring in loops]
+    paths += [Toolpath(line, z_top, Feature.SKIN, BODY_TOOL, body_width, h, speed(speeds.wall))
+              for line in lines]
+    # Leads cross from the tubes into the touchpoint solids: the body keeps clear of them.
+    body_region = section.difference(shapely.union_all([solid, tubes, bead_area]))
+    paths += body_paths(body_region, work.interior[layer], layer, z_top, h, work.walls,
+                        body_width, speeds, first, work.pattern, work.density)
+    return paths
+
+
+def _assemble(slices: Slices, layer_paths: list[list[Toolpath]], printer: Profile,
+              body: Profile, trace: Profile, title: str) -> PrintPlan:
+    """The plan of the layers' toolpaths: each layer ordered, with prime towers when both
+    tools print, and the purge lines."""
+    h = slices.layer_height_mm
+    count = len(layer_paths)
+    materials = {BODY_TOOL: body, CONDUCTIVE_TOOL: trace}
+    used = sorted({p.extruder for paths in layer_paths for p in paths})
+    bounds = shapely.union_all([s for s in slices.sections if not s.is_empty]).bounds
+    towers = place_towers(bounds, printer, tuple(used)) if len(used) > 1 else {}
+    layers = assemble_layers(layer_paths, [(i + 1) * h for i in range(count)], [h] * count,
+                             towers, materials, PRIME_SPEED_MM_S,
+                             printer["prime_tower.prime_volume_mm3"])
+    start = first_tool(layer_paths)
+    order = [t for t in used if t != start] + [start]
+    return PrintPlan(layers, purge_lines(printer, materials, order, h),
+                     {BODY_TOOL: body.name, CONDUCTIVE_TOOL: trace.name} if len(used) > 1
+                     else {BODY_TOOL: body.name}, title,
+                     {tool: tower.park_xy_mm for tool, tower in towers.items()})
+
+
+def _union(shapes: list[BaseGeometry]) -> BaseGeometry:
+    """The union of the shapes that are not empty (EMPTY for none)."""
+    shapes = [s for s in shapes if not s.is_empty]
+    return shapely.union_all(shapes) if shapes else EMPTY
+
+
+def _trace_beads(traces: tuple[ResistorTrace, ...], geometry: TraceGeometry
+                 ) -> dict[int, list[tuple[Feature, np.ndarray]]]:
+    """Per layer, the trace and via beads of every resistor."""
+    beads: dict[int, list[tuple[Feature, np.ndarray]]] = {}
+    for trace in traces:
+        for level in trace.levels:
+            for layer in range(level.bottom_layer, level.bottom_layer + geometry.layers):
+                beads.setdefault(layer, []).append((Feature.TRACE, level.points_mm))
+        for via in trace.vias:
+            for layer in via.layers:
+                beads.setdefault(layer, []).append((Feature.VIA, via.points_mm))
+    return beads
