@@ -1,0 +1,72 @@
+"""Leads into the touchpoint solids: horizontal into the solid on the trace's layers or a via
+column up or down, each solid's sections asked once per search."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import shapely
+from shapely.geometry.base import BaseGeometry
+
+from tpslice.planning.resistor.chords import Frame
+from tpslice.planning.resistor.conductor import Chord, TraceError
+from tpslice.planning.resistor.leads import MAX_LEAD_MM, SolidTarget, lead_out
+from tpslice.planning.resistor.stretches import Piece
+from tpslice.planning.slicing import EMPTY
+
+FLAT, PITCH, LAYERS, BEAD = Frame(1.0, 0.0), 1.2, 3, 1.6
+CHORDS = [Chord(np.array([0.0, 0.0]), np.array([10.0, 0.0]), keep_start=True, keep_end=True)]
+LEVEL = Piece(0, {0: (0.0, 10.0)})
+
+
+def _ball(centre_xy: tuple[float, float], radius_mm: float, layers: range
+          ) -> tuple[SolidTarget, list[int]]:
+    """A solid whose section is a disc on ``layers`` and empty elsewhere, and the layers
+    it was asked for."""
+    asked: list[int] = []
+
+    def section(layer: int) -> BaseGeometry:
+        asked.append(layer)
+        return shapely.Point(centre_xy).buffer(radius_mm) if layer in layers else EMPTY
+
+    return SolidTarget(section), asked
+
+
+def test_a_lead_runs_from_the_chord_end_into_the_solid_beside_it() -> None:
+    solid, _ = _ball((12.0, 0.0), 1.5, range(0, LAYERS))
+    lead = lead_out(solid, LEVEL, CHORDS, FLAT, PITCH, LAYERS, BEAD)
+    assert lead.vias == []
+    assert np.allclose(lead.horizontal[0], [10.0, 0.0])
+    # It ends 0.4 mm inside the solid, where the goal starts.
+    assert np.allclose(lead.horizontal[-1], [12.0 - 1.1, 0.0], atol=0.01)
+    assert lead.cost_mm == pytest.approx(0.9, abs=0.01)
+
+
+def test_a_solid_above_the_chord_end_is_reached_by_a_via_column() -> None:
+    solid, _ = _ball((9.0, 0.0), 2.0, range(5, 7))
+    lead = lead_out(solid, LEVEL, CHORDS, FLAT, PITCH, LAYERS, BEAD)
+    assert lead.horizontal is None
+    (via,) = lead.vias
+    assert via.layers == (3, 4)   # from above the trace's layers up to the solid
+    assert np.allclose(via.points_mm, [[10.0, 0.0], [10.0 - BEAD, 0.0]])
+    assert lead.cost_mm == pytest.approx(8.0)
+
+
+def test_a_solid_out_of_reach_is_refused() -> None:
+    solid, _ = _ball((10.0 + MAX_LEAD_MM + 3.0, 0.0), 1.5, range(0, LAYERS))
+    with pytest.raises(TraceError, match="cannot reach"):
+        lead_out(solid, LEVEL, CHORDS, FLAT, PITCH, LAYERS, BEAD)
+
+
+def test_a_solid_target_asks_each_section_once() -> None:
+    solid, asked = _ball((0.0, 0.0), 2.0, range(0, LAYERS))
+    goal = solid.goal(0, LAYERS)
+    assert goal.area == pytest.approx(np.pi * 1.6**2, rel=0.02)
+    assert solid.goal(0, LAYERS) is goal
+    assert solid.shrunk(1) is solid.shrunk(1)
+    assert solid.shrunk(LAYERS) is None
+    assert sorted(asked) == [0, 1, 1, 2, LAYERS]
+    # Another target (another search) asks again.
+    other = SolidTarget(solid.solid)
+    other.goal(0, LAYERS)
+    assert len(asked) == 8
