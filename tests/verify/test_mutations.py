@@ -17,7 +17,7 @@ from tests.groups import example_group
 from tests.parse import parse_gcode
 from tests.shipped import board, printer, trace
 from tpslice import pipeline
-from tpslice.planning.traces import ResistorTrace
+from tpslice.planning.resistor.trace import ResistorTrace
 from tpslice.verify.check import Verification, verify
 
 ROOT = Path(__file__).resolve().parents[2]

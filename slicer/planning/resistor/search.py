@@ -1,0 +1,183 @@
+"""Trace planning stage: the longest conductor every resistor conduit holds.
+
+Each conduit is threaded (`tpslice.planning.resistor.thread`) at every level phase and over a
+set of chord directions, then closer in around the best; the best trial is its trace. The
+trials of all conduits spread over the CPUs.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+
+import numpy as np
+from scipy.spatial import cKDTree
+from shapely.geometry.base import BaseGeometry
+
+from tpslice.errors import InputError
+from tpslice.model.trace_geometry import TraceGeometry
+from tpslice.parallel import parallel_map
+from tpslice.planning.resistor.chords import Frame, level_sampler
+from tpslice.planning.resistor.conductor import TraceError
+from tpslice.planning.resistor.leads import EndSolids, SolidTarget
+from tpslice.planning.resistor.space import ConduitSpace, conduit_key, conduit_space
+from tpslice.planning.resistor.stretches import STRETCH_MM, monotone_runs, stretches
+from tpslice.planning.resistor.thread import thread
+from tpslice.planning.resistor.trace import ResistorTrace
+from tpslice.planning.slices import Slices
+
+#: Chord directions tried per conduit, degrees from +X.
+DIRECTIONS_DEG = tuple(range(0, 180, 30))
+#: After the directions `DIRECTIONS_DEG` and those halfway between, the best phase is tried
+#: this far either side of its best direction, each step from the best so far, degrees.
+REFINE_STEPS_DEG = (7.5,)
+
+
+@dataclass(frozen=True)
+class Trial:
+    """The longest conductor found at one level phase (``trace`` None if none), its
+    length score, the chord direction that gave it, and why the directions that failed did.
+
+    A conduit's conductor is the best trial over every phase (`level_phases`) at the chord
+    directions `DIRECTIONS_DEG`, then at the best phase with the directions halfway between,
+    then either side of the best direction so far by each step of
+    `REFINE_STEPS_DEG` (see `plan_traces`).
+    """
+
+    phase: int
+    trace: ResistorTrace | None
+    score: float
+    reasons: tuple[str, ...]
+    angle_deg: float = 0.0
+
+    def result(self) -> ResistorTrace:
+        """The trace, or the first reason none was found as a `TraceError`."""
+        if self.trace is None:
+            raise TraceError(self.reasons[0] if self.reasons
+                             else "the conduit has no room for a trace")
+        return self.trace
+
+
+def level_phases(geometry: TraceGeometry) -> int:
+    """How many level phases (bottom layers modulo the level pitch) there are to try."""
+    return max(geometry.layers + 1, round(geometry.level_pitch_mm / geometry.layer_height_mm))
+
+
+def best_trial(trials: list[Trial]) -> Trial:
+    """The first trial with the most trace (all their reasons kept, in order)."""
+    reasons = tuple(r for t in trials for r in t.reasons)
+    best: Trial | None = None
+    for trial in trials:
+        if trial.trace is not None and (best is None or trial.score > best.score + 1e-9):
+            best = trial
+    return replace(best or trials[0], reasons=reasons) if trials else \
+        Trial(0, None, -1.0, reasons)
+
+
+def thread_phase(space: ConduitSpace, geometry: TraceGeometry, phase: int,
+                 angles_deg: tuple[float, ...]) -> Trial:
+    """The longest conductor with its levels at one phase, over the chord directions."""
+    # The touchpoint solids' sections that leads ask for, kept for this phase's trials.
+    ends = EndSolids(SolidTarget(space.solid_from), SolidTarget(space.solid_to))
+    pitch_layers = level_phases(geometry)
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(space.samples_mm, axis=0),
+                                                        axis=1))])
+    # Two ways to split the conduit into stretches filled one after the other: where it
+    # turns between climbing and descending, or, when that leaves no continuous conductor,
+    # every `STRETCH_MM`.
+    splits = (monotone_runs(space.samples_mm[:, 2], s, geometry.level_pitch_mm),
+              stretches(float(s[-1]), STRETCH_MM))
+    tree = cKDTree(space.samples_mm)
+    first, last = space.layers
+    bottoms = range(first + (phase - first) % pitch_layers, last + 1, pitch_layers)
+    regions = {j: space.region(j) for j in bottoms}
+    regions = {j: r for j, r in regions.items() if not r.is_empty}
+    best: ResistorTrace | None = None
+    best_score, best_angle = -1.0, 0.0
+    reasons: list[str] = []
+    for angle in angles_deg if regions else ():
+        frame = Frame(math.cos(math.radians(angle)), math.sin(math.radians(angle)))
+        # Both splits thread the same levels: scan and sample them once per direction.
+        sampled = level_sampler(space, geometry, regions, s, tree, frame, float(angle))
+        for runs in splits:
+            try:
+                trace = thread(space, geometry, regions, runs, s, frame, sampled, ends)
+            except TraceError as err:
+                reasons.append(str(err))
+                continue  # the next split is the fallback
+            score = trace.horizontal_mm + 4 * trace.vertical_mm
+            if score > best_score + 1e-9:
+                best, best_score, best_angle = trace, score, float(angle)
+            break
+    return Trial(phase, best, best_score, tuple(reasons), best_angle)
+
+
+def _known(regions: dict[int, BaseGeometry], region: Callable[[int], BaseGeometry]
+           ) -> Callable[[int], BaseGeometry]:
+    """``region`` answered from ``regions`` where they hold the layer."""
+    return lambda j: regions[j] if j in regions else region(j)
+
+
+def plan_traces(slices: Slices, geometry: TraceGeometry,
+                cache: dict[bytes, ResistorTrace] | None = None) -> tuple[ResistorTrace, ...]:
+    """The longest conductor found in every resistor conduit, in series order (uncut).
+
+    ``cache`` (by `conduit_key`) keeps the traces of earlier calls: a conduit that routing
+    left as it was, among neighbours left as they were, is not threaded again.
+
+    Raises
+    ------
+    InputError
+        When a conduit's shape leaves no continuous serpentine, naming it.
+    """
+    cache = {} if cache is None else cache
+    conduits = {conduit_key(slices, conduit, geometry): conduit
+                for conduit in slices.solids.resistors}
+    spaces = {key: conduit_space(slices, conduit, geometry)
+              for key, conduit in conduits.items() if key not in cache}
+
+    def regions_of(key: bytes) -> dict[int, BaseGeometry]:
+        first, last = spaces[key].layers
+        return {j: spaces[key].region(j) for j in range(first, last + 1)}
+
+    # Each conduit's regions once (they share the sections of their neighbours), so the
+    # phases, threaded in other workers, need not section anything again.
+    for key, regions in zip(list(spaces), parallel_map(regions_of, list(spaces)), strict=True):
+        spaces[key] = replace(spaces[key], region=_known(regions, spaces[key].region))
+
+    def thread_job(job: tuple[bytes, int, tuple[float, ...]]) -> Trial:
+        key, phase, angles = job
+        return thread_phase(spaces[key], geometry, phase, angles)
+
+    trials: dict[bytes, list[Trial]] = {key: [] for key in spaces}
+
+    def run(jobs: list[tuple[bytes, int, tuple[float, ...]]]) -> None:
+        # Every round's (conduit, phase, directions) jobs spread over the CPUs.
+        for (key, _, _), trial in zip(jobs, parallel_map(thread_job, jobs), strict=True):
+            trials[key].append(trial)
+
+    def at_best(angles: Callable[[Trial], tuple[float, ...]]
+                ) -> list[tuple[bytes, int, tuple[float, ...]]]:
+        return [(key, best.phase, angles(best)) for key in spaces
+                if (best := best_trial(trials[key])).trace is not None]
+
+    # Every conduit's level phases, then its best phase at the directions in between
+    # (`Trial`); the length a conduit holds changes sharply with the direction, so then
+    # either side of the best one, closing in.
+    run([(key, phase, DIRECTIONS_DEG) for key in spaces
+         for phase in range(level_phases(geometry))])
+    half = (DIRECTIONS_DEG[1] - DIRECTIONS_DEG[0]) / 2
+    run(at_best(lambda best: tuple(a + half for a in DIRECTIONS_DEG)))
+    for step in REFINE_STEPS_DEG:
+        run(at_best(lambda best, step=step: ((best.angle_deg - step) % 180,
+                                             (best.angle_deg + step) % 180)))
+    for key, conduit in conduits.items():
+        if key in cache:
+            continue
+        try:
+            cache[key] = best_trial(trials[key]).result()
+        except TraceError as err:
+            raise InputError(f"conduit {conduit.name}: {err}; move the touchpoints apart or "
+                             "choose another order") from None
+    return tuple(cache[key] for key in conduits)
