@@ -23,7 +23,7 @@ from tpslice.calibration.defaults import (
 )
 from tpslice.errors import InputError
 from tpslice.geometry.fill import solid_fill
-from tpslice.model.toolpath import Feature, PrintPlan, Toolpath
+from tpslice.model.toolpath import BODY_TOOL, CONDUCTIVE_TOOL, Feature, PrintPlan, Toolpath
 from tpslice.planning.body.labels import text_strokes, text_width_mm
 from tpslice.planning.body.layers import assemble_layers, first_tool, purge_lines
 from tpslice.planning.body.prime_tower import PRIME_SPEED_MM_S, place_towers, tower_room_mm
@@ -35,7 +35,6 @@ LABEL_HEIGHT_MM = 4.0
 LABEL_LAYERS = 2
 MARGIN_MM = 4.0
 GAP_MM = 3.0
-BODY, CONDUCTIVE = 0, 1
 
 Rect = tuple[float, float, float, float]
 
@@ -136,7 +135,7 @@ def plan_coupons(request: CouponRequest, printer: Profile, body: Profile,
                 "trace_height_mm": round(trace["trace.layers"] * h, 6),
                 "via_size_mm": trace["trace.via_size_mm"], "layer_height_mm": h}
     placed, plate_w, plate_h = _layout(request, h, trace["trace.layers"], body["line.width_mm"])
-    tools = (BODY, CONDUCTIVE)
+    tools = (BODY_TOOL, CONDUCTIVE_TOOL)
     total_w = plate_w + 2 * tower_room_mm(printer)
     bed_w = printer["bed.max_x_mm"] - printer["bed.min_x_mm"]
     front = printer["purge.y_mm"] + 4.0 * 2 + 2.0
@@ -156,13 +155,13 @@ def plan_coupons(request: CouponRequest, printer: Profile, body: Profile,
     builder = _LayerBuilder(printer, body, trace, plate, placed)
     layer_paths = [builder.layer(i) for i in range(builder.layer_count)]
     z = [(i + 1) * h for i in range(builder.layer_count)]
-    materials = {BODY: body, CONDUCTIVE: trace}
+    materials = {BODY_TOOL: body, CONDUCTIVE_TOOL: trace}
     layers = assemble_layers(layer_paths, z, [h] * len(z), towers, materials, PRIME_SPEED_MM_S,
                              printer["prime_tower.prime_volume_mm3"])
     start = first_tool(layer_paths)
-    order = [t for t in (CONDUCTIVE, BODY) if t != start] + [start]
+    order = [t for t in (CONDUCTIVE_TOOL, BODY_TOOL) if t != start] + [start]
     plan = PrintPlan(layers, purge_lines(printer, materials, order, h),
-                     {BODY: body.name, CONDUCTIVE: trace.name},
+                     {BODY_TOOL: body.name, CONDUCTIVE_TOOL: trace.name},
                      f"tpslice resistance coupons, {trace.name} traces on {body.name}",
                      {tool: tower.park_xy_mm for tool, tower in towers.items()})
     return CouponSet(plan, tuple(p.coupon for p in placed), geometry)
@@ -316,7 +315,7 @@ class _LayerBuilder:
 
     def _solid(self, rect: Rect, tool: int, index: int, z: float, feature: Feature,
                walls: int, printer_key: str, hole: Rect | None = None) -> list[Toolpath]:
-        material = self.body if tool == BODY else self.trace
+        material = self.body if tool == BODY_TOOL else self.trace
         width = material["line.width_mm"]
         angle = 45.0 if index % 2 == 0 else -45.0
         loops, lines = self._solid_geometry(rect, hole, walls, width, angle)
@@ -334,7 +333,7 @@ class _LayerBuilder:
         z = (index + 1) * self.h
         walls = self.printer["body.wall_count"]
         if index < PLATE_LAYERS:
-            return self._solid(self.plate, BODY, index, z, Feature.SKIN, walls,
+            return self._solid(self.plate, BODY_TOOL, index, z, Feature.SKIN, walls,
                                "speed.infill_mm_s")
         paths: list[Toolpath] = []
         width = self.trace["trace.width_mm"]
@@ -344,31 +343,31 @@ class _LayerBuilder:
             if on_plate and index < PLATE_LAYERS + LABEL_LAYERS:
                 stroke = self.body["line.width_mm"]
                 speed = self._speed(self.body, "speed.wall_mm_s", index)
-                paths += [Toolpath(s, z, Feature.SKIN, BODY, stroke, self.h, speed)
+                paths += [Toolpath(s, z, Feature.SKIN, BODY_TOOL, stroke, self.h, speed)
                           for s in text_strokes(p.coupon.label, p.label_xy, LABEL_HEIGHT_MM,
                                                 stroke)]
             if p.trace is not None and on_plate:
-                paths.append(Toolpath(p.trace, z, Feature.TRACE, CONDUCTIVE, width, self.h,
+                paths.append(Toolpath(p.trace, z, Feature.TRACE, CONDUCTIVE_TOOL, width, self.h,
                                       trace_speed))
                 paths += [q for pad in p.coupon.pads_mm for q in self._solid(
-                    pad, CONDUCTIVE, index, z, Feature.CONDUCTOR, 1, "speed.infill_mm_s")]
+                    pad, CONDUCTIVE_TOOL, index, z, Feature.CONDUCTOR, 1, "speed.infill_mm_s")]
             if p.tower is None:
                 continue
             if on_plate:
-                paths += self._solid(p.bottom_pad, CONDUCTIVE, index, z, Feature.CONDUCTOR, 1,
+                paths += self._solid(p.bottom_pad, CONDUCTIVE_TOOL, index, z, Feature.CONDUCTOR, 1,
                                      "speed.infill_mm_s")
                 continue
             via_index = index - self.first_via
             if via_index < p.via_layers:
                 via = self._via_footprint(p.tower)
-                paths += self._solid(p.tower, BODY, index, z, Feature.SKIN, walls,
+                paths += self._solid(p.tower, BODY_TOOL, index, z, Feature.SKIN, walls,
                                      "speed.wall_mm_s", hole=via)
                 cy = (via[1] + via[3]) / 2
                 paths.append(Toolpath(np.array([[via[0] + width / 2, cy],
                                                 [via[2] - width / 2, cy]]),
-                                      z, Feature.VIA, CONDUCTIVE, width, self.h, trace_speed))
+                                      z, Feature.VIA, CONDUCTIVE_TOOL, width, self.h, trace_speed))
             elif via_index < p.via_layers + self.trace_layers:
-                paths += self._solid(p.tower, CONDUCTIVE, index, z, Feature.CONDUCTOR, 1,
+                paths += self._solid(p.tower, CONDUCTIVE_TOOL, index, z, Feature.CONDUCTOR, 1,
                                      "speed.infill_mm_s")
         return paths
 

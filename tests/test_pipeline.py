@@ -1,4 +1,4 @@
-"""The main job end to end: parse the G-code back and check the physics of what it prints."""
+"""The main job (`tpslice.pipeline`) end to end: parse the G-code back, check what it prints."""
 
 from __future__ import annotations
 
@@ -20,6 +20,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from tests.conftest import MainJobs, run_cli
+from tests.groups import example_group
 from tests.parse import parse_gcode
 from tpslice.gcode.reader import ParsedGcode
 from tpslice.parallel import JOBS_VARIABLE
@@ -27,14 +28,14 @@ from tpslice.profiles import load_profile
 from tpslice.verify.check import Verification, verify
 from tpslice.verify.hazards import KINDS, MIN_GAP_FILL
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[1]
 SHARED = ROOT.parent / "shared" / "models"
 EXAMPLES = ROOT / "examples"
 
 # Each case's tests run on one xdist worker (its run is made once per worker).
 CASES = [
     *(pytest.param((EXAMPLES / name / "model.stl", EXAMPLES / name / "points.json", None),
-                   id=f"example-{name}", marks=pytest.mark.xdist_group(f"example-{name}"))
+                   id=f"example-{name}", marks=pytest.mark.xdist_group(example_group(name)))
       for name in ("keypad-4", "pebble", "dome")),
     *(pytest.param((SHARED / f"{name}.stl", SHARED / f"selection_{name}.json", wiring),
                    id=f"{name}-{wiring}",
