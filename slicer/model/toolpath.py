@@ -12,6 +12,8 @@ from enum import StrEnum
 
 import numpy as np
 
+from tpslice.geometry.polyline import polyline_length
+
 #: Tool index of the body material.
 BODY_TOOL = 0
 #: Tool index of the conductive material.
@@ -79,7 +81,7 @@ class Toolpath:
     @property
     def length_mm(self) -> float:
         """Length of the polyline, mm."""
-        return float(np.linalg.norm(np.diff(self.points_mm, axis=0), axis=1).sum())
+        return polyline_length(self.points_mm)
 
     @property
     def volume_mm3(self) -> float:
