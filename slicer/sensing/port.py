@@ -160,6 +160,12 @@ class Device:
                 self.skipped += 1
         return found
 
+    def waiting_messages(self) -> list[Message]:
+        """Messages already received, without waiting for more."""
+        if not self._io(lambda: self.port.in_waiting):
+            return []
+        return self.messages()
+
     def request_info(self, attempts: int = 10) -> Info:
         """Ask for the info reply until it comes (a command sent mid-charge may be lost).
 

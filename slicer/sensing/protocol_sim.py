@@ -2,7 +2,10 @@
 
 pyserial finds it as ``tpslice.sensing.protocol_sim.Serial`` once `tpslice.sensing.port`
 adds this package to ``serial.protocol_handler_packages``. The simulated clock runs
-``speed`` times faster than real time; `sim_clock` gives it to the host.
+``speed`` times faster than real time; `sim_clock` gives it to the host. Between two looks
+at it the simulated time advances by at most `MAX_STEP_S` (a busy machine can hold the host
+back for a tenth of a second, 4 s of a 40× simulation): the board waits for its reader, so a
+reading is seen within two reading periods of when it was made, however loaded the machine.
 """
 
 from __future__ import annotations
@@ -14,6 +17,9 @@ from serial.serialutil import PortNotOpenError, SerialBase, SerialException
 from tpslice.errors import InputError
 from tpslice.sensing.simulator import SimulatedBoard, board_from_url
 
+#: Most simulated time that passes between two looks at the clock, s (two readings at 100 Hz).
+MAX_STEP_S = 0.02
+
 
 class Serial(SerialBase):
     """A serial port whose far end is a `SimulatedBoard`."""
@@ -22,7 +28,8 @@ class Serial(SerialBase):
         self.board: SimulatedBoard | None = None
         self._buffer = bytearray()
         self._typed = bytearray()
-        self._started = 0.0
+        self._looked = 0.0
+        self._sim_s = 0.0
         super().__init__(*args, **kwargs)
 
     def open(self) -> None:
@@ -34,7 +41,8 @@ class Serial(SerialBase):
             self.board = board_from_url(self.port)
         except InputError as err:
             raise SerialException(str(err)) from None
-        self._started = time.monotonic()
+        self._looked = time.monotonic()
+        self._sim_s = 0.0
         self._buffer.clear()
         self.is_open = True
 
@@ -47,7 +55,11 @@ class Serial(SerialBase):
 
     def sim_clock(self) -> float:
         """Simulated seconds since the port was opened."""
-        return (time.monotonic() - self._started) * (self.board.speed if self.board else 1.0)
+        now = time.monotonic()
+        speed = self.board.speed if self.board else 1.0
+        self._sim_s += min((now - self._looked) * speed, MAX_STEP_S)
+        self._looked = now
+        return self._sim_s
 
     def _pump(self) -> None:
         for line in self.board.lines_until(self.sim_clock()):
@@ -72,7 +84,7 @@ class Serial(SerialBase):
             wait = (self.board.next_reading_s - self.sim_clock()) / self.board.speed
             if deadline is not None:
                 wait = min(wait, deadline - time.monotonic())
-            time.sleep(max(wait, 0.0005))
+            time.sleep(min(max(wait, 0.0005), MAX_STEP_S / self.board.speed))
         data = bytes(self._buffer[:size])
         del self._buffer[:size]
         return data

@@ -45,6 +45,10 @@ def timed_messages(device: Device, seconds: float | None) -> Iterator[Event]:
             yield Event(device.clock() - start, message)
         if device.simulated:
             time.sleep(0)
+    # What the board sent before the time was up but this process, held back by a busy
+    # machine, had not read yet.
+    for message in device.waiting_messages():
+        yield Event(device.clock() - start, message)
 
 
 def recognise(device: Device, recognizer: Recognizer, unit_ns: float,

@@ -29,6 +29,9 @@ class ScriptedDevice:
         self.now += 0.1
         return self.batches.pop(0) if self.batches else []
 
+    def waiting_messages(self) -> list[Message]:
+        return []
+
     def request_info(self) -> Info:
         return Info(0, {"unit_ns": str(UNIT_NS)})
 
@@ -71,9 +74,10 @@ def test_recognise_reads_a_simulated_board_for_its_simulated_seconds() -> None:
     finally:
         device.close()
     readings = [e for e in events if isinstance(e.message, Reading)]
-    # 100 readings per simulated second, from t = 0; the last read may bring a few past 3 s,
-    # and under load the last may still wait in the port when the time is up.
-    assert max(e.t_s for e in events) < 3.2
-    assert 150 <= len(readings) <= 321
+    # 100 readings per simulated second, however loaded the machine: the simulated board
+    # waits for its reader (at most 0.02 s between two looks), and what it sent before the
+    # time was up is read after it.
+    assert max(e.t_s for e in events) < 3.05
+    assert 297 <= len(readings) <= 304
     changes = [e.state.touchpoint for e in readings if e.state.changed]
     assert changes == ["a", None]
