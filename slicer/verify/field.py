@@ -133,8 +133,8 @@ def conductances(deposit: Deposit, xy_ohm_mm: float, z_ohm_mm: float
         Volume resistivity in plane and between layers, Ω·mm.
     """
     d = deposit
-    key = (d.layer.astype(np.int64) * _ROWS + d.iy) * (int(d.ix.max()) + 2) + d.ix
-    columns = int(d.ix.max()) + 2
+    columns = int(d.ix.max()) + 2  # room for ix + 1 in every row
+    key = (d.layer.astype(np.int64) * _ROWS + d.iy) * columns + d.ix
     order = np.argsort(key)
     key_sorted = key[order]
     pairs_a, pairs_b, siemens = [], [], []

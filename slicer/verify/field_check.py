@@ -19,11 +19,9 @@ from scipy.spatial import cKDTree
 from tpslice.deposit.beads import volume_resistivities
 from tpslice.gcode.reader import ParsedGcode
 from tpslice.profiles import Profile
+from tpslice.verify.check import TUBE_SLACK_MM
 from tpslice.verify.field import CELL_MM, rasterise, resistance
 from tpslice.verify.terminals import TerminalShape, terminal_shapes
-
-#: Extrusions within the conduit's radius and this much more of its centreline are its own, mm.
-TUBE_SLACK_MM = 1.0
 
 
 @dataclass(frozen=True)
