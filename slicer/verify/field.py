@@ -3,11 +3,12 @@
 The bead network (`tpslice.deposit`) joins beads by rules: along, side by side, through the
 overlap of footprints, bends by the corner rule. This module checks those rules against the
 physics they stand for. Every conductive extrusion becomes the capsule of its E-implied width
-on a grid of `CELL_MM` squares, one cell per layer; a cell's fill is the share of it the
-capsules cover (anti-aliased from the distance to the nearest centreline, so a bead's width is
-exact at any offset). Neighbouring cells conduct through their shared face — in plane with
-the material's ρ_xy, between layers with its ρ_z, both as volume resistivities from the same
-calibration the planner uses — each half-cell's conductivity scaled by its fill. Laplace's
+on a grid of `CELL_MM` squares, one cell per layer, from the signed distance to the union of
+capsules: a cell's fill is the share of it they cover, a face's opening the share of it inside
+them. Neighbouring cells conduct through their shared face — in plane with the material's
+ρ_xy over the face's opening (cut cells: a bead conducts the same at any angle to the grid),
+between layers with its ρ_z through two half-cells scaled by their fill — both as volume
+resistivities from the same calibration the planner uses. Laplace's
 equation is solved with the two terminals held at 1 V and 0 V, and the resistance is 1 V over
 the current that flows. A trace's cells form a long, thin graph (a few dozen cells across), so
 a sparse LU with a fill-reducing ordering solves it exactly in near-linear time; on such
@@ -23,9 +24,15 @@ from scipy.sparse import coo_matrix, csc_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.sparse.linalg import splu
 
-#: Grid pitch in plane, mm: 8 cells across a 0.8 mm bead. With the anti-aliased fill a bead's
-#: width is exact at any pitch; on keypad-4's conduits 0.05 mm changes the result by < 0.5 %.
-CELL_MM = 0.1
+#: Grid pitch in plane, mm: 16 cells across a 0.8 mm bead. A bead's width is exact at any
+#: pitch, but the current crowding round a serpentine's inside corners is not: at 0.1 mm a
+#: 2 mm-chord serpentine comes out 0.9 % low (keypad-4's conduits up to 1.1 %), at 0.05 mm
+#: within 0.1 % of 0.025 mm.
+CELL_MM = 0.05
+#: Beads are rasterised in pieces of at most this length (a long slanted bead's bounding
+#: box would be mostly empty), mm.
+PIECE_MM = 1.0
+
 
 @dataclass(frozen=True)
 class Deposit:
@@ -37,6 +44,9 @@ class Deposit:
         (n,) integer cell coordinates: layer index and grid column/row.
     fill
         (n,) share of each cell that holds conductor, 0…1.
+    open_x, open_y
+        (n,) share of the cell's face towards ``ix + 1`` (``iy + 1``) that lies in the
+        conductor, 0…1.
     cell_mm
         Grid pitch in plane, mm.
     height_mm
@@ -49,6 +59,8 @@ class Deposit:
     ix: np.ndarray
     iy: np.ndarray
     fill: np.ndarray
+    open_x: np.ndarray
+    open_y: np.ndarray
     cell_mm: float
     height_mm: float
     origin_mm: np.ndarray
@@ -67,7 +79,12 @@ class Deposit:
 
 def rasterise(start_mm: np.ndarray, end_mm: np.ndarray, layer: np.ndarray,
               width_mm: np.ndarray, height_mm: float, cell_mm: float = CELL_MM) -> Deposit:
-    """Cells covered by capsules (the union of beads), with anti-aliased fill.
+    """Cells covered by capsules (the union of beads), with their fill and open faces.
+
+    The signed distance to the union of capsules is sampled at cell centres (a cell's fill,
+    anti-aliased) and at cell corners: a face is open over the share of it where the distance
+    is negative, taken as linear between its two corners. Conducting through open faces (cut
+    cells) keeps a bead's resistance the same at any angle to the grid.
 
     Parameters
     ----------
@@ -82,48 +99,118 @@ def rasterise(start_mm: np.ndarray, end_mm: np.ndarray, layer: np.ndarray,
     cell_mm
         Grid pitch, mm.
     """
-    start_mm, end_mm = np.asarray(start_mm, float), np.asarray(end_mm, float)
-    width_mm, layer = np.asarray(width_mm, float), np.asarray(layer, int)
-    reach = width_mm / 2 + cell_mm
+    start_mm, end_mm, layer, width_mm = _pieces(np.asarray(start_mm, float),
+                                                np.asarray(end_mm, float),
+                                                np.asarray(layer, int), np.asarray(width_mm, float))
+    reach = width_mm / 2 + 2 * cell_mm
     low = np.minimum(start_mm, end_mm) - reach[:, None]
     high = np.maximum(start_mm, end_mm) + reach[:, None]
     origin = np.floor(low.min(axis=0) / cell_mm) * cell_mm
-    columns = int(np.ceil((high.max(axis=0)[0] - origin[0]) / cell_mm)) + 1
-    keys, fills = [], []
-    for i in range(len(start_mm)):
-        lo = np.floor((low[i] - origin) / cell_mm).astype(int)
-        hi = np.ceil((high[i] - origin) / cell_mm).astype(int)
-        gx, gy = np.meshgrid(np.arange(lo[0], hi[0] + 1), np.arange(lo[1], hi[1] + 1))
-        gx, gy = gx.ravel(), gy.ravel()
-        centre = origin + np.column_stack([gx, gy]) * cell_mm
-        fill = np.clip(0.5 + (width_mm[i] / 2 - _distance_to_segment(
-            centre, start_mm[i], end_mm[i])) / cell_mm, 0.0, 1.0)
-        kept = fill > 0
-        keys.append((layer[i] * _ROWS + gy[kept]) * columns + gx[kept])
-        fills.append(fill[kept])
-    key, fill = np.concatenate(keys), np.concatenate(fills)
-    order = np.lexsort((-fill, key))
-    key, fill = key[order], fill[order]
-    first = np.r_[True, key[1:] != key[:-1]]
-    key, fill = key[first], fill[first]  # where capsules overlap, the fuller one (their union)
+    columns = int(np.ceil((high.max(axis=0)[0] - origin[0]) / cell_mm)) + 2
+    beads = (start_mm, end_mm, layer, width_mm, low, high, origin, cell_mm, columns)
+    centre_key, centre_distance = _distances(*beads, 0.0)
+    corner_key, corner_distance = _distances(*beads, -0.5)
+    # A cell is kept when its centre or a corner is in the conductor (every open face has
+    # an inside corner, which is a corner of both cells beside it).
+    inside = corner_key[corner_distance < 0]
+    row = columns
+    key = np.unique(np.concatenate([inside, inside - 1, inside - row, inside - row - 1,
+                                    centre_key[centre_distance < cell_mm / 2]]))
+    fill = np.clip(0.5 - _lookup(centre_key, centre_distance, key, cell_mm) / cell_mm, 0.0, 1.0)
+    low_right, up_left, up_right = (_lookup(corner_key, corner_distance, key + shift, cell_mm)
+                                    for shift in (1, row, row + 1))
+    open_x = _inside_share(low_right, up_right)
+    open_y = _inside_share(up_left, up_right)
     return Deposit(key // columns // _ROWS, key % columns, key // columns % _ROWS, fill,
-                   cell_mm, float(height_mm), origin)
+                   open_x, open_y, cell_mm, float(height_mm), origin)
 
 
 #: Rows reserved per layer in a cell key (a deposit 2 km wide at 0.05 mm would overflow).
 _ROWS = 1 << 24
 
 
-def _distance_to_segment(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def _distances(start_mm: np.ndarray, end_mm: np.ndarray, layer: np.ndarray,
+               width_mm: np.ndarray, low: np.ndarray, high: np.ndarray, origin: np.ndarray,
+               cell_mm: float, columns: int, shift: float) -> tuple[np.ndarray, np.ndarray]:
+    """Signed distance to the nearest capsule (negative inside) at grid points near them.
+
+    Points are cell centres (``shift`` 0) or the corners below and left of them (−0.5);
+    returns their keys (sorted, unique) and distances, mm.
+    """
+    lo = np.floor((low - origin) / cell_mm).astype(np.int64)
+    span = np.ceil((high - origin) / cell_mm).astype(np.int64) - lo + 1
+    count = span[:, 0] * span[:, 1]
+    keys, distances = [], []
+    first = 0
+    while first < len(count):  # beads in batches of about a few million grid points
+        last = first + max(1, int(np.searchsorted(np.cumsum(count[first:]), _BATCH_POINTS)))
+        owner = np.repeat(np.arange(first, last), count[first:last])
+        local = np.arange(len(owner)) - np.repeat(np.cumsum(count[first:last])
+                                                  - count[first:last], count[first:last])
+        gx = lo[owner, 0] + local % span[owner, 0]
+        gy = lo[owner, 1] + local // span[owner, 0]
+        point = origin + (np.column_stack([gx, gy]) + shift) * cell_mm
+        distance = (_distance_to_segments(point, start_mm[owner], end_mm[owner])
+                    - width_mm[owner] / 2)
+        near = distance < cell_mm
+        keys.append((layer[owner[near]] * _ROWS + gy[near]) * columns + gx[near])
+        distances.append(distance[near])
+        first = last
+    key, distance = np.concatenate(keys), np.concatenate(distances)
+    order = np.lexsort((distance, key))
+    key, distance = key[order], distance[order]
+    first = np.r_[True, key[1:] != key[:-1]]
+    return key[first], distance[first]  # the nearest capsule: their union
+
+
+def _pieces(start_mm: np.ndarray, end_mm: np.ndarray, layer: np.ndarray, width_mm: np.ndarray
+            ) -> tuple[np.ndarray, ...]:
+    """Beads cut into pieces of at most `PIECE_MM` (their capsules' union is the bead's)."""
+    length = np.hypot(*(end_mm - start_mm).T)
+    count = np.maximum(1, np.ceil(length / PIECE_MM).astype(int))
+    owner = np.repeat(np.arange(len(length)), count)
+    index = np.arange(len(owner)) - np.repeat(np.cumsum(count) - count, count)
+    step = (end_mm - start_mm)[owner] / count[owner, None]
+    first = start_mm[owner] + index[:, None] * step
+    return first, first + step, layer[owner], width_mm[owner]
+
+
+def _lookup(keys: np.ndarray, distance: np.ndarray, wanted: np.ndarray, far_mm: float
+            ) -> np.ndarray:
+    """Distances at ``wanted`` keys; points no capsule came near are ``far_mm`` outside."""
+    where = np.minimum(np.searchsorted(keys, wanted), len(keys) - 1)
+    return np.where(keys[where] == wanted, distance[where], far_mm)
+
+
+def _inside_share(first: np.ndarray, second: np.ndarray) -> np.ndarray:
+    """Share of a segment where a distance linear between its ends is negative."""
+    inside_first, inside_second = first < 0, second < 0
+    mixed = inside_first != inside_second
+    negative = np.where(inside_first, first, second)
+    positive = np.where(inside_first, second, first)
+    share = np.where(inside_first & inside_second, 1.0, 0.0)
+    return np.where(mixed, -negative / np.where(mixed, positive - negative, 1.0), share)
+
+
+def _distance_to_segments(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(m,) distance of each of (m, 2) points from its own segment a–b, mm."""
     step = b - a
-    length2 = float(step @ step)
-    t = np.zeros(len(points)) if length2 == 0 else np.clip((points - a) @ step / length2, 0, 1)
-    return np.linalg.norm(points - a - t[:, None] * step, axis=1)
+    length2 = np.einsum("ij,ij->i", step, step)
+    t = np.clip(np.einsum("ij,ij->i", points - a, step) / np.where(length2 > 0, length2, 1.0),
+                0.0, 1.0)
+    return np.hypot(*(points - a - t[:, None] * step).T)
+
+
+#: Grid points whose distance one batch of `_distances` computes.
+_BATCH_POINTS = 2_000_000
 
 
 def conductances(deposit: Deposit, xy_ohm_mm: float, z_ohm_mm: float
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Face conductances between neighbouring cells: ``(a, b, siemens)``, each (m,).
+
+    In plane a face conducts over its open share; between layers two half-cells, each as
+    full as the cell, are in series.
 
     Parameters
     ----------
@@ -138,17 +225,23 @@ def conductances(deposit: Deposit, xy_ohm_mm: float, z_ohm_mm: float
     order = np.argsort(key)
     key_sorted = key[order]
     pairs_a, pairs_b, siemens = [], [], []
-    for offset, per_fill in ((1, d.height_mm / xy_ohm_mm),
-                             (columns, d.height_mm / xy_ohm_mm),
-                             (columns * _ROWS, d.cell_mm ** 2 / d.height_mm / z_ohm_mm)):
+    for offset, per_share, share in ((1, d.height_mm / xy_ohm_mm, d.open_x),
+                                     (columns, d.height_mm / xy_ohm_mm, d.open_y),
+                                     (columns * _ROWS, d.cell_mm ** 2 / d.height_mm / z_ohm_mm,
+                                      None)):
         where = np.searchsorted(key_sorted, key + offset)
         where = np.minimum(where, len(key) - 1)
         found = key_sorted[where] == key + offset
         a, b = np.flatnonzero(found), order[where[found]]
-        fa, fb = d.fill[a], d.fill[b]
-        pairs_a.append(a)
-        pairs_b.append(b)
-        siemens.append(per_fill * 2 * fa * fb / (fa + fb))  # two half-cells in series
+        if share is None:
+            fa, fb = d.fill[a], d.fill[b]
+            g = per_share * 2 * fa * fb / np.maximum(fa + fb, 1e-12)
+        else:
+            g = per_share * share[a]
+        conducts = g > 0
+        pairs_a.append(a[conducts])
+        pairs_b.append(b[conducts])
+        siemens.append(g[conducts])
     return np.concatenate(pairs_a), np.concatenate(pairs_b), np.concatenate(siemens)
 
 

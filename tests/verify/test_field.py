@@ -36,6 +36,23 @@ def test_a_straight_three_layer_bar_is_rho_length_over_its_section(offset_mm: fl
     assert deposit.fill[middle].sum() * deposit.cell_mm == pytest.approx(0.8 * layers, rel=1e-3)
 
 
+@pytest.mark.parametrize("angle_deg", [0.0, 10.0, 22.5, 30.0, 45.0, 67.5])
+def test_a_bar_conducts_the_same_at_any_angle_to_the_grid(angle_deg: float) -> None:
+    direction = np.array([math.cos(math.radians(angle_deg)), math.sin(math.radians(angle_deg))])
+
+    def bar(half_mm: float) -> float:
+        deposit = rasterise(-half_mm * direction[None], half_mm * direction[None],
+                            np.zeros(1, int), np.full(1, 0.8), H)
+        along = deposit.centres_mm()[:, :2] @ direction
+        return resistance(deposit, along <= 2.0 - half_mm, along >= half_mm - 2.0, RHO_XY,
+                          RHO_Z).ohm
+
+    # Per mm of bar (held ends' staircase cancels): filled shares alone, conducting by the
+    # harmonic mean of two cells' fills, made a bar 5 % more resistive at 30° than along x.
+    per_mm = (bar(16.0) - bar(8.0)) / 16.0
+    assert per_mm == pytest.approx(RHO_XY / (0.8 * H), rel=0.005)
+
+
 def test_a_via_column_is_rho_z_height_over_its_footprint() -> None:
     layers = 20
     start = np.tile([[0.0, 0.0]], (layers, 1))
@@ -50,8 +67,8 @@ def test_a_via_column_is_rho_z_height_over_its_footprint() -> None:
 
 def _cells(mask: np.ndarray, cell_mm: float) -> Deposit:
     iy, ix = np.nonzero(mask)
-    return Deposit(np.zeros(len(ix), int), ix, iy, np.ones(len(ix)), cell_mm, H,
-                   np.zeros(2))
+    full = np.ones(len(ix))
+    return Deposit(np.zeros(len(ix), int), ix, iy, full, full, full, cell_mm, H, np.zeros(2))
 
 
 def test_an_l_bend_counts_its_corner_square_as_the_conformal_0_559() -> None:
