@@ -26,6 +26,7 @@ from tpslice.gcode.reader import ParsedGcode
 from tpslice.parallel import JOBS_VARIABLE
 from tpslice.profiles import load_profile
 from tpslice.verify.check import Verification, verify
+from tpslice.verify.field_check import field_resistances
 from tpslice.verify.hazards import KINDS, MIN_GAP_FILL
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -351,6 +352,20 @@ def test_verify_passes_and_its_network_agrees_with_the_planner(job: Job) -> None
     assert len(named) == 1
     assert len(named[0]["terminals"]) == len(job.report["touchpoints"]) + len(
         job.report["connections"])
+
+
+def test_each_resistor_is_its_target_by_the_field_solve(job: Job) -> None:
+    # Physics, not the planner's model: the field solve of the printed deposit (on one
+    # rectilinear example and one freeform one; every case is in benchmarks/field.py).
+    if job.model.parent.name not in ("keypad-4", "pebble"):
+        pytest.skip("field-solved on keypad-4 and pebble (minutes each elsewhere)")
+    fields = field_resistances(job.parsed, job.report, job.printer, job.trace)
+    planned = {(c["from"], c["to"]): c for c in _resistors(job)}
+    assert len(fields) == len(planned)
+    for field in fields:
+        conduit = planned[field.from_name, field.to_name]
+        assert field.ohm == pytest.approx(conduit["planned_ohm"], rel=0.02), field
+        assert field.ohm == pytest.approx(conduit["target_ohm"], rel=0.025), field
 
 
 def test_verify_measures_beads_with_the_printer_profiles_filament(

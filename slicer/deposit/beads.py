@@ -20,10 +20,11 @@ from tpslice.gcode.reader import Extrusions
 from tpslice.profiles import Profile
 
 #: Longest element a bead is cut into, mm.
-ELEMENT_MM = 1.0
+ELEMENT_MM = 0.5
 #: Beads whose outlines are closer than this touch (coordinates carry 3 decimals), mm.
 TOUCH_MM = 0.02
-#: An element no longer than this many widths (a via bead) has no direction of its own.
+#: An element of a bead no longer than this many widths (a via bead) has no direction of its
+#: own.
 COMPACT = 0.51
 #: |cos| of the angle between two beads that counts as running the same way.
 ALIGNED_COS = 0.9
@@ -47,12 +48,17 @@ class Elements:
         (k,) rank of its z among the tool's distinct z values.
     move
         (k,) row of the extrusion it is cut from, in the `Extrusions` given.
+    bead
+        (k,) rank of that bead among the tool's beads, in print order.
+    bead_length_mm
+        (k,) length of that bead, mm.
     chain
         (k,) chain: moves that follow each other end to start on one layer.
     along_mm
         (k,) distance of the element's middle from its chain's start, mm.
-    end_turn_rad
-        (k,) turn of the chain where the element ends (0 inside a move and at a chain's end).
+    conducting_mm
+        (k,) length the element conducts along: its length less its share of what the bends
+        of its chain take off (`tpslice.deposit.corners`), mm.
     footprints
         (k,) shapely polygons: the bead's outline (round at chain ends, flat where the element
         continues into the next).
@@ -67,9 +73,11 @@ class Elements:
     height_mm: np.ndarray
     layer: np.ndarray
     move: np.ndarray
+    bead: np.ndarray
+    bead_length_mm: np.ndarray
     chain: np.ndarray
     along_mm: np.ndarray
-    end_turn_rad: np.ndarray
+    conducting_mm: np.ndarray
     footprints: np.ndarray
     layer_z_mm: np.ndarray
 
@@ -192,11 +200,8 @@ def bead_elements(start_mm: np.ndarray, end_mm: np.ndarray, z_mm: np.ndarray,
     height = np.asarray(height_mm, float)[owner]
     starts_chain = (index == 0) & ~follows[owner]
     ends_a_chain = (index == pieces[owner] - 1) & ends_chain[owner]
-    turn = np.zeros(len(rows))
-    joined = np.flatnonzero(follows)
-    if len(joined):
-        turn[joined - 1] = turning_angles_rad_pairs(end - start, joined)
-    end_turn = np.where(index == pieces[owner] - 1, turn[owner], 0.0)
+    conducting = _conducting_mm(start, end, np.asarray(width_mm, float), follows, pieces,
+                                owner, index)
     lines = shapely.linestrings(np.stack([el_start, el_end], axis=1))
     footprints = shapely.buffer(lines, width / 2, quad_segs=4, cap_style="flat")
     # A bead is round where it starts and stops, flat where it goes on.
@@ -205,7 +210,32 @@ def bead_elements(start_mm: np.ndarray, end_mm: np.ndarray, z_mm: np.ndarray,
             discs = shapely.buffer(shapely.points(ends[mask]), width[mask] / 2, quad_segs=8)
             footprints[mask] = shapely.union(footprints[mask], discs)
     return Elements(el_start, el_end, z[owner], width, height, layer[owner], rows[owner],
-                    chain_of_move[owner], along, end_turn, footprints, layer_z)
+                    owner, length[owner], chain_of_move[owner], along, conducting, footprints,
+                    layer_z)
+
+
+def _conducting_mm(start: np.ndarray, end: np.ndarray, width: np.ndarray, follows: np.ndarray,
+                   pieces: np.ndarray, owner: np.ndarray, index: np.ndarray) -> np.ndarray:
+    """Each element's length less its share of the bends (see `Elements.conducting_mm`).
+
+    A bend takes at most half of each bead beside it; half of what it takes comes off each
+    of the two, from the elements nearest the bend (at most half an element's length each).
+    """
+    length = np.hypot(*(end - start).T)
+    off_end = np.zeros(len(length))      # taken off each bead at its end, mm
+    off_start = np.zeros(len(length))
+    joined = np.flatnonzero(follows)
+    if len(joined):
+        saving = np.minimum(corner_saving_mm(turning_angles_rad_pairs(end - start, joined),
+                                             width[joined - 1]),
+                            np.minimum(length[joined - 1], length[joined]) / 2)
+        off_end[joined - 1] = saving / 2
+        off_start[joined] = saving / 2
+    piece = length[owner] / pieces[owner]
+    from_end = pieces[owner] - 1 - index
+    taken = (np.clip(off_start[owner] - index * piece / 2, 0.0, piece / 2)
+             + np.clip(off_end[owner] - from_end * piece / 2, 0.0, piece / 2))
+    return piece - taken
 
 
 def turning_angles_rad_pairs(steps: np.ndarray, following: np.ndarray) -> np.ndarray:
@@ -320,6 +350,22 @@ def _overlap_area(first: np.ndarray, second: np.ndarray) -> np.ndarray:
     return area
 
 
+def _copy_corner(e: Elements, upper: np.ndarray, lower: np.ndarray, aligned: np.ndarray
+                 ) -> np.ndarray:
+    """Which pairs of overlapping elements on adjacent layers meet at a bend that both
+    layers print: each has a copy on the other layer, on the far element's side of the bend."""
+    twin_below = np.full(len(e), -1)
+    twin_above = np.full(len(e), -1)
+    twin_below[upper[aligned]] = lower[aligned]
+    twin_above[lower[aligned]] = upper[aligned]
+
+    def same_bend(first: np.ndarray, second: np.ndarray) -> np.ndarray:
+        return ((first >= 0) & (e.chain[first] == e.chain[second])
+                & (np.abs(e.bead[first] - e.bead[second]) <= 1))
+
+    return same_bend(twin_below[upper], lower) & same_bend(twin_above[lower], upper)
+
+
 def contacts(elements: Elements, xy_ohm_mm: float, z_ohm_mm: float) -> Contacts:
     """Every conductance between touching elements.
 
@@ -345,26 +391,27 @@ def contacts(elements: Elements, xy_ohm_mm: float, z_ohm_mm: float) -> Contacts:
     groups = layer_groups(e)
     centre = (e.start_mm + e.end_mm) / 2
     direction_of = (e.end_mm - e.start_mm) / np.maximum(length, 1e-12)[:, None]
-    half = length / (2 * e.width_mm * e.height_mm)  # along-bead resistance of half, per Ω·mm
+    # Along-bead resistance of half an element, per Ω·mm.
+    half = e.conducting_mm / (2 * e.width_mm * e.height_mm)
     found_a, found_b, found_g = [], [], []
     for rank, members in enumerate(groups):
         if len(members) == 0:
             continue
         a, b, _ = near_pairs(e, members, members, TOUCH_MM)
-        series = (e.chain[a] == e.chain[b]) & (b == a + 1)
-        # Along one chain, touching elements are a shortcut only where the way round is at
-        # least a bead width longer than the way across (a hairpin, not a bend or a curve).
+        same_chain = e.chain[a] == e.chain[b]
+        series = same_chain & (b == a + 1)
+        # A bead and the next touch round the bend between them, which the bend's saving
+        # counts. Farther along one chain, touching elements are a shortcut only where the way
+        # round is at least a bead width longer than the way across (a hairpin, not a curve).
         across_mm = np.hypot(*(centre[a] - centre[b]).T)
-        close_along = ((e.chain[a] == e.chain[b]) & ~series
+        bend = same_chain & ~series & (np.abs(e.bead[a] - e.bead[b]) <= 1)
+        close_along = (same_chain & ~series
                        & (np.abs(e.along_mm[a] - e.along_mm[b]) - across_mm
                           < np.maximum(e.width_mm[a], e.width_mm[b])))
-        a, b, series = a[~close_along], b[~close_along], series[~close_along]
+        a, b, series = (x[~(bend | close_along)] for x in (a, b, series))
         g = np.empty(len(a))
         sa, sb = a[series], b[series]
-        saving = np.minimum(corner_saving_mm(e.end_turn_rad[sa], e.width_mm[sa]),
-                            np.minimum(length[sa], length[sb]) / 2)
-        g[series] = 1.0 / (xy_ohm_mm * (half[sa] + half[sb]
-                                        - saving / (e.width_mm[sa] * e.height_mm[sa])))
+        g[series] = 1.0 / (xy_ohm_mm * (half[sa] + half[sb]))
         side = ~series
         if side.any():
             sa, sb = a[side], b[side]
@@ -385,11 +432,12 @@ def contacts(elements: Elements, xy_ohm_mm: float, z_ohm_mm: float) -> Contacts:
             ua, lb, area = ua[touching], lb[touching], area[touching]
             # Where beads are stacked copies, current goes up through the copy; the corner
             # where a bead meets the next one's copy is already counted by the corner rule.
+            # Where a level ends on another (a via, the next level), the current also goes up
+            # across the corner, straight from one bead into the other.
             aligned = (_aligned(direction_of, ua, lb)
-                       | (length[ua] <= COMPACT * e.width_mm[ua])
-                       | (length[lb] <= COMPACT * e.width_mm[lb]))
-            copied = np.union1d(ua[aligned], lb[aligned])
-            counted = aligned | ~(np.isin(ua, copied) | np.isin(lb, copied))
+                       | (e.bead_length_mm[ua] <= COMPACT * e.width_mm[ua])
+                       | (e.bead_length_mm[lb] <= COMPACT * e.width_mm[lb]))
+            counted = aligned | ~_copy_corner(e, ua, lb, aligned)
             ua, lb, area = ua[counted], lb[counted], area[counted]
             g = area / (z_ohm_mm * (e.height_mm[ua] + e.height_mm[lb]) / 2)
             found_a.append(np.minimum(ua, lb))

@@ -3,17 +3,24 @@
 Resistivity per mm (ρ_xy) is calibrated on straight coupons. Where a trace of width w turns by
 90°, the corner square carries current like 0.56 of a square (the current cuts the inside of
 the bend), while its centreline counts a whole one (w/2 in, w/2 out): the bend is 0.44·w
-shorter than its centreline. Other turns are scaled by their angle. The planner and
-``tpslice verify`` both count resistance this way, so they agree on serpentines whose chords
-are short.
+shorter than its centreline. What other turns save is far from proportional to the angle (a
+gentle bend saves almost nothing, a sharp one, whose arms overlap near the vertex, much more):
+`SAVED_SQUARES` holds it by angle, from field solves (`tpslice.verify.field`) of an isolated
+bend with long arms on a 0.025 mm grid, whose 90° value is the conformal-mapping one. The
+planner and ``tpslice verify`` both count resistance this way.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-#: Resistance of a 90° corner square, in squares (the usual rule for strips of constant width).
-CORNER_SQUARES = 0.56
+#: Turning angles at which `SAVED_SQUARES` is known, degrees (0 is straight on).
+TURN_DEG = np.arange(0.0, 172.6, 7.5)
+#: Squares of trace a bend of `TURN_DEG` takes off its centreline (interpolated between).
+SAVED_SQUARES = np.array([
+    0.0, 0.0066, 0.0138, 0.0252, 0.0412, 0.0667, 0.0952, 0.1302, 0.1692, 0.2216, 0.2835,
+    0.3578, 0.4428, 0.5554, 0.6891, 0.8538, 1.0628, 1.3387, 1.7022, 2.2162, 2.9819, 4.2751,
+    6.8557, 12.5762])
 
 
 def corner_saving_mm(turn_rad: np.ndarray | float, width_mm: np.ndarray | float
@@ -27,8 +34,8 @@ def corner_saving_mm(turn_rad: np.ndarray | float, width_mm: np.ndarray | float
     width_mm
         Trace width, mm; broadcasts.
     """
-    turn = np.clip(np.abs(np.asarray(turn_rad, float)), 0.0, np.pi)
-    return (1.0 - CORNER_SQUARES) * np.asarray(width_mm, float) * turn / (np.pi / 2)
+    turn = np.degrees(np.clip(np.abs(np.asarray(turn_rad, float)), 0.0, np.pi))
+    return np.interp(turn, TURN_DEG, SAVED_SQUARES) * np.asarray(width_mm, float)
 
 
 def turning_angles_rad(points_mm: np.ndarray) -> np.ndarray:

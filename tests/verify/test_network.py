@@ -12,7 +12,14 @@ import pytest
 from tests.conftest import run_cli
 from tests.parse import parse_gcode
 from tests.shipped import board, printer, trace
-from tpslice.deposit.beads import contacts, elements_of, via_ohm_per_mm, volume_resistivities
+from tpslice.deposit.beads import (
+    ELEMENT_MM,
+    contacts,
+    elements_of,
+    via_ohm_per_mm,
+    volume_resistivities,
+)
+from tpslice.deposit.corners import corner_saving_mm
 from tpslice.deposit.network import terminal_resistances
 from tpslice.verify.check import verify
 
@@ -60,14 +67,15 @@ def test_a_straight_trace_is_rho_times_its_length() -> None:
     length = 50.0
     text = gcode([[line(100, 100 + length, 50)]] * 3)  # the calibrated 3-layer trace
     ohm = network_ohm(text, lambda c: c[:, 0] < 101, lambda c: c[:, 0] > 99 + length)
-    # Terminals are the first and last 1 mm element: their centres are 1 mm less apart.
-    assert ohm == pytest.approx(_rho_xy() * (length - 1.0), rel=0.01)
+    # Terminals are the elements whose centres lie in the first and last mm: the innermost
+    # ones' centres are 2 mm less half an element from the ends.
+    assert ohm == pytest.approx(_rho_xy() * (length - 2.0 + ELEMENT_MM), rel=0.01)
 
 
 def test_a_single_layer_bead_has_three_times_the_resistance_of_the_three_layer_trace() -> None:
     text = gcode([[line(100, 140, 50)]])
     ohm = network_ohm(text, lambda c: c[:, 0] < 101, lambda c: c[:, 0] > 139)
-    assert ohm == pytest.approx(3 * _rho_xy() * 39.0, rel=0.01)
+    assert ohm == pytest.approx(3 * _rho_xy() * (40.0 - 2.0 + ELEMENT_MM), rel=0.01)
 
 
 def test_two_traces_in_parallel_halve_the_resistance() -> None:
@@ -98,7 +106,10 @@ def test_a_square_bend_conducts_as_the_corner_rule_says() -> None:
     text = gcode([[bent]] * 3)
     ohm = network_ohm(text, lambda c: c[:, 0] < 101,
                       lambda c: (c[:, 1] > 69) & (c[:, 0] > 119))
-    assert ohm == pytest.approx(_rho_xy() * (40.0 - 1.0 - 0.44 * 0.8), rel=0.01)
+    assert ohm == pytest.approx(
+        _rho_xy() * (40.0 - 2.0 + ELEMENT_MM - corner_saving_mm(np.pi / 2, 0.8)), rel=0.01)
+    # The conformal value: a 90° corner square is 0.56 of a square.
+    assert corner_saving_mm(np.pi / 2, 0.8) == pytest.approx(0.44 * 0.8, rel=0.01)
 
 
 def _pad(x: float, y: float, size: float = 6.0) -> list[np.ndarray]:

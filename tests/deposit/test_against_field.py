@@ -1,0 +1,79 @@
+"""The bead network against the field solve: serpentines, slanted chords, a via between levels.
+
+Both solve the same deposit between the same terminals (elements in the first lead's first mm
+and the last lead's last mm; in the field, everything beyond those elements' centres, where
+the network's terminal nodes sit), so their difference is the network's physics.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tpslice.deposit.beads import bead_elements, contacts
+from tpslice.deposit.network import terminal_resistances
+from tpslice.verify.field import rasterise, resistance
+
+RHO_XY = 256.0 * 0.8 * 0.72   # Ω·mm: 256 Ω/mm on the calibrated 0.8 × 0.72 mm trace
+RHO_Z = 1013.0 * (0.4 * 0.8 + np.pi * 0.16)
+H = 0.24
+W = 0.8
+LEAD = 3.0
+
+
+def serpentine(chord_mm: float, chords: int, slant_deg: float = 90.0,
+               pitch_mm: float = 1.2) -> np.ndarray:
+    """Leads along x into chords at ``slant_deg`` to x, ``pitch_mm`` apart across them."""
+    along = np.array([np.cos(np.radians(slant_deg)), np.sin(np.radians(slant_deg))])
+    step = pitch_mm / np.sin(np.radians(slant_deg))
+    points = [np.array([-LEAD, 0.0]), np.zeros(2)]
+    for k in range(chords):
+        points.append(points[-1] + (along if k % 2 == 0 else -along) * chord_mm)
+        points.append(points[-1] + [step, 0.0])
+    points[-1] = points[-1] + [LEAD - step, 0.0]
+    return np.array(points)
+
+
+def both_ohm(levels: list[tuple[np.ndarray, list[int]]]) -> tuple[float, float]:
+    """Network and field resistance of polylines printed on the given layers."""
+    start = np.vstack([p[:-1] for p, layers in levels for _ in layers])
+    end = np.vstack([p[1:] for p, layers in levels for _ in layers])
+    layer = np.concatenate([np.full(len(p) - 1, k) for p, layers in levels for k in layers])
+    width = np.full(len(layer), W)
+    first, last = -LEAD + 1.0, max(p[:, 0].max() for p, _ in levels) - 1.0
+    elements = bead_elements(start, end, (layer + 1) * H, width, np.full(len(layer), H))
+    x = elements.centre_mm[:, 0]
+    high, low = np.flatnonzero(x < first), np.flatnonzero(x > last)
+    network = terminal_resistances(len(elements), contacts(elements, RHO_XY, RHO_Z),
+                                   [high, low])[0, 1]
+    deposit = rasterise(start, end, layer, width, H)
+    cell_x = deposit.centres_mm()[:, 0]
+    field = resistance(deposit, cell_x <= x[high].max(), cell_x >= x[low].min(), RHO_XY, RHO_Z)
+    return float(network), field.ohm
+
+
+@pytest.mark.parametrize("chord_mm", [2.0, 5.0, 20.0])
+def test_a_serpentine_agrees_with_the_field(chord_mm: float) -> None:
+    network, field = both_ohm([(serpentine(chord_mm, 6), [0, 1, 2])])
+    assert network == pytest.approx(field, rel=0.02)
+    if chord_mm < 10:
+        # The centreline (bends as full squares) is far off: the test can tell a network
+        # that forgets the bends.
+        centreline = RHO_XY / (W * 3 * H) * (
+            np.hypot(*np.diff(serpentine(chord_mm, 6), axis=0).T).sum() - 2.0)
+        assert abs(centreline / field - 1) > 0.05
+
+
+def test_a_slanted_serpentine_agrees_with_the_field() -> None:
+    # Chords at 67.5° to the leads turn by 67.5° and 112.5°: a rule linear in the angle
+    # misses what the sharp bend saves.
+    network, field = both_ohm([(serpentine(2.0, 8, slant_deg=67.5), [0, 1, 2])])
+    assert network == pytest.approx(field, rel=0.02)
+
+
+def test_a_via_between_two_levels_agrees_with_the_field() -> None:
+    lower = np.array([[-LEAD, 0.0], [8.0, 0.0], [8.0, 1.2], [0.0, 1.2]])
+    via = np.array([[0.0, 1.2], [1.2, 1.2]])
+    upper = np.array([[0.0, 1.2], [0.0, 2.4], [8.0, 2.4], [8.0, 3.6], [12.0, 3.6]])
+    network, field = both_ohm([(lower, [0, 1, 2]), (via, [3, 4]), (upper, [5, 6, 7])])
+    assert network == pytest.approx(field, rel=0.02)
