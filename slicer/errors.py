@@ -34,3 +34,8 @@ class CalibrationError(TpsliceError):
 
 class InputError(TpsliceError):
     """A command-line argument or input file is unusable."""
+
+
+class OutputError(TpsliceError):
+    """An output file cannot be written where the user asked (no folder, no space, no
+    permission)."""

@@ -1,8 +1,11 @@
-"""Reading users' JSON files, and atomic output: every file appears complete or not at all.
+"""Reading users' JSON files, checking output paths, and atomic output: every file appears
+complete or not at all.
 
-All outputs of a command are first written to temporary files beside their targets, and only
-renamed into place once every one of them has been written, so a failure part-way leaves no
-partial output behind.
+Every command checks its output paths with `check_outputs` before it starts its work, so a
+mistyped folder costs no time. All outputs of a command are then first written to temporary
+files beside their targets, and only renamed into place once every one of them has been
+written, so a failure part-way leaves no partial output behind. Folders are never created:
+an output's folder must exist.
 """
 
 from __future__ import annotations
@@ -14,7 +17,73 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from tpslice.errors import InputError
+from tpslice.errors import InputError, OutputError
+
+
+def check_outputs(outputs: Mapping[str, Path | None],
+                  inputs: Mapping[str, Path | None] | None = None) -> None:
+    """Refuse output paths that could not be written, before any work is done.
+
+    Parameters
+    ----------
+    outputs
+        How each output is named in messages (``"-o"``, ``"--report"``) → its path, or None
+        when it will not be written.
+    inputs
+        How each input is named in messages (``"the model"``) → its path, or None; no output
+        may be one of them.
+
+    Raises
+    ------
+    InputError
+        Every problem at once: a folder that does not exist (folders are not created), a path
+        that is a folder, a folder that cannot be written, an output that is an input, two
+        outputs at one path.
+    """
+    problems: list[str] = []
+    given = [(label, Path(path)) for label, path in outputs.items() if path is not None]
+    sources = [(label, Path(path)) for label, path in (inputs or {}).items() if path is not None]
+    missing_folders: set[Path] = set()
+    for index, (label, path) in enumerate(given):
+        problem = _output_problem(label, path)
+        if problem:
+            if path.parent not in missing_folders:  # said once for outputs side by side
+                problems.append(problem)
+            if not path.parent.is_dir():
+                missing_folders.add(path.parent)
+            continue
+        for source_label, source in sources:
+            if _same_file(path, source):
+                problems.append(f"{label} {path} is {source_label} too; writing it would "
+                                "replace that input: give another path")
+        for other_label, other in given[:index]:
+            if _same_file(path, other):
+                problems.append(f"{other_label} and {label} are both {path}; give each its "
+                                "own path")
+    if problems:
+        raise InputError(*problems)
+
+
+def _output_problem(label: str, path: Path) -> str | None:
+    folder = path.parent
+    if path.is_dir():
+        return f"{label} {path} is a folder; give the name of a file to write (in it or elsewhere)"
+    if not folder.exists():
+        return (f"{label} {path}: the folder {folder} does not exist (folders are not "
+                "created); create it or give another path")
+    if not folder.is_dir():
+        return f"{label} {path}: {folder} is not a folder; give another path"
+    if not os.access(folder, os.W_OK | os.X_OK):
+        return f"{label} {path}: the folder {folder} is not writable; give another path"
+    return None
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    """Whether two paths name one file (hard and symbolic links included)."""
+    try:
+        return os.path.samefile(a, b)
+    except OSError:  # one of them does not exist (yet)
+        return a.resolve() == b.resolve()
 
 
 def write_files_atomically(contents: Mapping[Path, str | bytes]) -> None:
@@ -23,13 +92,19 @@ def write_files_atomically(contents: Mapping[Path, str | bytes]) -> None:
     Parameters
     ----------
     contents
-        Target path → text (written as UTF-8 with ``\\n`` line ends) or bytes.
+        Target path → text (written as UTF-8 with ``\\n`` line ends) or bytes. Each target's
+        folder must exist.
+
+    Raises
+    ------
+    OutputError
+        A file cannot be written (no such folder, no permission, disk full), naming it.
     """
     temporaries: list[tuple[Path, Path]] = []
+    target = None
     try:
         for target, data in contents.items():
             target = Path(target)
-            target.parent.mkdir(parents=True, exist_ok=True)
             fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp",
                                             dir=target.parent)
             temporaries.append((Path(tmp_name), target))
@@ -41,6 +116,10 @@ def write_files_atomically(contents: Mapping[Path, str | bytes]) -> None:
                 os.fsync(handle.fileno())
         for tmp, target in temporaries:
             os.replace(tmp, target)
+    except OSError as err:
+        raise OutputError(f"{target}: cannot be written ({err.strerror or err}); check that "
+                          "its folder exists and is writable and that the disk has space"
+                          ) from None
     finally:
         for tmp, _ in temporaries:
             tmp.unlink(missing_ok=True)

@@ -20,11 +20,24 @@ class Progress:
         2 verbose (every step with its time).
     stream
         Where to write.
+
+    Attributes
+    ----------
+    failed_step
+        The innermost step an exception left, with that exception (the CLI names the step
+        when the exception turns out to be a bug), or None.
     """
 
     def __init__(self, verbosity: int = 1, stream: TextIO | None = None) -> None:
         self.verbosity = verbosity
         self.stream = stream if stream is not None else sys.stderr
+        self.failed_step: tuple[str, BaseException] | None = None
+
+    def step_that_raised(self, error: BaseException) -> str | None:
+        """The name of the innermost step ``error`` came out of, if it came out of one."""
+        if self.failed_step is not None and self.failed_step[1] is error:
+            return self.failed_step[0]
+        return None
 
     @contextmanager
     def step(self, name: str) -> Iterator[None]:
@@ -44,6 +57,10 @@ class Progress:
             timer.start()
         try:
             yield
+        except BaseException as error:
+            if self.failed_step is None or self.failed_step[1] is not error:
+                self.failed_step = (name, error)
+            raise
         finally:
             if timer is not None:
                 timer.cancel()

@@ -2,7 +2,9 @@
 
 The only package that prints results or exits. User errors (`TpsliceError`) become one line
 each on stderr and exit status 2; results go to stdout (``--json`` where a result is data);
-progress goes to stderr.
+progress goes to stderr. Any other exception is a bug in tpslice: it becomes one line naming
+the command and the step it was in, with exit status `EXIT_INTERNAL_ERROR` (``-v`` prints its
+traceback too).
 """
 
 from __future__ import annotations
@@ -10,6 +12,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import traceback
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -19,10 +22,15 @@ from tpslice.cli.commands import slice as slice_
 from tpslice.cli.options import Parser, common_options
 from tpslice.cli.output import progress_for
 from tpslice.errors import TpsliceError
+from tpslice.progress import Progress
 
 #: The command modules, in the order ``tpslice --help`` lists them; each is named as its command.
 _LISTED = (slice_, verify, pick, profile, sense, coupon, calibrate, analyze)
 COMMANDS = tuple(module.__name__.rpartition(".")[2] for module in _LISTED)
+#: Exit status of a bug in tpslice (EX_SOFTWARE of BSD's sysexits.h), apart from a check that
+#: fails (1) and unusable input (2).
+EXIT_INTERNAL_ERROR = 70
+_REPORT_TO = "to the tpslice maintainers with the command you ran"
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -48,6 +56,21 @@ def main(argv: Sequence[str] | None = None) -> int:
         # The reader of stdout went away (e.g. `| head`): stop quietly, as other tools do.
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
+    except Exception as err:
+        return _internal_error(err, args, progress)
+
+
+def _internal_error(err: Exception, args: argparse.Namespace, progress: Progress) -> int:
+    """One line for a bug: the command, what it was doing, the exception, where to report it
+    (and with -v the traceback first)."""
+    command = " ".join(word for word in (args.command, getattr(args, "action", None)) if word)
+    doing = progress.step_that_raised(err) or f"running '{command}'"
+    if args.verbose:
+        traceback.print_exception(err, file=sys.stderr)
+    message = str(err).replace("\n", " ").strip()
+    print(f"tpslice: internal error in '{command}' while {doing}: {type(err).__name__}: "
+          f"{message}; please report it {_REPORT_TO}", file=sys.stderr)
+    return EXIT_INTERNAL_ERROR
 
 
 def _with_default_command(argv: list[str]) -> list[str]:
@@ -70,7 +93,8 @@ def _build_parser() -> argparse.ArgumentParser:
         epilog="Run 'tpslice MODEL POINTS -o OUT.gcode' to slice (MODEL is an existing file), "
                "or one of the commands above.")
     parser.add_argument("--version", action="version", version=f"tpslice {__version__}")
-    commands = parser.add_subparsers(title="commands", metavar="COMMAND", parser_class=Parser)
+    commands = parser.add_subparsers(title="commands", dest="command", metavar="COMMAND",
+                                     parser_class=Parser)
     for command in _LISTED:
         command.add_parser(commands, common)
     return parser

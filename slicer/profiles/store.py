@@ -57,6 +57,7 @@ def set_values(name: str, updates: dict[str, Any]) -> dict[str, Any]:
     for key, value in updates.items():
         _assign(document, key, value)
     check_document(path, document, kind)
+    path.parent.mkdir(parents=True, exist_ok=True)  # the config folder is tpslice's own
     write_file_atomically(path, _dump(document))
     resolved = load_profile(name, kind)
     return {key: resolved[key] for key in updates}

@@ -37,10 +37,10 @@ def test_a_broken_user_profile_stops_coupon_with_its_path(
     broken = isolated_config / "profiles" / "materials" / "pla.toml"
     broken.parent.mkdir(parents=True)
     broken.write_text("[temperature\n")
-    out = tmp_path / "out" / "c.gcode"
+    out = tmp_path / "c.gcode"
     assert run_cli("coupon", "-o", str(out)) == 2
     assert f"--body-material: {broken}: broken TOML" in capsys.readouterr().err
-    assert not out.parent.exists() or list(out.parent.iterdir()) == []
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_coupon_json_and_quiet(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -18,6 +18,7 @@ from tpslice.cli.options import (
 )
 from tpslice.cli.output import emit_table, usage
 from tpslice.errors import InputError
+from tpslice.files import check_outputs
 from tpslice.profiles.defaults import DEFAULT_PRINTER, DEFAULT_TRACE_MATERIAL
 from tpslice.progress import Progress
 
@@ -35,7 +36,8 @@ def add_parser(commands: Any, common: argparse.ArgumentParser) -> None:
     analyze = commands.add_parser(
         "analyze", parents=[common], help="the electrical analyses behind a design",
         description="Tables on stdout (--json, --csv), optionally a figure (--plot PNG).")
-    kinds = analyze.add_subparsers(title="analyses", metavar="ANALYSIS", parser_class=Parser)
+    kinds = analyze.add_subparsers(title="analyses", dest="action", metavar="ANALYSIS",
+                                   parser_class=Parser)
     analyze.set_defaults(handler=lambda args, progress: usage(analyze))
 
     scalability = kinds.add_parser(
@@ -100,6 +102,7 @@ def _analyze_scalability(args: argparse.Namespace, progress: Progress) -> int:
     from tpslice.model.trace_geometry import TraceGeometry
     from tpslice.profiles import load_profile
 
+    check_outputs({"--plot": args.plot})
     if not 2 <= args.max_n <= 200:
         raise InputError(f"--max-n {args.max_n} is out of range; use 2 to 200")
     check_positive("--min-gap-us", args.min_gap_us)
@@ -131,6 +134,7 @@ def _analyze_robustness(args: argparse.Namespace, progress: Progress) -> int:
     from tpslice.electrical.analyses import robustness
     from tpslice.electrical.plots import robustness_png
 
+    check_outputs({"--plot": args.plot})
     check_positive("--c-pf", args.c_pf)
     if not 1 <= args.trials <= 1_000_000:
         raise InputError(f"--trials {args.trials} is out of range; use 1 to 1000000")
@@ -157,6 +161,7 @@ def _analyze_optimise(args: argparse.Namespace, progress: Progress) -> int:
     from tpslice.electrical.analyses import optimise_single_wire
     from tpslice.electrical.plots import optimise_png
 
+    check_outputs({"--plot": args.plot})
     if not 1 <= args.n <= 200:
         raise InputError(f"--n {args.n} is out of range; use 1 to 200")
     params = _board_params(args)

@@ -13,7 +13,6 @@ from tpslice.calibration.defaults import (
 )
 from tpslice.cli.options import add_json_option, add_profile_options, lengths, load_run_profiles
 from tpslice.cli.output import duration, print_json
-from tpslice.errors import InputError
 from tpslice.progress import Progress
 
 
@@ -46,13 +45,15 @@ def add_parser(commands: Any, common: argparse.ArgumentParser) -> None:
 
 
 def _coupon(args: argparse.Namespace, progress: Progress) -> int:
+    from tpslice.files import check_outputs
+
+    csv_path = args.csv or args.output.with_suffix(".csv")
+    check_outputs({"-o": args.output,
+                   "--csv" if args.csv else "the CSV (default: -o with .csv)": csv_path})
     from tpslice.calibration.coupon_files import write_coupon_files
     from tpslice.calibration.coupons import CouponRequest
 
     printer, body, trace = load_run_profiles(args)
-    csv_path = args.csv or args.output.with_suffix(".csv")
-    if csv_path.resolve() == args.output.resolve():
-        raise InputError(f"--csv {csv_path} is the G-code output too; give another path")
     request = CouponRequest(args.horizontal, args.vertical, args.samples)
     written = write_coupon_files(request, printer, body, trace, args.output, csv_path,
                                  progress.step)

@@ -44,12 +44,15 @@ def add_parser(commands: Any, common: argparse.ArgumentParser) -> None:
 def _pick(args: argparse.Namespace, progress: Progress) -> int:
     import webbrowser
 
-    from tpslice.io.mesh import load_model
-    from tpslice.pick.server import PickSession, serve
+    from tpslice.files import check_outputs
 
     if not 0 <= args.port <= 65535:
         raise InputError(f"--port {args.port} must be 0 (any free port) to 65535")
     check_scale(args.scale)
+    check_outputs({"-o": args.output}, {"the model": args.model})
+    from tpslice.io.mesh import load_model
+    from tpslice.pick.server import PickSession, serve
+
     printer, _body, trace = load_run_profiles(args)
     board = load_board(args.board)
     with progress.step("reading the model"):

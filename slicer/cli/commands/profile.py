@@ -20,7 +20,8 @@ def add_parser(commands: Any, common: argparse.ArgumentParser) -> None:
                                   "profiles", description="List, show, change and check "
                                   "profiles. Your changes live in your config directory; the "
                                   "built-in files are never changed.")
-    actions = profile.add_subparsers(title="actions", metavar="ACTION", parser_class=Parser)
+    actions = profile.add_subparsers(title="actions", dest="action", metavar="ACTION",
+                                     parser_class=Parser)
     listing = actions.add_parser("list", parents=[common], help="every profile")
     add_json_option(listing, "print as JSON")
     listing.set_defaults(handler=_profile_list)

@@ -21,7 +21,8 @@ def add_parser(commands: Any, common: argparse.ArgumentParser) -> None:
         description="Talk to an Arduino running firmware/tpsense (or a simulated one: --port "
                     "'sim://out.json?touch=1,3,2&drift=2pF'): calibrate, recognise touches, "
                     "measure SNR, record raw readings.")
-    actions = sense.add_subparsers(title="actions", metavar="ACTION", parser_class=Parser)
+    actions = sense.add_subparsers(title="actions", dest="action", metavar="ACTION",
+                                   parser_class=Parser)
 
     def with_port(parser: argparse.ArgumentParser) -> None:
         parser.add_argument("--port", help="serial port or URL (default: the one Arduino "
@@ -128,8 +129,10 @@ def _touchpoint_names(args: argparse.Namespace) -> list[str]:
 
 
 def _sense_calibrate(args: argparse.Namespace, progress: Progress) -> int:
+    from tpslice.files import check_outputs
     from tpslice.sensing.calibrate import NO_TOUCH, calibrate
 
+    check_outputs({"-o": args.output}, {"--report": args.report})
     names = _touchpoint_names(args)
     device = _device(args)
 
@@ -226,9 +229,10 @@ def _sense_snr(args: argparse.Namespace, progress: Progress) -> int:
 
 
 def _sense_record(args: argparse.Namespace, progress: Progress) -> int:
-    from tpslice.files import write_files_atomically
+    from tpslice.files import check_outputs, write_files_atomically
     from tpslice.sensing.session import record_rows
 
+    check_outputs({"-o": args.output})
     device = _device(args)
     try:
         rows = record_rows(device, args.seconds)

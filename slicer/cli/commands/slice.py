@@ -52,8 +52,7 @@ def add_parser(commands: Any, common: argparse.ArgumentParser) -> None:
 
 def _slice(args: argparse.Namespace, progress: Progress) -> int:
     """Design (and unless --design-only, print) the model; write the files; summarise."""
-    from tpslice.files import write_files_atomically
-    from tpslice.pipeline import run_design, run_print
+    from tpslice.files import check_outputs, write_files_atomically
 
     check_scale(args.scale)
     if args.output is None and not args.design_only:
@@ -61,8 +60,12 @@ def _slice(args: argparse.Namespace, progress: Progress) -> int:
     report_path = args.report or (args.output.with_suffix(".json") if args.output else None)
     if args.design_only and report_path is None:
         raise InputError("--design-only needs --report design.json (where to write the design)")
-    if args.output is not None and report_path == args.output:
-        raise InputError(f"--report {report_path} is the G-code file; give another name")
+    check_outputs({"-o": None if args.design_only else args.output,
+                   "--report" if args.report else "the report (default: -o with .json)":
+                   report_path, "--preview": args.preview},
+                  {"the model": args.model, "the points file": args.points})
+    from tpslice.pipeline import run_design, run_print  # slow to import: after the checks
+
     printer, body, trace, board = load_run_profiles_with_overrides(args)
     if args.design_only:
         run = run_design(args.model, args.points, printer, trace, board, args.wiring,
