@@ -1,17 +1,30 @@
-"""Shared fixtures: an isolated config directory and coupon files made once per session."""
+"""Shared fixtures: an isolated config directory and coupon files made once per session; the
+Hypothesis profiles."""
 
 from __future__ import annotations
 
 from collections.abc import Iterator
+from datetime import timedelta
 from pathlib import Path
 
 import pytest
+from hypothesis import HealthCheck, settings
 
 from tests.parse import parse_gcode
 from tpslice.cli import main
 from tpslice.gcode.reader import ParsedGcode
 
 SMALL_COUPONS = ["--horizontal", "20,30", "--vertical", "2,3", "--samples", "2"]
+
+# "ci" (the default) bounds the examples so that tests/fuzz runs in under two minutes on one
+# core; "long" (pytest --hypothesis-profile=long) tries many more. The fuzz cases reuse the
+# test's capsys and tmp_path across examples on purpose (each case clears what it reads).
+settings.register_profile(
+    "ci", max_examples=100, deadline=timedelta(seconds=10), derandomize=True,
+    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+settings.register_profile("long", settings.get_profile("ci"), max_examples=1000,
+                          derandomize=False)
+settings.load_profile("ci")
 
 
 @pytest.fixture(autouse=True, scope="session")

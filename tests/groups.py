@@ -7,3 +7,8 @@ from __future__ import annotations
 def example_group(name: str) -> str:
     """The group of the tests that check the main job on ``examples/<name>``."""
     return f"example-{name}"
+
+
+def fuzz_group(module: str) -> str:
+    """The group of one fuzz module's tests (they share its module-scoped model and profiles)."""
+    return f"fuzz-{module.rpartition('.')[2]}"

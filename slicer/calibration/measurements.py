@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import csv
 import difflib
-import io
 import math
 import re
 from dataclasses import dataclass
@@ -77,7 +76,14 @@ def read_measurements(path: Path) -> MeasurementFile:
     data_lines: list[tuple[int, str]] = []
     for number, line in enumerate(text.splitlines(), 1):
         if line.lstrip().startswith("#"):
-            metadata.update(re.findall(r"([A-Za-z_]+)=(\S+)", line))
+            found = dict(re.findall(r"([A-Za-z_]+)=(\S+)", line))
+            for key, value in found.items():
+                length = _number(value) if key.endswith("_mm") else 1.0
+                if length is None or length <= 0:
+                    raise CalibrationError(f"{path} line {number}: {key} {value!r} is not a "
+                                           "positive number of mm; correct or delete that "
+                                           "comment")
+            metadata.update(found)
         elif line.strip():
             data_lines.append((number, line))
     if not data_lines:
@@ -91,8 +97,9 @@ def read_measurements(path: Path) -> MeasurementFile:
                                f"{missing[0]!r}; it must read kind,length_mm,sample,ohms")
     problems: list[str] = []
     rows: list[Measurement] = []
-    reader = csv.reader(io.StringIO("\n".join(line for _, line in data_lines[1:])))
-    for (number, _), cells in zip(data_lines[1:], reader, strict=True):
+    for number, line in data_lines[1:]:
+        # One record per line: a quote left open must not swallow the lines after it.
+        cells = next(csv.reader([line]))
         where = f"{path} line {number}"
         if len(cells) != len(header):
             problems.append(f"{where}: has {len(cells)} fields, the header has {len(header)}; "

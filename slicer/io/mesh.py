@@ -26,6 +26,8 @@ from tpslice.io.bodies import join_bodies
 from tpslice.profiles import Profile
 
 SUPPORTED_SUFFIXES = (".stl", ".obj", ".ply", ".3mf", ".off", ".glb", ".gltf")
+#: Largest coordinate a model may have, mm (beyond it the file is garbage, not a big model).
+MAX_COORDINATE_MM = 1e9
 
 
 @dataclass(frozen=True, eq=False)
@@ -110,8 +112,10 @@ def load_model(path: Path, printer: Profile, scale: float = 1.0,
     path = Path(path)
     raw = _read(path)
     if scale != 1.0:
-        raw.apply_scale(scale)
+        with np.errstate(all="ignore"):  # an overflow is refused just below, in one line
+            raw.apply_scale(scale)
     file_triangles = np.array(raw.triangles)
+    _check_coordinates(path, file_triangles, scale)
     mesh = trimesh.Trimesh(raw.vertices, raw.faces, process=True, validate=True)
     mesh.merge_vertices()
     _check_closed(path, mesh)
@@ -147,13 +151,33 @@ def _read(path: Path) -> trimesh.Trimesh:
         raise InputError(f"{path}: cannot read {path.suffix or 'files without an extension'}; "
                          f"use one of {', '.join(SUPPORTED_SUFFIXES)}")
     try:
-        loaded = trimesh.load(path, force="mesh", process=False)
+        # NaN or huge coordinates warn in trimesh's arithmetic; they are refused in one line.
+        with np.errstate(all="ignore"):
+            loaded = trimesh.load(path, force="mesh", process=False)
     except Exception as err:  # trimesh raises many types for broken files
         raise InputError(f"{path}: is not a readable mesh ({type(err).__name__}: {err}); "
                          "export it again as STL") from None
     if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
         raise InputError(f"{path}: holds no triangles; export the solid as a mesh (STL)")
     return loaded
+
+
+def _check_coordinates(path: Path, triangles: np.ndarray, scale: float) -> None:
+    """Refuse NaN, infinite or absurdly large coordinates (a broken export or a bad
+    ``--scale``), naming the first triangle that has one."""
+    with np.errstate(invalid="ignore", over="ignore"):
+        bad = ~(np.abs(triangles) <= MAX_COORDINATE_MM).all(axis=(1, 2))
+    if bad.any():
+        first = int(np.argmax(bad))
+        scaled = f" after --scale {scale:g}" if scale != 1.0 else ""
+        raise InputError(f"{path}: {int(bad.sum())} triangle(s) have coordinates that are not "
+                         f"numbers or beyond {MAX_COORDINATE_MM:g} mm{scaled}, the first is "
+                         f"triangle {first} ({_fmt_triangle(triangles[first])}); export the "
+                         "model again" + (" or check --scale" if scaled else ""))
+
+
+def _fmt_triangle(triangle: np.ndarray) -> str:
+    return "; ".join(" ".join(f"{v:g}" for v in corner) for corner in triangle)
 
 
 def _check_closed(path: Path, mesh: trimesh.Trimesh) -> None:

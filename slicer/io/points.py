@@ -173,11 +173,20 @@ def _unknown(where: str, keys: Any, allowed: tuple[str, ...]) -> list[str]:
     return problems
 
 
+def _finite(value: Any) -> bool:
+    """Whether a JSON value is a finite number (not a bool, not an int beyond a float's
+    range)."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return False
+    try:
+        return math.isfinite(value)
+    except OverflowError:
+        return False
+
+
 def _vector(where: str, field: str, value: Any, problems: list[str],
             unit: bool = False) -> tuple[float, float, float] | None:
-    ok = (isinstance(value, list) and len(value) == 3
-          and all(isinstance(v, int | float) and not isinstance(v, bool) for v in value))
-    if ok and all(math.isfinite(v) for v in value):
+    if isinstance(value, list) and len(value) == 3 and all(_finite(v) for v in value):
         vector = tuple(float(v) for v in value)
         if unit:
             length = math.sqrt(sum(v * v for v in vector))
@@ -214,8 +223,7 @@ def _point(path: Path, kind: str, index: int, item: Any, allowed: tuple[str, ...
     normal = _vector(where, "normal", item["normal"], problems, unit=True) \
         if "normal" in item else None
     radius = item.get("radius_mm")
-    if "radius_mm" in item and not (isinstance(radius, int | float) and not isinstance(
-            radius, bool) and math.isfinite(radius) and 2 <= radius <= 30):
+    if "radius_mm" in item and not (_finite(radius) and 2 <= radius <= 30):
         problems.append(f"{where}: radius_mm {json.dumps(radius)} must be a number from 2 to 30")
     if len(problems) > found or position is None:
         return None

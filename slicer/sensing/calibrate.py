@@ -9,6 +9,7 @@ asks for, so calibration runs unattended.
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -86,9 +87,18 @@ class Calibration:
                                        int(c["count"])) for c in data["classes"])
             result = cls(classes, dict(data.get("board", {})), float(data["unit_ns"]))
             result.baseline  # noqa: B018 (must exist)
-        except (KeyError, TypeError, ValueError, StopIteration) as err:
+        except (KeyError, TypeError, ValueError, StopIteration, OverflowError) as err:
             raise InputError(f"{path}: malformed calibration ({err!r} missing or wrong); "
                              "calibrate again") from None
+        for c in classes:
+            if not (math.isfinite(c.mean_us) and math.isfinite(c.std_us) and c.std_us >= 0
+                    and c.count >= 0):
+                raise InputError(f"{path}: class {c.name!r} has mean_us {c.mean_us:g}, std_us "
+                                 f"{c.std_us:g} and count {c.count} (finite, not negative); "
+                                 "calibrate again")
+        if not (math.isfinite(result.unit_ns) and result.unit_ns > 0):
+            raise InputError(f"{path}: unit_ns {result.unit_ns:g} must be a positive tick "
+                             "length; calibrate again")
         if len(result.touchpoints) < 1:
             raise InputError(f"{path}: the calibration has no touchpoints; calibrate again")
         return result

@@ -6,6 +6,7 @@ wrong checksum); a line of another protocol version raises `ProtocolError`.
 
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass
 from functools import reduce
@@ -13,7 +14,9 @@ from functools import reduce
 from tpslice.errors import TpsliceError
 
 PROTOCOL_VERSION = 1
-_FRAME = re.compile(r"^\$(TP,(\d+),(\d+),([RTEI])(?:,([^*]*))?)\*([0-9A-F]{2})$")
+# Version and sequence are ASCII digits of at most a uint32's ten (longer ones are noise).
+_FRAME = re.compile(r"^\$(TP,([0-9]{1,10}),([0-9]{1,10}),([RTEI])(?:,([^*]*))?)"
+                    r"\*([0-9A-F]{2})$")
 
 
 class ProtocolError(TpsliceError):
@@ -112,7 +115,7 @@ def parse_line(line: str | bytes) -> Message | None:
         if kind == "E":
             return DeviceError(seq, parts[0]) if len(parts) == 1 else None
         pairs = dict(part.split("=", 1) for part in parts)
-        float(pairs["unit_ns"])
-        return Info(seq, pairs)
+        unit_ns = float(pairs["unit_ns"])
+        return Info(seq, pairs) if math.isfinite(unit_ns) and unit_ns > 0 else None
     except (IndexError, ValueError, KeyError):
         return None

@@ -137,6 +137,12 @@ def _csv(tmp_path: Path, body: str) -> Path:
     ("kind,length_mm,sample,ohms\nhorizontal,40,1,30\nhorizontal,80,1,20\nhorizontal,120,1,10\n",
      "horizontal resistance does not grow with length"),
     ("# only comments\n", "has no header line"),
+    # A quote left open took the lines after it into one record (was a ValueError from zip).
+    ('kind,length_mm,sample,ohms\n"40\nhorizontal\n', "line 2: has 1 fields"),
+    # The geometry the comments record must be numbers (was a ValueError from float).
+    ("# trace_width_mm=wide\nkind,length_mm,sample,ohms\nhorizontal,40,1,10\n"
+     "horizontal,80,1,20\nhorizontal,120,1,30\n", "bad.csv line 1: trace_width_mm 'wide' is "
+     "not a positive number of mm; correct or delete that comment"),
 ])
 def test_malformed_csv_gets_one_line_per_problem_and_status_2(
         tmp_path: Path, body: str, message: str, capsys: pytest.CaptureFixture[str]) -> None:

@@ -168,3 +168,29 @@ def test_a_self_intersecting_surface_is_refused_with_where(
     # The doubly enclosed pentagon lies within the star's inner radius (about 11.5 mm).
     numbers = [float(v) for v in re.findall(r"-?\d+\.\d", caught.value.problems[0])[:4]]
     assert all(abs(v) < 13 for v in numbers)
+
+
+@pytest.mark.parametrize("value", [float("nan"), float("inf"), 3e38])
+def test_coordinates_that_are_not_numbers_are_named_in_one_line(
+        tmp_path: Path, value: float, recwarn: pytest.WarningsRecorder) -> None:
+    # Was "the mesh is not closed" around a hole at NaN, with numpy warnings on stderr.
+    path = tmp_path / "broken.stl"
+    data = bytearray(trimesh.creation.box((40, 30, 20)).export(file_type="stl"))
+    data[84 + 12 + 4 * 50:84 + 16 + 4 * 50] = np.float32(value).tobytes()  # triangle 4
+    path.write_bytes(bytes(data))
+    with pytest.raises(InputError) as caught:
+        load_model(path, printer())
+    assert caught.value.problems[0].startswith(
+        f"{path}: 1 triangle(s) have coordinates that are not numbers or beyond 1e+09 mm, the "
+        f"first is triangle 4 ({np.float32(value):g} ")
+    assert caught.value.problems[0].endswith("); export the model again")
+    assert not [w for w in recwarn if issubclass(w.category, RuntimeWarning)]
+
+
+def test_a_scale_that_overflows_is_named(tmp_path: Path) -> None:
+    path = _save(trimesh.creation.box((40, 30, 20)), tmp_path / "box.stl")
+    with pytest.raises(InputError) as caught:
+        load_model(path, printer(), scale=1e307)
+    assert "12 triangle(s) have coordinates that are not numbers or beyond 1e+09 mm after " \
+           "--scale 1e+307" in caught.value.problems[0]
+    assert caught.value.problems[0].endswith("; export the model again or check --scale")

@@ -80,6 +80,10 @@ def _edit(change) -> dict:
      "touchpoints[1] ('middle').position: [5, \"ten\", 10] must be 3 finite numbers"),
     (lambda d: d["touchpoints"][0].update(position=[float("nan"), 0, 10]),
      "touchpoints[0] ('left').position: [NaN, 0, 10] must be 3 finite numbers"),
+    # An integer beyond a float's range (was an OverflowError from math.isfinite).
+    (lambda d: d["touchpoints"][0].update(position=[10 ** 400, 0, 10]),
+     "touchpoints[0] ('left').position: [" + str(10 ** 400)[:20]),
+    (lambda d: d["touchpoints"][0].update(radius_mm=10 ** 400), "radius_mm 1000"),
     (lambda d: d["connections"][0].update(normal=[0, 0, 0]),
      "connections[0] ('wire').normal: [0, 0, 0] has no direction"),
     (lambda d: d["touchpoints"][0].update(name="a;b"), "name \"a;b\" must be 1 to 40 letters"),

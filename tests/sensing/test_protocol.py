@@ -37,6 +37,19 @@ def test_anything_else_is_not_a_message(line: str | bytes) -> None:
     assert parse_line(line) is None
 
 
+def _framed(inner: str) -> str:
+    return f"${inner}*{checksum(inner):02X}"
+
+
+@pytest.mark.parametrize("inner", [
+    "TP,1," + "9" * 5000 + ",R,1600,16",  # past int()'s digit limit: was a ValueError
+    "TP," + "1" * 11 + ",3,R,1600,16", "TP,1,\u0663,R,1600,16",  # not a uint32, not ASCII
+    "TP,1,3,I,board=x,unit_ns=nan", "TP,1,3,I,unit_ns=0", "TP,1,3,I,unit_ns=-62.5",
+    "TP,1,3,I,unit_ns=1e999"])
+def test_a_framed_line_with_impossible_numbers_is_not_a_message(inner: str) -> None:
+    assert parse_line(_framed(inner)) is None
+
+
 def test_a_cut_line_is_dropped_but_the_next_one_reads() -> None:
     whole = frame(9, "R,1600,16")
     assert parse_line(whole[5:]) is None

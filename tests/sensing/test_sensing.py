@@ -281,3 +281,26 @@ def test_calibrate_run_and_snr_through_a_pty_with_an_unplug(tmp_path: Path) -> N
     assert len(notices) == 2 and "went away" in notices[0] and "is back" in notices[1]
     # The two noise lines and the cut one; pulling the cable may cut one more in flight.
     assert device.reconnects == 1 and 3 <= device.skipped <= 4
+
+
+def _calibration_file(tmp_path: Path, mean_us: object = 20.0, unit_ns: object = 62.5) -> Path:
+    path = tmp_path / "cal.json"
+    path.write_text(json.dumps({"version": 1, "board": {}, "unit_ns": unit_ns, "classes": [
+        {"name": "none", "mean_us": 10.0, "std_us": 0.2, "count": 50},
+        {"name": "one", "mean_us": mean_us, "std_us": 0.2, "count": 50}]}))
+    return path
+
+
+@pytest.mark.parametrize(("mean_us", "unit_ns", "message"), [
+    # An integer beyond a float's range (was an OverflowError through the CLI's guard).
+    (10 ** 400, 62.5, "malformed calibration (OverflowError"),
+    (float("nan"), 62.5, "class 'one' has mean_us nan, std_us 0.2 and count 50"),
+    (20.0, 0, "unit_ns 0 must be a positive tick length"),
+    (20.0, float("inf"), "unit_ns inf must be a positive tick length"),
+])
+def test_a_calibration_with_impossible_numbers_is_refused(
+        tmp_path: Path, mean_us: object, unit_ns: object, message: str) -> None:
+    path = _calibration_file(tmp_path, mean_us, unit_ns)
+    with pytest.raises(InputError) as caught:
+        Calibration.read(path)
+    assert caught.value.problems[0].startswith(f"{path}: {message}")
