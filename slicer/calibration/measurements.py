@@ -76,14 +76,7 @@ def read_measurements(path: Path) -> MeasurementFile:
     data_lines: list[tuple[int, str]] = []
     for number, line in enumerate(text.splitlines(), 1):
         if line.lstrip().startswith("#"):
-            found = dict(re.findall(r"([A-Za-z_]+)=(\S+)", line))
-            for key, value in found.items():
-                length = _number(value) if key.endswith("_mm") else 1.0
-                if length is None or length <= 0:
-                    raise CalibrationError(f"{path} line {number}: {key} {value!r} is not a "
-                                           "positive number of mm; correct or delete that "
-                                           "comment")
-            metadata.update(found)
+            metadata.update(_comment_metadata(path, number, line))
         elif line.strip():
             data_lines.append((number, line))
     if not data_lines:
@@ -137,6 +130,17 @@ def read_measurements(path: Path) -> MeasurementFile:
     if not rows:
         raise CalibrationError(f"{path}: has no measurement rows; fill in the ohms column")
     return MeasurementFile(tuple(rows), metadata)
+
+
+def _comment_metadata(path: Path, number: int, line: str) -> dict[str, str]:
+    """The ``key=value`` pairs of a comment line; a ``*_mm`` value must be a positive length."""
+    found = dict(re.findall(r"([A-Za-z_]+)=(\S+)", line))
+    for key, value in found.items():
+        length = _number(value) if key.endswith("_mm") else 1.0
+        if length is None or length <= 0:
+            raise CalibrationError(f"{path} line {number}: {key} {value!r} is not a positive "
+                                   "number of mm; correct or delete that comment")
+    return found
 
 
 def _number(text: str) -> float | None:
