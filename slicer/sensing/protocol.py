@@ -17,6 +17,7 @@ PROTOCOL_VERSION = 1
 # Version and sequence are ASCII digits of at most a uint32's ten (longer ones are noise).
 _FRAME = re.compile(r"^\$(TP,([0-9]{1,10}),([0-9]{1,10}),([RTEI])(?:,([^*]*))?)"
                     r"\*([0-9A-F]{2})$")
+_COUNT = re.compile(r"[0-9]{1,10}")
 
 
 class ProtocolError(TpsliceError):
@@ -84,6 +85,13 @@ def frame(sequence: int, body: str) -> str:
     return f"${inner}*{checksum(inner):02X}\n"
 
 
+def _count(text: str) -> int:
+    """A count the board sends: ASCII digits of a uint32 (no sign, space or ``_``)."""
+    if not _COUNT.fullmatch(text):
+        raise ValueError(f"{text!r} is not a count")
+    return int(text)
+
+
 def parse_line(line: str | bytes) -> Message | None:
     """One line from the board as a message; None when it is not a valid line.
 
@@ -108,10 +116,10 @@ def parse_line(line: str | bytes) -> Message | None:
     parts = fields.split(",") if fields else []
     try:
         if kind == "R":
-            total, cycles = int(parts[0]), int(parts[1])
+            total, cycles = _count(parts[0]), _count(parts[1])
             return Reading(seq, total, cycles) if len(parts) == 2 and cycles > 0 else None
         if kind == "T":
-            return Timeout(seq, int(parts[0])) if len(parts) == 1 else None
+            return Timeout(seq, _count(parts[0])) if len(parts) == 1 else None
         if kind == "E":
             return DeviceError(seq, parts[0]) if len(parts) == 1 else None
         pairs = dict(part.split("=", 1) for part in parts)

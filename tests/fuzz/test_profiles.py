@@ -68,8 +68,9 @@ def test_any_profile_file_validates_or_is_refused_in_lines(
 def test_any_profile_set_is_stored_or_refused_in_lines(
         capsys: pytest.CaptureFixture[str], isolated_config: Path, name: str, key: str,
         value: str) -> None:
+    # "--": a value such as "-x" is the value, not an option (as a user would have to write).
     status, _ = check_cli(capsys, isolated_config, (name, key, "profile"), "profile", "set",
-                          name, key, value)
+                          "--", name, key, value)
     if status == 0:  # what was stored loads again
         assert check_cli(capsys, isolated_config, (name,), "profile", "show", name)[0] == 0
     check_cli(capsys, isolated_config, (name,), "profile", "reset", name, watch=False)

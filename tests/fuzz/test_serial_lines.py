@@ -37,7 +37,7 @@ def framed(draw: st.DrawFn) -> str:
 def test_any_line_is_a_message_nothing_or_a_protocol_error(line: str | bytes) -> None:
     message = check_loader(parse_line, line)
     if isinstance(message, Reading):
-        assert message.cycles > 0
+        assert message.cycles > 0 and message.total_ticks >= 0
     if isinstance(message, Timeout):
         assert message.limit_ticks >= 0
     if isinstance(message, Info):

@@ -45,7 +45,9 @@ def _framed(inner: str) -> str:
     "TP,1," + "9" * 5000 + ",R,1600,16",  # past int()'s digit limit: was a ValueError
     "TP," + "1" * 11 + ",3,R,1600,16", "TP,1,\u0663,R,1600,16",  # not a uint32, not ASCII
     "TP,1,3,I,board=x,unit_ns=nan", "TP,1,3,I,unit_ns=0", "TP,1,3,I,unit_ns=-62.5",
-    "TP,1,3,I,unit_ns=1e999"])
+    "TP,1,3,I,unit_ns=1e999",
+    # Counts are unsigned digits (a negative timeout limit was read as one).
+    "TP,1,0,T,-1", "TP,1,0,R,-1600,16", "TP,1,0,R,1_600,16", "TP,1,0,R, 1600,16"])
 def test_a_framed_line_with_impossible_numbers_is_not_a_message(inner: str) -> None:
     assert parse_line(_framed(inner)) is None
 
