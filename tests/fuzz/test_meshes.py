@@ -5,7 +5,10 @@ from __future__ import annotations
 
 import io
 import json
+import os
 import struct
+import subprocess
+import sys
 import zipfile
 from pathlib import Path
 
@@ -129,3 +132,21 @@ def test_any_obj_ply_or_3mf_is_read_or_refused_in_lines(
         capsys: pytest.CaptureFixture[str], tmp_path: Path, case: tuple[str, bytes]) -> None:
     suffix, data = case
     _slice_until_the_points(capsys, tmp_path, suffix, data)
+
+
+def test_a_broken_model_is_one_line_on_a_real_stderr(tmp_path: Path) -> None:
+    # In a process of its own, where numpy's warnings and trimesh's log would reach stderr.
+    model, points = tmp_path / "nan.stl", tmp_path / "points.json"
+    data = bytearray(_box().export(file_type="stl"))
+    data[84 + 12:84 + 16] = struct.pack("<f", float("nan"))
+    model.write_bytes(bytes(data))
+    points.write_text("[]")
+    done = subprocess.run([sys.executable, "-m", "tpslice", str(model), str(points), "-o",
+                           str(tmp_path / "out.gcode")], capture_output=True, text=True,
+                          env={**os.environ, "PYTHONWARNINGS": "default"}, timeout=60,
+                          check=False)
+    assert done.returncode == 2 and done.stdout == ""
+    assert done.stderr.startswith(f"tpslice: error: {model}: 1 triangle(s) have coordinates "
+                                  "that are not numbers")
+    assert done.stderr.count("\n") == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["nan.stl", "points.json"]
