@@ -57,7 +57,7 @@ def set_values(name: str, updates: dict[str, Any]) -> dict[str, Any]:
     for key, value in updates.items():
         _assign(document, key, value)
     check_document(path, document, kind)
-    path.parent.mkdir(parents=True, exist_ok=True)  # the config folder is tpslice's own
+    _make_folder(path)
     write_file_atomically(path, _dump(document))
     resolved = load_profile(name, kind)
     return {key: resolved[key] for key in updates}
@@ -82,8 +82,12 @@ def edit(name: str, editor: str) -> Path:
     path, kind = user_file(name)
     text = path.read_text(encoding="utf-8") if path.exists() else _starter_text(name)
     draft = path.with_suffix(".toml.edit")
-    draft.parent.mkdir(parents=True, exist_ok=True)
-    draft.write_text(text, encoding="utf-8")
+    _make_folder(path)
+    try:
+        draft.write_text(text, encoding="utf-8")
+    except OSError as err:
+        raise ProfileError(f"{draft}: cannot be written ({err.strerror}); check the "
+                           "permissions of your config directory") from None
     try:
         command = [*shlex.split(editor), str(draft)]
         try:
@@ -108,6 +112,15 @@ def edit(name: str, editor: str) -> Path:
         return path
     finally:
         draft.unlink(missing_ok=True)
+
+
+def _make_folder(path: Path) -> None:
+    """Create the folder of a user profile file (the config folder is tpslice's own)."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise ProfileError(f"{path.parent}: cannot be created ({err.strerror}); point "
+                           "TPSLICE_CONFIG_DIR at a folder you can write") from None
 
 
 def _starter_text(name: str) -> str:

@@ -222,3 +222,17 @@ def test_a_new_users_edit_starts_from_the_current_values(
     seen = copy.read_text()
     assert "# resistivity.xy_ohm_per_mm = 256.0" in seen
     assert load_profile("protopasta-cdp")["resistivity.xy_ohm_per_mm"] == 256
+
+
+def test_a_config_directory_that_cannot_be_made_is_one_line(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    # Was an OSError traceback from mkdir.
+    blocker = tmp_path / "config"
+    blocker.write_text("a file where the config folder should be")
+    monkeypatch.setenv("TPSLICE_CONFIG_DIR", str(blocker))
+    assert run_cli("profile", "set", "pla", "temperature.nozzle_c", "205") == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"tpslice: error: {blocker / 'profiles' / 'materials'}: cannot be "
+                          "created (")
+    assert err.count("\n") == 1
