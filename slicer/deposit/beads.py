@@ -366,6 +366,26 @@ def _copy_corner(e: Elements, upper: np.ndarray, lower: np.ndarray, aligned: np.
     return same_bend(twin_below[upper], lower) & same_bend(twin_above[lower], upper)
 
 
+def _between_layers(e: Elements, upper: np.ndarray, lower: np.ndarray, direction: np.ndarray,
+                    z_ohm_mm: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Contacts through the overlap of footprints of a layer (``upper``) and the one below."""
+    ua, lb, _ = near_pairs(e, upper, lower, 0.0)
+    area = _overlap_area(e.footprints[ua], e.footprints[lb])
+    touching = area > 1e-6
+    ua, lb, area = ua[touching], lb[touching], area[touching]
+    # Where beads are stacked copies, current goes up through the copy; the corner where a
+    # bead meets the next one's copy is already counted by the corner rule. Where a level
+    # ends on another (a via, the next level), the current also goes up across the corner,
+    # straight from one bead into the other.
+    aligned = (_aligned(direction, ua, lb)
+               | (e.bead_length_mm[ua] <= COMPACT * e.width_mm[ua])
+               | (e.bead_length_mm[lb] <= COMPACT * e.width_mm[lb]))
+    counted = aligned | ~_copy_corner(e, ua, lb, aligned)
+    ua, lb, area = ua[counted], lb[counted], area[counted]
+    g = area / (z_ohm_mm * (e.height_mm[ua] + e.height_mm[lb]) / 2)
+    return np.minimum(ua, lb), np.maximum(ua, lb), g
+
+
 def contacts(elements: Elements, xy_ohm_mm: float, z_ohm_mm: float) -> Contacts:
     """Every conductance between touching elements.
 
@@ -426,23 +446,10 @@ def contacts(elements: Elements, xy_ohm_mm: float, z_ohm_mm: float) -> Contacts:
         found_g.append(g)
         upper = groups[rank + 1] if rank + 1 < len(groups) else members[:0]
         if stacked(e, rank, upper):
-            ua, lb, _ = near_pairs(e, upper, members, 0.0)
-            area = _overlap_area(e.footprints[ua], e.footprints[lb])
-            touching = area > 1e-6
-            ua, lb, area = ua[touching], lb[touching], area[touching]
-            # Where beads are stacked copies, current goes up through the copy; the corner
-            # where a bead meets the next one's copy is already counted by the corner rule.
-            # Where a level ends on another (a via, the next level), the current also goes up
-            # across the corner, straight from one bead into the other.
-            aligned = (_aligned(direction_of, ua, lb)
-                       | (e.bead_length_mm[ua] <= COMPACT * e.width_mm[ua])
-                       | (e.bead_length_mm[lb] <= COMPACT * e.width_mm[lb]))
-            counted = aligned | ~_copy_corner(e, ua, lb, aligned)
-            ua, lb, area = ua[counted], lb[counted], area[counted]
-            g = area / (z_ohm_mm * (e.height_mm[ua] + e.height_mm[lb]) / 2)
-            found_a.append(np.minimum(ua, lb))
-            found_b.append(np.maximum(ua, lb))
-            found_g.append(g)
+            for found, values in zip((found_a, found_b, found_g),
+                                     _between_layers(e, upper, members, direction_of, z_ohm_mm),
+                                     strict=True):
+                found.append(values)
     if not found_a:
         empty = np.zeros(0, int)
         return Contacts(empty, empty, np.zeros(0))
