@@ -33,6 +33,14 @@ def test_binary_and_ascii_stl_give_the_same_solid(tmp_path: Path) -> None:
     assert np.allclose(binary.mesh.bounds, text.mesh.bounds)
 
 
+@pytest.mark.parametrize("suffix", ["obj", "ply", "3mf"])
+def test_every_format_the_readme_names_loads_the_same_solid(tmp_path: Path, suffix: str) -> None:
+    box = trimesh.creation.box((40, 30, 20))
+    model = load_model(_save(box, tmp_path / f"box.{suffix}"), printer())
+    assert model.mesh.is_watertight and model.mesh.volume == pytest.approx(24000)
+    assert np.allclose(model.mesh.extents, [40, 30, 20])
+
+
 def test_the_model_is_put_on_the_bed_centred(tmp_path: Path) -> None:
     box = trimesh.creation.box((40, 30, 20))
     box.apply_translation([500, -300, 77])
