@@ -1,10 +1,14 @@
-"""Benchmark of the circuit template (run: python benchmarks/design.py).
+"""Benchmark of the circuit template (run: python benchmarks/design.py [WORD…]).
 
-For each reference model (single and double wire), each example and a generated
-250 000-triangle torus, in a fresh process each: the time to read the model and points, to
-build the template (voxels, graph, routing), and to design the resistances, with the process's
-peak memory. Targets on the dev machine (2 cores): keypad_4 template ≤ 3 s, keypad_9 ≤ 6 s,
-the 250 000-triangle model ≤ 15 s, peak memory ≤ 2 GB.
+For each reference model (single and double wire), each example, a generated 250 000-triangle
+torus and the generated inputs of `benchmarks/inputs.py` (the 16-key pad in single and double
+wire, the organic figure), in a fresh process each: the time to read the model and points, to
+build the template (graph and routing; "routing" is the pipeline's whole routing stage, which
+also finds the resistance the conduits need), and to design the resistances, with the process's
+peak memory; only the cases whose label contains one of the WORDs, if any are given. Targets on
+the dev machine (2 cores): keypad_4 template ≤ 3 s, keypad_9 ≤ 6 s, the 250 000-triangle model
+≤ 15 s, peak memory ≤ 2 GB; routing ≤ 10 s and peak memory ≤ 1.5 GB on every example and
+generated input.
 """
 
 from __future__ import annotations
@@ -12,11 +16,15 @@ from __future__ import annotations
 import json
 import multiprocessing
 import resource
+import sys
 import tempfile
 import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "benchmarks"))
+from inputs import TemplateTimer, generated_cases  # noqa: E402  (the folder is not a package)
+
 SHARED = ROOT.parent / "shared" / "models"
 
 
@@ -78,9 +86,11 @@ def _run(model_path: str, points_path: str, wiring: str | None) -> tuple:
         return timed()
 
     started = time.perf_counter()
-    run = run_design(Path(model_path), Path(points_path), printer, trace, board,
-                     wiring, step=step)  # type: ignore[arg-type]
+    with TemplateTimer() as templates:
+        run = run_design(Path(model_path), Path(points_path), printer, trace, board,
+                         wiring, step=step)  # type: ignore[arg-type]
     times["total"] = time.perf_counter() - started
+    times["template"] = sum(templates.seconds)
     peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     return (len(model.mesh.faces), len(points.touchpoints), times, peak_mb,
             run.design.external_resistor_ohm)
@@ -99,8 +109,12 @@ def main() -> None:
     scratch = Path(tempfile.mkdtemp())
     model, points = _torus(scratch)
     cases.append(("torus 250k", model, points, None))
+    cases += generated_cases(scratch)
+    wanted = sys.argv[1:]  # words a label must contain one of; none: every case
+    cases = [case for case in cases if not wanted or any(w in case[0] for w in wanted)]
     context = multiprocessing.get_context("spawn")
-    print(f"{'model':<16} {'triangles':>9} {'points':>6} {'read':>6} {'routing':>8} "
+    print(f"{'model':<16} {'triangles':>9} {'points':>6} {'read':>6} {'template':>8} "
+          f"{'routing':>8} "
           f"{'capacity':>8} {'design':>7} {'total':>6} {'peak MB':>8}")
     for label, model_path, points_path, wiring in cases:
         queue = context.Queue()
@@ -113,7 +127,7 @@ def main() -> None:
             print(f"{label:<16} failed: {str(result).splitlines()[0]}")
             continue
         faces, n, times, peak, _ = result
-        print(f"{label:<16} {faces:>9} {n:>6} {times['read']:>6.2f} "
+        print(f"{label:<16} {faces:>9} {n:>6} {times['read']:>6.2f} {times['template']:>8.2f} "
               f"{times.get('routing the conduits', 0):>8.2f} "
               f"{times.get('rating conduit capacity', 0):>8.2f} "
               f"{times.get('designing the resistances', 0):>7.2f} {times['total']:>6.2f} "

@@ -1,6 +1,10 @@
 """Time the main job per stage on every example and reference model; peak memory per run.
 
-Run from the repository's root: ``python benchmarks/pipeline.py``. Each model runs in its own
+Run from the repository's root: ``python benchmarks/pipeline.py [WORD…]`` (only the cases
+whose label holds one of the WORDs, if any are given). Besides the examples and the reference
+models it runs the generated inputs of `benchmarks/inputs.py` (the 16-key pad in single and
+double wire, the organic figure). "routing" is the time spent building templates and how many
+were built (routing again when serpentines fall short). Each model runs in its own
 process, so the peak memory (ru_maxrss) is that run's; "worker" is the largest forked worker's
 (`tpslice.parallel`; it counts the pages it shares with the main process, so main + worker
 bounds the run's memory from above). When PrusaSlicer is installed
@@ -26,6 +30,9 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "benchmarks"))
+from inputs import TemplateTimer, generated_cases  # noqa: E402  (the folder is not a package)
+
 SHARED = ROOT.parent / "shared" / "models"
 CASES = [(f"example {name}", ROOT / "examples" / name / "model.stl",
           ROOT / "examples" / name / "points.json", None) for name in ("keypad-4", "pebble",
@@ -50,9 +57,11 @@ def run_one(model: str, points: str, wiring: str | None, out: str) -> None:
         stages[name] = stages.get(name, 0.0) + time.perf_counter() - start
 
     start = time.perf_counter()
-    result = run_print(Path(model), Path(points), load_profile("snapmaker-j1s", "printer"),
-                       load_profile("pla", "material"), load_profile("protopasta-cdp", "material"),
-                       load_profile("arduino-uno-r4", "board"), wiring, step=step)
+    with TemplateTimer() as templates:
+        result = run_print(Path(model), Path(points), load_profile("snapmaker-j1s", "printer"),
+                           load_profile("pla", "material"),
+                           load_profile("protopasta-cdp", "material"),
+                           load_profile("arduino-uno-r4", "board"), wiring, step=step)
     write_files_atomically({Path(out): result.gcode.text})
     total = time.perf_counter() - start
     peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
@@ -60,7 +69,8 @@ def run_one(model: str, points: str, wiring: str | None, out: str) -> None:
     # those shared pages too, so parent + largest worker bounds the whole from above.
     worker_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
     printed = result.report["print"]
-    print(json.dumps({"stages": stages, "total_s": total, "peak_mb": peak_mb,
+    print(json.dumps({"stages": stages, "total_s": total, "template_s": sum(templates.seconds),
+                      "templates": len(templates.seconds), "peak_mb": peak_mb,
                       "worker_mb": worker_mb, "layers": printed["layers"],
                       "mb": len(result.gcode.text) / 1e6,
                       "print_h": printed["estimated_time_s"] / 3600,
@@ -119,7 +129,8 @@ def row(label: str, figures: dict | str, prusa: float | None) -> str:
     ratio = f"{figures['total_s'] / prusa:6.1f}" if prusa else "     -"
     prusa_text = f"{prusa:8.1f}" if prusa else "       -"
     stages = ", ".join(f"{k} {v:.1f}" for k, v in figures["stages"].items())
-    return (f"{label:<22} {figures['total_s']:8.1f} {figures['peak_mb']:8.0f} "
+    routed = f"{figures['template_s']:.1f}/{figures['templates']}"
+    return (f"{label:<22} {figures['total_s']:8.1f} {routed:>8} {figures['peak_mb']:8.0f} "
             f"{figures['worker_mb']:7.0f} {figures['layers']:6d} {figures['mb']:6.1f} "
             f"{prusa_text} {ratio} {figures['print_h']:7.2f} {figures['switches']:5d} "
             f"{figures['wait_min']:6.1f}  {stages}")
@@ -131,12 +142,19 @@ def main() -> None:
                 sys.argv[4])
         return
     baseline = sys.argv[sys.argv.index("--baseline") + 1] if "--baseline" in sys.argv else None
-    print(f"{'model':<22} {'total s':>8} {'peak MB':>8} {'worker':>7} {'layers':>6} {'MB':>6}"
+    print(f"{'model':<22} {'total s':>8} {'routing':>8} {'peak MB':>8} {'worker':>7} "
+          f"{'layers':>6} {'MB':>6}"
           f" {'prusa s':>8} {'ratio':>6} {'print h':>7} {'tools':>5} {'wait m':>6}  stages (s)")
     with tempfile.TemporaryDirectory() as tmp, contextlib.ExitStack() as stack:
         folder = Path(tmp)
         old = stack.enter_context(baseline_package(baseline)) if baseline else None
-        for label, model, points, wiring in CASES:
+        if shutil.which("prusa-slicer") is None:
+            print("PrusaSlicer not found (no prusa-slicer on PATH): no ratios")
+        cases = CASES + generated_cases(folder)
+        wanted = [w for w in sys.argv[1:] if w != "--baseline" and w != baseline]
+        for label, model, points, wiring in cases:
+            if wanted and not any(w in label for w in wanted):
+                continue
             figures = run_case(model, points, wiring, folder / "out.gcode")
             prusa = prusa_seconds(model, folder)
             print(row(label, figures, prusa), flush=True)
