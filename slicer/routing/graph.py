@@ -2,23 +2,28 @@
 
 Nodes are the centres of voxels at least the keep-out inside the surface, on a lattice of every
 ``stride``-th voxel (the distance field keeps the full resolution); edges join the 26
-neighbours of the lattice, weighted by length in mm.
+neighbours of the lattice, weighted by length in mm. A search with a cost limit runs on the
+nodes within that distance of its sources only (no edge is shorter than the distance between
+its ends, so no other node can be reached within the limit): the same distances and paths as
+on the whole graph, at a cost that grows with the limit rather than with the model.
 """
 
 from __future__ import annotations
 
-import functools
 import itertools
 from dataclasses import dataclass
 
 import numpy as np
 from scipy import sparse
+from scipy.sparse.csgraph import dijkstra
 from scipy.spatial import cKDTree
 
 from tpslice.geometry.voxels import VoxelGrid
 
-_HALF_NEIGHBOURHOOD = [d for d in itertools.product((-1, 0, 1), repeat=3)
-                       if d > (0, 0, 0)]
+#: The 26 neighbour directions.
+DIRECTIONS = [d for d in itertools.product((-1, 0, 1), repeat=3) if d != (0, 0, 0)]
+#: A ball holding more than this share of the nodes is searched as the whole graph.
+_WHOLE_SHARE = 0.5
 
 
 @dataclass(frozen=True, eq=False)
@@ -29,10 +34,11 @@ class RoutingGraph:
     ----------
     positions_mm
         (n, 3) node positions, printer mm.
-    edges
-        (m, 2) node pairs, each once.
-    lengths_mm
-        (m,) edge lengths.
+    neighbours
+        (n, 26) int32: node i's neighbour in each of `DIRECTIONS`, or i itself where there is
+        none.
+    direction_lengths_mm
+        (26,) edge length in each direction.
     tree
         KD-tree over the positions.
     step_mm
@@ -40,49 +46,135 @@ class RoutingGraph:
     """
 
     positions_mm: np.ndarray
-    edges: np.ndarray
-    lengths_mm: np.ndarray
+    neighbours: np.ndarray
+    direction_lengths_mm: np.ndarray
     tree: cKDTree
     step_mm: float
 
-    def matrix(self, weights_mm: np.ndarray, usable: np.ndarray | None = None
-               ) -> sparse.csr_matrix:
-        """Symmetric sparse adjacency with the given edge weights; edges not ``usable`` get an
-        infinite weight, which Dijkstra never crosses."""
-        template, entry_edge = self._csr_pattern
-        weights = weights_mm if usable is None else np.where(usable, weights_mm, np.inf)
-        # The pattern's index arrays are shared, not copied (nothing writes to them).
-        return sparse.csr_matrix((weights[entry_edge], template.indices, template.indptr),
-                                 shape=template.shape, copy=False)
+    def search(self, sources: np.ndarray, limit_mm: float, blocked: np.ndarray,
+               penalised: np.ndarray, penalty_mm: float, min_only: bool = False
+               ) -> Search:
+        """Dijkstra from ``sources`` up to a cost of ``limit_mm``.
 
-    @functools.cached_property
-    def _csr_pattern(self) -> tuple[sparse.csr_matrix, np.ndarray]:
-        """The adjacency's sparsity pattern, built once, and the edge of each stored entry (so
-        new weights only replace the data array)."""
-        n, m = len(self.positions_mm), len(self.edges)
-        rows = np.concatenate([self.edges[:, 0], self.edges[:, 1]])
-        cols = np.concatenate([self.edges[:, 1], self.edges[:, 0]])
-        # Edge ids (+1, so none is zero) ride through the conversion in place of weights.
-        ids = np.concatenate([np.arange(m), np.arange(m)]).astype(float) + 1.0
-        template = sparse.csr_matrix((ids, (rows, cols)), shape=(n, n))
-        return template, template.data.astype(np.int64) - 1
+        Parameters
+        ----------
+        sources
+            (s,) node ids.
+        limit_mm
+            Cost beyond which nodes are left unreached (inf: no limit).
+        blocked
+            (n,) bool: nodes no path enters or leaves.
+        penalised
+            (n,) bool: an edge touching one of these costs ``penalty_mm`` more.
+        min_only
+            One search from the nearest source (else one per source).
+        """
+        sources = np.atleast_1d(np.asarray(sources, dtype=np.int64))
+        nodes = self._within(sources, limit_mm)
+        matrix = self._local_matrix(nodes, blocked, penalised, penalty_mm)
+        local_sources = np.searchsorted(nodes, sources)
+        distances, previous = dijkstra(matrix, indices=local_sources, min_only=min_only,
+                                       return_predecessors=True, limit=limit_mm)[:2]
+        return Search(nodes, np.atleast_2d(distances), np.atleast_2d(previous))
+
+    def _within(self, sources: np.ndarray, limit_mm: float) -> np.ndarray:
+        """Ascending ids of every node within ``limit_mm`` (plus a lattice step) of a source,
+        and maybe more."""
+        n = len(self.positions_mm)
+        if not np.isfinite(limit_mm):
+            return np.arange(n)
+        ends = self.positions_mm[sources]
+        centre = ends.mean(axis=0)
+        radius = float(np.linalg.norm(ends - centre, axis=1).max()) + limit_mm + self.step_mm
+        low, high = self.tree.mins, self.tree.maxes
+        if np.all(centre - radius <= low) and np.all(centre + radius >= high):
+            return np.arange(n)
+        nodes = np.asarray(self.tree.query_ball_point(centre, radius, return_sorted=True),
+                           dtype=np.int64)
+        return np.arange(n) if len(nodes) > _WHOLE_SHARE * n else nodes
+
+    def _local_matrix(self, nodes: np.ndarray, blocked: np.ndarray, penalised: np.ndarray,
+                      penalty_mm: float) -> sparse.csr_matrix:
+        """The adjacency among ``nodes`` (ascending ids), renumbered 0…k−1 in their order:
+        26 entries a row, an infinite weight (never crossed) where the neighbour is missing,
+        outside ``nodes`` or blocked, or the row's node is blocked."""
+        k = len(nodes)
+        own = np.arange(k, dtype=np.int32)[:, None]
+        if k == len(self.positions_mm):
+            table, local = self.neighbours, self.neighbours
+            absent = table == own
+            row_blocked, row_penalised = blocked[:, None], penalised[:, None]
+        else:
+            table = self.neighbours[nodes]
+            local = np.minimum(np.searchsorted(nodes, table), k - 1).astype(np.int32)
+            absent = (nodes[local] != table) | (local == own)
+            local[absent] = np.broadcast_to(own, local.shape)[absent]
+            row_blocked, row_penalised = blocked[nodes][:, None], penalised[nodes][:, None]
+        absent |= blocked[table]
+        absent |= row_blocked
+        touches = penalised[table]
+        touches |= row_penalised
+        weights = self.direction_lengths_mm + penalty_mm * touches
+        weights[absent] = np.inf
+        indptr = np.arange(0, len(DIRECTIONS) * k + 1, len(DIRECTIONS))
+        return sparse.csr_matrix((weights.ravel(), local.ravel(), indptr), shape=(k, k))
+
+
+@dataclass(frozen=True, eq=False)
+class Search:
+    """Result of `RoutingGraph.search`.
+
+    Attributes
+    ----------
+    nodes
+        (k,) ascending ids of the nodes searched; the arrays below are indexed like it.
+    distances
+        (s, k) cost from each source (one row with ``min_only``), mm; inf where unreached.
+    previous
+        (s, k) predecessor, an index into ``nodes`` (negative at a source or unreached).
+    """
+
+    nodes: np.ndarray
+    distances: np.ndarray
+    previous: np.ndarray
+
+    def local(self, ids: np.ndarray) -> np.ndarray:
+        """Indices into ``nodes`` of node ``ids`` (which must have been searched)."""
+        return np.searchsorted(self.nodes, ids)
+
+    def cost_to(self, ids: np.ndarray, row: int = 0) -> np.ndarray:
+        """(len(ids),) cost to node ``ids`` from source ``row`` (inf where not searched)."""
+        ids = np.asarray(ids)
+        at = np.minimum(np.searchsorted(self.nodes, ids), len(self.nodes) - 1)
+        found = self.nodes[at] == ids
+        return np.where(found, self.distances[row][at], np.inf)
+
+    def path_to(self, node: int, row: int = 0) -> list[int]:
+        """Node ids from the source to a reached ``node``."""
+        previous = self.previous[row]
+        path = [int(self.local(node))]
+        while previous[path[-1]] >= 0:
+            path.append(int(previous[path[-1]]))
+        return [int(i) for i in self.nodes[path[::-1]]]
 
 
 def build_graph(grid: VoxelGrid, keep_out_mm: float, stride: int) -> RoutingGraph:
     """Nodes at least ``keep_out_mm`` deep on every ``stride``-th voxel; 26-neighbour edges."""
     lattice = grid.depth_mm[::stride, ::stride, ::stride] >= keep_out_mm
-    ids = np.full(lattice.shape, -1, dtype=np.int64)
     index = np.argwhere(lattice)
-    ids[tuple(index.T)] = np.arange(len(index))
+    # Node ids on the lattice padded by one, so every neighbour of a node is in the array.
+    ids = np.full(np.array(lattice.shape) + 2, -1, dtype=np.int32)
+    ids[tuple((index + 1).T)] = np.arange(len(index), dtype=np.int32)
+    del lattice
+    flat = ids.ravel()
+    strides = np.array([ids.shape[1] * ids.shape[2], ids.shape[2], 1])
+    at = (index + 1) @ strides
+    neighbours = np.empty((len(index), len(DIRECTIONS)), dtype=np.int32)
+    own = np.arange(len(index), dtype=np.int32)
+    for column, d in enumerate(DIRECTIONS):
+        found = flat[at + int(np.dot(d, strides))]
+        neighbours[:, column] = np.where(found >= 0, found, own)
     step = grid.pitch_mm * stride
-    edges, lengths = [], []
-    for d in _HALF_NEIGHBOURHOOD:
-        src = tuple(slice(max(0, -k), lattice.shape[a] - max(0, k)) for a, k in enumerate(d))
-        dst = tuple(slice(max(0, k), lattice.shape[a] - max(0, -k)) for a, k in enumerate(d))
-        a, b = ids[src].ravel(), ids[dst].ravel()
-        both = (a >= 0) & (b >= 0)
-        edges.append(np.column_stack([a[both], b[both]]))
-        lengths.append(np.full(both.sum(), step * float(np.linalg.norm(d))))
+    lengths = np.array([step * float(np.linalg.norm(d)) for d in DIRECTIONS])
     positions = grid.centres(index * stride)
-    return RoutingGraph(positions, np.vstack(edges), np.concatenate(lengths), cKDTree(positions),
-                        step)
+    return RoutingGraph(positions, neighbours, lengths, cKDTree(positions), step)

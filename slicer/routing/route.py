@@ -16,7 +16,6 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.sparse.csgraph import dijkstra
 from scipy.spatial import cKDTree
 
 from tpslice.geometry.polyline import polyline_length
@@ -189,44 +188,26 @@ def _shortest_between(graph: RoutingGraph, sources: np.ndarray, targets: np.ndar
     blocked = blocked.copy()
     blocked[sources] = False
     blocked[targets] = False
-    matrix = graph.matrix(_weights(graph, penalty), _usable(graph, blocked))
     positions = graph.positions_mm
     apart = float(np.linalg.norm(positions[sources].mean(axis=0)
                                  - positions[targets].mean(axis=0)))
     for limit in _search_radii(1.5 * apart + 4 * graph.step_mm):
-        distances, previous, _ = dijkstra(matrix, indices=sources, min_only=True,
-                                          return_predecessors=True, limit=limit)
-        best = targets[int(np.argmin(distances[targets]))]
-        if np.isfinite(distances[best]):
-            break
-    else:
-        return None
-    path = [int(best)]
-    while previous[path[-1]] >= 0:
-        path.append(int(previous[path[-1]]))
-    return path[::-1]
-
-
-def _weights(graph: RoutingGraph, penalty: np.ndarray) -> np.ndarray:
-    touches = penalty[graph.edges[:, 0]] | penalty[graph.edges[:, 1]]
-    return graph.lengths_mm + PENALTY_MM * touches
-
-
-def _usable(graph: RoutingGraph, blocked: np.ndarray) -> np.ndarray:
-    return ~(blocked[graph.edges[:, 0]] | blocked[graph.edges[:, 1]])
+        found = graph.search(sources, limit, blocked, penalty, PENALTY_MM, min_only=True)
+        cost = found.cost_to(targets)
+        if np.isfinite(cost.min()):
+            return found.path_to(int(targets[int(np.argmin(cost))]))
+    return None
 
 
 def _shortest(graph: RoutingGraph, start: int, end: int, blocked: np.ndarray,
               penalty: np.ndarray) -> list[int] | None:
     blocked = blocked.copy()
     blocked[[start, end]] = False
-    matrix = graph.matrix(_weights(graph, penalty), _usable(graph, blocked))
     apart = float(np.linalg.norm(graph.positions_mm[start] - graph.positions_mm[end]))
     for limit in _search_radii(1.5 * apart + 4 * graph.step_mm):
-        distances, previous = dijkstra(matrix, indices=start, return_predecessors=True,
-                                       limit=limit)
-        if np.isfinite(distances[end]):
-            return _walk(previous, start, end)
+        found = graph.search(np.array([start]), limit, blocked, penalty, PENALTY_MM)
+        if np.isfinite(found.cost_to(np.array([end]))[0]):
+            return found.path_to(end)
     return None
 
 
@@ -248,19 +229,10 @@ def _search_radii(first_mm: float) -> Iterator[float]:
     yield np.inf
 
 
-def _walk(previous: np.ndarray, start: int, end: int) -> list[int]:
-    path = [end]
-    while path[-1] != start:
-        path.append(int(previous[path[-1]]))
-    return path[::-1]
-
-
 def _lengthen(graph: RoutingGraph, start: int, end: int, blocked: np.ndarray,
               penalty: np.ndarray, needed_mm: float, spacing_mm: float) -> list[int] | None:
     blocked = blocked.copy()
     blocked[[start, end]] = False
-    matrix = graph.matrix(_weights(graph, penalty), _usable(graph, blocked))
-    positions = graph.positions_mm
     aim = needed_mm
     tried = 0
     # The resistor needs real length, so waypoints are chosen by the real length of the
@@ -268,18 +240,18 @@ def _lengthen(graph: RoutingGraph, start: int, end: int, blocked: np.ndarray,
     # costs at least the length it gives, so the search starts a little beyond that and
     # widens only when the waypoints within it run out.
     for limit in _search_radii(1.25 * aim):
-        distances, previous = dijkstra(matrix, indices=[start, end], return_predecessors=True,
-                                       limit=limit)
-        cost = distances[0] + distances[1]
-        real = _tree_lengths(positions, distances[0], previous[0]) + \
-            _tree_lengths(positions, distances[1], previous[1])
+        found = graph.search(np.array([start, end]), limit, blocked, penalty, PENALTY_MM)
+        positions = graph.positions_mm[found.nodes]
+        cost = found.distances[0] + found.distances[1]
+        real = _tree_lengths(positions, found.distances[0], found.previous[0]) + \
+            _tree_lengths(positions, found.distances[1], found.previous[1])
         # Within the radius every cost is exact: these come first in the whole search too.
         known = np.isfinite(cost) & (real >= aim) & (cost <= limit)
         order = np.argsort(np.where(known, cost, np.inf), kind="stable")
-        for waypoint in order[tried:min(int(known.sum()), _WAYPOINTS)]:
+        for waypoint in found.nodes[order[tried:min(int(known.sum()), _WAYPOINTS)]]:
             tried += 1
-            path = _through(graph, start, end, int(waypoint), previous[0], blocked, penalty,
-                            aim, spacing_mm)
+            path = _through(graph, end, int(waypoint), found.path_to(int(waypoint)), blocked,
+                            penalty, aim, spacing_mm)
             if path is not None:
                 return path
         if tried >= _WAYPOINTS or not np.isfinite(limit):
@@ -291,13 +263,12 @@ def _lengthen(graph: RoutingGraph, start: int, end: int, blocked: np.ndarray,
 _WAYPOINTS = 25
 
 
-def _through(graph: RoutingGraph, start: int, end: int, waypoint: int, previous: np.ndarray,
+def _through(graph: RoutingGraph, end: int, waypoint: int, first: list[int],
              blocked: np.ndarray, penalty: np.ndarray, aim: float, spacing_mm: float
              ) -> list[int] | None:
-    """The path from ``start`` to ``end`` through ``waypoint``, its second half clear of its
-    first, if it is at least ``aim`` mm long."""
+    """The path ``first`` (from the start to ``waypoint``) on to ``end``, its second half
+    clear of its first, if it is at least ``aim`` mm long."""
     positions = graph.positions_mm
-    first = _walk(previous, start, waypoint)
     clear = penalty.copy()
     for index in graph.tree.query_ball_point(positions[first],
                                              spacing_mm + graph.step_mm / 2):
