@@ -192,7 +192,8 @@ def _shortest_between(graph: RoutingGraph, sources: np.ndarray, targets: np.ndar
     apart = float(np.linalg.norm(positions[sources].mean(axis=0)
                                  - positions[targets].mean(axis=0)))
     for limit in _search_radii(1.5 * apart + 4 * graph.step_mm):
-        found = graph.search(sources, limit, blocked, penalty, PENALTY_MM, min_only=True)
+        found = graph.search(sources, limit, blocked, penalty, PENALTY_MM, min_only=True,
+                             foci=(sources, targets))
         cost = found.cost_to(targets)
         if np.isfinite(cost.min()):
             return found.path_to(int(targets[int(np.argmin(cost))]))
@@ -205,7 +206,8 @@ def _shortest(graph: RoutingGraph, start: int, end: int, blocked: np.ndarray,
     blocked[[start, end]] = False
     apart = float(np.linalg.norm(graph.positions_mm[start] - graph.positions_mm[end]))
     for limit in _search_radii(1.5 * apart + 4 * graph.step_mm):
-        found = graph.search(np.array([start]), limit, blocked, penalty, PENALTY_MM)
+        found = graph.search(np.array([start]), limit, blocked, penalty, PENALTY_MM,
+                             foci=(np.array([start]), np.array([end])))
         if np.isfinite(found.cost_to(np.array([end]))[0]):
             return found.path_to(end)
     return None
@@ -240,7 +242,8 @@ def _lengthen(graph: RoutingGraph, start: int, end: int, blocked: np.ndarray,
     # costs at least the length it gives, so the search starts a little beyond that and
     # widens only when the waypoints within it run out.
     for limit in _search_radii(1.25 * aim):
-        found = graph.search(np.array([start, end]), limit, blocked, penalty, PENALTY_MM)
+        found = graph.search(np.array([start, end]), limit, blocked, penalty, PENALTY_MM,
+                             foci=(np.array([start]), np.array([end])))
         positions = graph.positions_mm[found.nodes]
         cost = found.distances[0] + found.distances[1]
         real = _tree_lengths(positions, found.distances[0], found.previous[0]) + \
@@ -288,14 +291,19 @@ def _through(graph: RoutingGraph, end: int, waypoint: int, first: list[int],
 def _tree_lengths(positions: np.ndarray, distances: np.ndarray,
                   previous: np.ndarray) -> np.ndarray:
     """Real length from the source to every node along a shortest-path tree (inf where
-    unreached), summed by pointer jumping."""
+    unreached), summed by pointer jumping; done when every node's ancestor is a root (whose
+    total is 0, so further rounds would change nothing)."""
     n = len(positions)
-    parent = np.where(previous >= 0, previous, np.arange(n))
+    own = np.arange(n)
+    parent = np.where(previous >= 0, previous, own)
     total = np.linalg.norm(positions - positions[parent], axis=1)
     ancestor = parent.copy()
     for _ in range(int(np.ceil(np.log2(max(n, 2)))) + 1):
-        total = total + np.where(ancestor != np.arange(n), total[ancestor], 0.0)
-        ancestor = ancestor[ancestor]
+        jumped = ancestor[ancestor]
+        if np.array_equal(jumped, ancestor):
+            break
+        total = total + np.where(ancestor != own, total[ancestor], 0.0)
+        ancestor = jumped
     return np.where(np.isfinite(distances), total, np.inf)
 
 
