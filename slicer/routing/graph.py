@@ -111,15 +111,16 @@ class RoutingGraph:
             total = limit_mm + radius_a + radius_b + 2 * self.step_mm
             centre, reach = (a + b) / 2, total / 2
         low, high = self.tree.mins, self.tree.maxes
-        if foci is None and np.all(centre - reach <= low) and np.all(centre + reach >= high):
+        if np.all(centre - reach <= low) and np.all(centre + reach >= high) and foci is None:
             return np.arange(n)
-        nodes = np.asarray(self.tree.query_ball_point(centre, reach, return_sorted=True),
-                           dtype=np.int64)
-        if foci is not None and len(nodes):
-            near = self.positions_mm[nodes]
-            nodes = nodes[np.linalg.norm(near - a, axis=1) + np.linalg.norm(near - b, axis=1)
-                          <= total]
-        return np.arange(n) if len(nodes) > _WHOLE_SHARE * n else nodes
+        # One pass over the positions costs less than a KD-tree's list of a large ball.
+        if foci is None:
+            inside = np.linalg.norm(self.positions_mm - centre, axis=1) <= reach
+        else:
+            inside = (np.linalg.norm(self.positions_mm - a, axis=1)
+                      + np.linalg.norm(self.positions_mm - b, axis=1)) <= total
+        count = int(np.count_nonzero(inside))
+        return np.arange(n) if count > _WHOLE_SHARE * n else np.flatnonzero(inside)
 
     def _local_matrix(self, nodes: np.ndarray, blocked: np.ndarray, penalised: np.ndarray,
                       penalty_mm: float) -> sparse.csr_matrix:
@@ -134,8 +135,10 @@ class RoutingGraph:
                                      shape=(k, k))
         own = np.arange(k, dtype=np.int32)[:, None]
         table = self.neighbours[nodes]
-        local = np.minimum(np.searchsorted(nodes, table), k - 1).astype(np.int32)
-        absent = (nodes[local] != table) | (local == own)
+        renumbered = np.full(len(self.positions_mm), -1, dtype=np.int32)
+        renumbered[nodes] = own[:, 0]
+        local = renumbered[table]
+        absent = (local < 0) | (local == own)
         local[absent] = np.broadcast_to(own, local.shape)[absent]
         row_blocked, row_penalised = blocked[nodes][:, None], penalised[nodes][:, None]
         absent |= blocked[table]
