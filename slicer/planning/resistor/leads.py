@@ -4,7 +4,7 @@ vias up or down."""
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -123,9 +123,12 @@ def way_in(from_name: str, solid: SolidTarget, pieces: list[Piece], entries: lis
 
 
 def lead_out(solid: SolidTarget, last: Piece, chords: list[Chord], frame: Frame, pitch: float,
-             layers: int, bead_mm: float, clearance_mm: float = 0.0) -> Lead:
+             layers: int, bead_mm: float, clearance_mm: float = 0.0,
+             apart_mm: float = 0.0) -> Lead:
     """The cheapest lead from the last chord's end into the end solid (its horizontal part
-    starting at the chord's end), keeping ``clearance_mm`` from the other chords.
+    starting at the chord's end), keeping ``clearance_mm`` from the other chords and
+    ``apart_mm`` (centre to centre: beads that do not touch) from the link into the last
+    chord, which a lead running back past a short last chord comes near.
 
     Raises
     ------
@@ -136,8 +139,10 @@ def lead_out(solid: SolidTarget, last: Piece, chords: list[Chord], frame: Frame,
     back = chord.start - chord.end
     length = float(np.hypot(*back))
     inward = back / length if length > 1e-9 else np.array([1.0, 0.0])
-    lead = _reach(solid, last.bottom_layer, layers, chord.end, inward, bead_mm,
-                  chords_line(chords[:-1]), clearance_mm)
+    avoid = [(chords_line(chords[:-1]), clearance_mm)]
+    if len(chords) > 1:
+        avoid.append((shapely.LineString([chords[-2].end, chord.start]), apart_mm))
+    lead = _reach(solid, last.bottom_layer, layers, chord.end, inward, bead_mm, avoid)
     if lead is None:
         raise TraceError("the trace cannot reach its touchpoint solid")
     horizontal = None if lead.horizontal is None else lead.horizontal[::-1]
@@ -153,12 +158,13 @@ def lead_clear(lead: np.ndarray | None, chords: list[Chord], clearance_mm: float
 
 
 def _reach(solid: SolidTarget, bottom_layer: int, layers: int, point: np.ndarray,
-           inward: np.ndarray, bead_mm: float, avoid: BaseGeometry | None = None,
-           clearance_mm: float = 0.0) -> Lead | None:
+           inward: np.ndarray, bead_mm: float,
+           avoid: Sequence[tuple[BaseGeometry | None, float]] = ()) -> Lead | None:
     """The cheapest lead from a chord end to a solid: horizontal on the trace's layers, or a
     vertical via column up or down. Returns the `Lead` (cost in mm of trace, horizontal
     polyline ending at ``point`` or None, vias), None when none reaches. ``inward``: unit
-    vector from the end into its chord, where a via bead lies."""
+    vector from the end into its chord, where a via bead lies. A horizontal lead keeps each
+    ``avoid`` geometry's distance from it (mm)."""
     target = shapely.Point(point)
     best = None
     goal = solid.goal(bottom_layer, layers)
@@ -167,7 +173,8 @@ def _reach(solid: SolidTarget, bottom_layer: int, layers: int, point: np.ndarray
         if distance <= MAX_LEAD_MM:
             nearest = np.asarray(shapely.shortest_line(target, goal).coords)[-1]
             lead = np.vstack([nearest, point])
-            if avoid is None or shapely.LineString(lead).distance(avoid) >= clearance_mm:
+            line = shapely.LineString(lead)
+            if all(g is None or line.distance(g) >= d for g, d in avoid):
                 best = Lead(distance, lead, [])
     bead = np.vstack([point, point + bead_mm * inward])
     for direction in (1, -1):

@@ -44,6 +44,9 @@ from tpslice.planning.resistor.stretches import (
 from tpslice.planning.resistor.trace import ResistorTrace
 from tpslice.planning.resistor.vias import ViaSpot, via_bead, via_line
 
+#: Gap that keeps two beads of one trace from touching, mm.
+APART_GAP_MM = 0.05
+
 
 def thread(space: ConduitSpace, geometry: TraceGeometry, regions: dict[int, BaseGeometry],
            runs: list[tuple[float, float]], s: np.ndarray, frame: Frame,
@@ -133,6 +136,8 @@ class _Snake:
         self.layers = geometry.layers
         # A lead keeps the bead width plus the gap (centre to centre) from the other chords.
         self.clearance = geometry.width_mm + geometry.insulation_gap_mm - 0.05
+        # Nearer its own last chord, a lead must at least not touch the link into it.
+        self.apart = geometry.width_mm + APART_GAP_MM
         self.visits: list[Visit] = []
         self.vias: list[Via] = []
         self.pieces = list(pieces)
@@ -213,7 +218,7 @@ class _Snake:
                 continue
             try:
                 lead = lead_out(self.ends.end, current, chords, self.frame, self.pitch,
-                                self.layers, self.bead, self.clearance)
+                                self.layers, self.bead, self.clearance, self.apart)
             except TraceError:
                 continue
             return _Option(chords_length(chords), step, chords, stop, None, lead.horizontal,

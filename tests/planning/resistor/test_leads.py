@@ -70,3 +70,26 @@ def test_a_solid_target_asks_each_section_once() -> None:
     other = SolidTarget(solid.solid)
     other.goal(0, LAYERS)
     assert len(asked) == 8
+
+
+def test_a_lead_back_past_a_short_last_chord_keeps_off_the_link_into_it() -> None:
+    # A 1.2 mm last chord after a link along x; the solid lies beyond the link, so the
+    # straight lead from the chord's end would run across the link into it.
+    chords = [Chord(np.array([0.0, 5.0]), np.array([0.0, 0.0]), keep_start=True),
+              Chord(np.array([1.2, 0.0]), np.array([1.2, 1.2]), keep_end=True)]
+    level = Piece(0, {0: (0.0, 5.0), 1: (0.0, 1.2)})
+    beside = shapely.Point(1.3, -2.0).buffer(1.0)
+    above = shapely.Point(1.2, 1.2).buffer(1.0)
+
+    def section(layer: int) -> BaseGeometry:
+        return beside if layer < LAYERS else above if layer in (5, 6) else EMPTY
+
+    lead = lead_out(SolidTarget(section), level, chords, FLAT, PITCH, LAYERS, BEAD,
+                    clearance_mm=1.15, apart_mm=0.85)
+    assert lead.horizontal is None and lead.vias  # up to the solid above instead
+    # Without keeping apart from the link, the lead would have crossed it.
+    crossing = lead_out(SolidTarget(section), level, chords, FLAT, PITCH, LAYERS, BEAD,
+                        clearance_mm=1.15)
+    assert crossing.horizontal is not None
+    link = shapely.LineString([chords[0].end, chords[1].start])
+    assert shapely.LineString(crossing.horizontal).distance(link) < 0.85
