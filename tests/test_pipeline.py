@@ -172,9 +172,9 @@ def test_conductors_kept_apart_keep_the_insulation_gap(job: Job) -> None:
                 worst_between = min(worst_between, shapes[a].distance(shapes[b]) - width)
     assert worst_between >= gap - 1e-3
     # Known shortfall: where a link meets its chord at an acute angle the two beads come
-    # closer than the insulation gap (down to about 0.25 mm), and where the last chord is cut
-    # down to a via bead and its lead runs back along it past the previous link (0.085 mm on
-    # keypad-4), but they must never touch.
+    # closer than the insulation gap (down to about 0.25 mm), and where a lead runs back past
+    # a short last chord it keeps only 0.05 mm off the link into that chord, but they must
+    # never touch.
     assert worst_within == np.inf or worst_within >= 0.05
 
 
