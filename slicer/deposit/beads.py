@@ -200,8 +200,8 @@ def bead_elements(start_mm: np.ndarray, end_mm: np.ndarray, z_mm: np.ndarray,
     height = np.asarray(height_mm, float)[owner]
     starts_chain = (index == 0) & ~follows[owner]
     ends_a_chain = (index == pieces[owner] - 1) & ends_chain[owner]
-    conducting = _conducting_mm(start, end, np.asarray(width_mm, float), follows, pieces,
-                                owner, index)
+    conducting = _conducting_mm(end - start, length, np.asarray(width_mm, float), follows,
+                                pieces, owner, index)
     lines = shapely.linestrings(np.stack([el_start, el_end], axis=1))
     footprints = shapely.buffer(lines, width / 2, quad_segs=4, cap_style="flat")
     # A bead is round where it starts and stops, flat where it goes on.
@@ -214,19 +214,19 @@ def bead_elements(start_mm: np.ndarray, end_mm: np.ndarray, z_mm: np.ndarray,
                     layer_z)
 
 
-def _conducting_mm(start: np.ndarray, end: np.ndarray, width: np.ndarray, follows: np.ndarray,
-                   pieces: np.ndarray, owner: np.ndarray, index: np.ndarray) -> np.ndarray:
+def _conducting_mm(steps: np.ndarray, length: np.ndarray, width: np.ndarray,
+                   follows: np.ndarray, pieces: np.ndarray, owner: np.ndarray,
+                   index: np.ndarray) -> np.ndarray:
     """Each element's length less its share of the bends (see `Elements.conducting_mm`).
 
     A bend takes at most half of each bead beside it; half of what it takes comes off each
     of the two, from the elements nearest the bend (at most half an element's length each).
     """
-    length = np.hypot(*(end - start).T)
     off_end = np.zeros(len(length))      # taken off each bead at its end, mm
     off_start = np.zeros(len(length))
     joined = np.flatnonzero(follows)
     if len(joined):
-        saving = np.minimum(corner_saving_mm(turning_angles_rad_pairs(end - start, joined),
+        saving = np.minimum(corner_saving_mm(turning_angles_rad_pairs(steps, joined),
                                              width[joined - 1]),
                             np.minimum(length[joined - 1], length[joined]) / 2)
         off_end[joined - 1] = saving / 2
