@@ -157,7 +157,7 @@ def elements_of(extrusions: Extrusions, tool: int) -> Elements:
 
 def bead_elements(start_mm: np.ndarray, end_mm: np.ndarray, z_mm: np.ndarray,
                   width_mm: np.ndarray, height_mm: np.ndarray,
-                  rows: np.ndarray | None = None) -> Elements:
+                  rows: np.ndarray | None = None, corner_scale: float = 1.0) -> Elements:
     """Beads in print order, cut into elements of at most `ELEMENT_MM`.
 
     Parameters
@@ -169,6 +169,9 @@ def bead_elements(start_mm: np.ndarray, end_mm: np.ndarray, z_mm: np.ndarray,
         (m,) nozzle height, width and height of each bead, mm.
     rows
         (m,) what `Elements.move` reports for each bead (default 0 … m − 1).
+    corner_scale
+        Factor on what the corner rule takes off at each bend (1: the rule; 0: none, as a
+        calibration that asks how much the bends matter).
     """
     start, end = np.asarray(start_mm, float), np.asarray(end_mm, float)
     z = np.asarray(z_mm, float)
@@ -201,7 +204,7 @@ def bead_elements(start_mm: np.ndarray, end_mm: np.ndarray, z_mm: np.ndarray,
     starts_chain = (index == 0) & ~follows[owner]
     ends_a_chain = (index == pieces[owner] - 1) & ends_chain[owner]
     conducting = _conducting_mm(end - start, length, np.asarray(width_mm, float), follows,
-                                pieces, owner, index)
+                                pieces, owner, index, corner_scale)
     lines = shapely.linestrings(np.stack([el_start, el_end], axis=1))
     footprints = shapely.buffer(lines, width / 2, quad_segs=4, cap_style="flat")
     # A bead is round where it starts and stops, flat where it goes on.
@@ -216,7 +219,7 @@ def bead_elements(start_mm: np.ndarray, end_mm: np.ndarray, z_mm: np.ndarray,
 
 def _conducting_mm(steps: np.ndarray, length: np.ndarray, width: np.ndarray,
                    follows: np.ndarray, pieces: np.ndarray, owner: np.ndarray,
-                   index: np.ndarray) -> np.ndarray:
+                   index: np.ndarray, corner_scale: float = 1.0) -> np.ndarray:
     """Each element's length less its share of the bends (see `Elements.conducting_mm`).
 
     A bend takes at most half of each bead beside it; half of what it takes comes off each
@@ -226,8 +229,8 @@ def _conducting_mm(steps: np.ndarray, length: np.ndarray, width: np.ndarray,
     off_start = np.zeros(len(length))
     joined = np.flatnonzero(follows)
     if len(joined):
-        saving = np.minimum(corner_saving_mm(turning_angles_rad_pairs(steps, joined),
-                                             width[joined - 1]),
+        saving = np.minimum(corner_scale * corner_saving_mm(
+                                turning_angles_rad_pairs(steps, joined), width[joined - 1]),
                             np.minimum(length[joined - 1], length[joined]) / 2)
         off_end[joined - 1] = saving / 2
         off_start[joined] = saving / 2

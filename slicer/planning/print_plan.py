@@ -47,6 +47,14 @@ def plan_print(slices: Slices, traces: tuple[ResistorTrace, ...], printer: Profi
     title
         Comment for the G-code.
     """
+    return _assemble(slices, layer_toolpaths(slices, traces, printer, body, trace), printer,
+                     body, trace, title)
+
+
+def layer_toolpaths(slices: Slices, traces: tuple[ResistorTrace, ...], printer: Profile,
+                    body: Profile, trace: Profile) -> list[list[Toolpath]]:
+    """Each layer's toolpaths, unordered, up to the last layer that has any (the parameters
+    as `plan_print`'s)."""
     geometry = TraceGeometry.from_profiles(printer, trace)
     work = _LayerWork(slices, geometry, plan_speeds(printer, body, trace),
                       interiors(slices.sections, printer["body.bottom_layers"],
@@ -58,7 +66,7 @@ def plan_print(slices: Slices, traces: tuple[ResistorTrace, ...], printer: Profi
     layer_paths = parallel_map(functools.partial(_layer_toolpaths, work), range(slices.count))
     while layer_paths and not layer_paths[-1]:
         layer_paths.pop()
-    return _assemble(slices, layer_paths, printer, body, trace, title)
+    return layer_paths
 
 
 @dataclass(frozen=True, eq=False)

@@ -45,7 +45,7 @@ def trace_beads(trace: ResistorTrace) -> tuple[np.ndarray, ...]:
 
 
 def network_ohm(trace: ResistorTrace, ends: tuple[SweptSolid, SweptSolid], xy_ohm_mm: float,
-                z_ohm_mm: float, contact_ohm: float = 0.0) -> float:
+                z_ohm_mm: float, contact_ohm: float = 0.0, corner_scale: float = 1.0) -> float:
     """Resistance of the conductor between the solids at its two ends, Ω.
 
     Parameters
@@ -58,10 +58,13 @@ def network_ohm(trace: ResistorTrace, ends: tuple[SweptSolid, SweptSolid], xy_oh
         Volume resistivities (`tpslice.deposit.beads.volume_resistivities`), Ω·mm.
     contact_ohm
         Added as the formula adds it.
+    corner_scale
+        Factor on the corner rule (`tpslice.deposit.beads.bead_elements`).
     """
     start, end, z = trace_beads(trace)
     width = np.full(len(z), trace.width_mm)
-    elements = bead_elements(start, end, z, width, np.full(len(z), trace.layer_height_mm))
+    elements = bead_elements(start, end, z, width, np.full(len(z), trace.layer_height_mm),
+                             corner_scale=corner_scale)
     touching = contacts(elements, xy_ohm_mm, z_ohm_mm)
     centre = elements.centre_mm
     # A bead whose outline reaches into the ball touches the printed solid there.
