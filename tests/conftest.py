@@ -3,6 +3,8 @@ Hypothesis profiles."""
 
 from __future__ import annotations
 
+import contextlib
+import io
 from collections.abc import Iterator
 from datetime import timedelta
 from pathlib import Path
@@ -14,7 +16,8 @@ from tests.parse import parse_gcode
 from tpslice.cli import main
 from tpslice.gcode.reader import ParsedGcode
 
-SMALL_COUPONS = ["--horizontal", "20,30", "--vertical", "2,3", "--samples", "2"]
+SMALL_COUPONS = ["--horizontal", "20,30", "--vertical", "2,3", "--samples", "2",
+                 "--serpentine-samples", "0"]
 
 # "ci" (the default) bounds the examples so that tests/fuzz runs in under two minutes on one
 # core; "long" (pytest --hypothesis-profile=long) tries many more. The fuzz cases reuse the
@@ -56,11 +59,15 @@ def run_cli(*args: str) -> int:
 
 def _coupons(factory: pytest.TempPathFactory, name: str, *options: str
              ) -> tuple[Path, ParsedGcode]:
+    """The coupon G-code, parsed; its CSV and its ``--json`` summary (``.json``) beside it."""
     folder = factory.mktemp(name)
     out = folder / f"{name}.gcode"
     with pytest.MonkeyPatch.context() as patch:
         patch.setenv("TPSLICE_CONFIG_DIR", str(folder / "config"))
-        assert run_cli("-q", "coupon", "-o", str(out), *options) == 0
+        summary = io.StringIO()
+        with contextlib.redirect_stdout(summary):
+            assert run_cli("-q", "coupon", "-o", str(out), "--json", *options) == 0
+    out.with_suffix(".json").write_text(summary.getvalue())
     return out, parse_gcode(out.read_text())
 
 

@@ -1,11 +1,13 @@
 """Resistance test coupons: printable traces with exactly the geometry designs use.
 
 Takes the lengths to print and the profiles; returns a `PrintPlan` and the coupons it holds.
-A PLA plate (T0) carries horizontal traces (T1, ``TRACE``) between two probe pads, and vertical
+A PLA plate (T0) carries horizontal traces (T1, ``TRACE``) between two probe pads, vertical
 via columns (T1, ``VIA``) inside PLA towers, with a bottom pad that sticks out beside the tower
-and a top pad on it. Every coupon has a raised label on the plate: ``H40-1`` is the first
-sample of the 40 mm horizontal trace. Trace width, height and speed are the trace material's,
-so the fitted resistivity holds for the traces that designs print.
+and a top pad on it, and serpentine coupons: blocks holding a resistor threaded by the
+planner between two touchpoint balls (`tpslice.calibration.serpentines`), placed where the
+plate has room. Every coupon has a raised label on the plate: ``H40-1`` is the first sample of
+the 40 mm horizontal trace, ``P2-1`` of serpentine 2. Trace width, height and speed are the
+trace material's, so the fitted resistivity holds for the traces that designs print.
 """
 
 from __future__ import annotations
@@ -19,14 +21,30 @@ from shapely.geometry import box
 from tpslice.calibration.defaults import (
     DEFAULT_HORIZONTAL_MM,
     DEFAULT_SAMPLES,
+    DEFAULT_SERPENTINE_SAMPLES,
     DEFAULT_VERTICAL_MM,
+)
+from tpslice.calibration.placement import place_rectangles
+from tpslice.calibration.serpentines import (
+    DEFAULT_SERPENTINES,
+    SerpentineSpec,
+    SerpentineTerms,
+    block_shape,
+    block_size_mm,
+    block_slices,
+    serpentine_terms,
+    thread_block,
 )
 from tpslice.errors import InputError
 from tpslice.geometry.fill import solid_fill
 from tpslice.model.toolpath import BODY_TOOL, CONDUCTIVE_TOOL, Feature, PrintPlan, Toolpath
+from tpslice.model.trace_geometry import TraceGeometry
+from tpslice.parallel import parallel_map
 from tpslice.planning.body.labels import text_strokes, text_width_mm
 from tpslice.planning.body.layers import assemble_layers, first_tool, purge_lines
 from tpslice.planning.body.prime_tower import PRIME_SPEED_MM_S, place_towers, tower_room_mm
+from tpslice.planning.print_plan import layer_toolpaths
+from tpslice.planning.resistor.trace import ResistorTrace
 from tpslice.profiles import Profile
 
 PAD_MM = 7.0
@@ -51,11 +69,17 @@ class CouponRequest:
         Heights of the via columns between their pads, mm (rounded to whole layers).
     samples
         Copies of each length.
+    serpentine_samples
+        Copies of each serpentine coupon (0 for none).
+    serpentines
+        The serpentine coupon geometries.
     """
 
     horizontal_mm: tuple[float, ...] = DEFAULT_HORIZONTAL_MM
     vertical_mm: tuple[float, ...] = DEFAULT_VERTICAL_MM
     samples: int = DEFAULT_SAMPLES
+    serpentine_samples: int = DEFAULT_SERPENTINE_SAMPLES
+    serpentines: tuple[SerpentineSpec, ...] = DEFAULT_SERPENTINES
 
 
 @dataclass(frozen=True)
@@ -65,11 +89,12 @@ class Coupon:
     Attributes
     ----------
     kind
-        ``horizontal`` or ``vertical``.
+        ``horizontal``, ``vertical`` or ``serpentine``.
     requested_mm
-        Length asked for, mm.
+        Length asked for, mm (serpentine: its tube's).
     length_mm
-        Length as printed between the pads, mm (vertical: a whole number of layers).
+        Length as printed between the pads, mm (vertical: a whole number of layers;
+        serpentine: the trace's centreline, in plane and up its vias).
     sample
         1-based copy number.
     label
@@ -79,6 +104,12 @@ class Coupon:
         pad's part beside the tower, then the top pad.
     pad_top_z_mm
         Top of each pad, mm.
+    terms
+        A serpentine's predicted resistance and its sensitivities (None for the others).
+    terminals_mm, terminal_radius_mm
+        A serpentine's two touchpoint balls: centres (printer mm) and radius, mm.
+    centreline_mm
+        A serpentine's conduit from ball centre to ball centre, printer mm.
     """
 
     kind: str
@@ -88,6 +119,10 @@ class Coupon:
     label: str
     pads_mm: tuple[Rect, ...]
     pad_top_z_mm: tuple[float, ...]
+    terms: SerpentineTerms | None = None
+    terminals_mm: tuple[tuple[float, float, float], ...] = ()
+    terminal_radius_mm: float = 0.0
+    centreline_mm: tuple[tuple[float, float, float], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -117,6 +152,9 @@ class _Placed:
     bottom_pad: Rect | None = None        # vertical: whole bottom pad
     tower: Rect | None = None             # vertical: PLA tower footprint and top pad
     via_layers: int = 0
+    spec: SerpentineSpec | None = None    # serpentine: its geometry, its block, its tube
+    block: Rect | None = None
+    along_x: bool = False
 
 
 def plan_coupons(request: CouponRequest, printer: Profile, body: Profile,
@@ -134,7 +172,8 @@ def plan_coupons(request: CouponRequest, printer: Profile, body: Profile,
     geometry = {"trace_width_mm": trace["trace.width_mm"],
                 "trace_height_mm": round(trace["trace.layers"] * h, 6),
                 "via_size_mm": trace["trace.via_size_mm"], "layer_height_mm": h}
-    placed, plate_w, plate_h = _layout(request, h, trace["trace.layers"], body["line.width_mm"])
+    placed, plate_w, plate_h = _layout(request, h, trace["trace.layers"], body["line.width_mm"],
+                                       printer)
     tools = (BODY_TOOL, CONDUCTIVE_TOOL)
     total_w = plate_w + 2 * tower_room_mm(printer)
     bed_w = printer["bed.max_x_mm"] - printer["bed.min_x_mm"]
@@ -145,16 +184,20 @@ def plan_coupons(request: CouponRequest, printer: Profile, body: Profile,
                          f"{bed_w:.0f} mm; use shorter --horizontal lengths")
     if plate_h > bed_h:
         raise InputError(f"the coupons need {plate_h:.0f} mm in Y but the printer has "
-                         f"{bed_h:.0f} mm; use fewer --samples or fewer lengths")
+                         f"{bed_h:.0f} mm; use fewer --samples, --serpentine-samples or "
+                         "lengths")
     offset = np.array([printer["bed.min_x_mm"] + (bed_w - plate_w) / 2,
                        front + (bed_h - plate_h) / 2])
     placed = [_shift(p, offset) for p in placed]
     plate = _shift_rect((0.0, 0.0, plate_w, plate_h), offset)
     towers = place_towers(plate, printer, tools)
 
+    placed, block_paths = _serpentine_blocks(placed, printer, body, trace)
     builder = _LayerBuilder(printer, body, trace, plate, placed)
-    layer_paths = [builder.layer(i) for i in range(builder.layer_count)]
-    z = [(i + 1) * h for i in range(builder.layer_count)]
+    count = max(builder.layer_count, len(block_paths))
+    layer_paths = [builder.layer(i) + (block_paths[i] if i < len(block_paths) else [])
+                   for i in range(count)]
+    z = [(i + 1) * h for i in range(count)]
     materials = {BODY_TOOL: body, CONDUCTIVE_TOOL: trace}
     layers = assemble_layers(layer_paths, z, [h] * len(z), towers, materials, PRIME_SPEED_MM_S,
                              printer["prime_tower.prime_volume_mm3"])
@@ -167,18 +210,41 @@ def plan_coupons(request: CouponRequest, printer: Profile, body: Profile,
     return CouponSet(plan, tuple(p.coupon for p in placed), geometry)
 
 
-def measurement_template(coupons: CouponSet, material_name: str) -> str:
-    """CSV to fill in with the measured resistances (``kind,length_mm,sample,ohms``).
+def _serpentine_blocks(placed: list[_Placed], printer: Profile, body: Profile, trace: Profile
+                       ) -> tuple[list[_Placed], list[list[Toolpath]]]:
+    """The serpentine coupons threaded at their place, with their terms and pads, and the
+    toolpaths of their blocks per layer (the plate below them is the builder's)."""
+    mine = [i for i, p in enumerate(placed) if p.spec is not None and p.block is not None]
+    if not mine:
+        return placed, []
+    h = printer["layer.height_mm"]
+    geometry = TraceGeometry.from_profiles(printer, trace)
+    blocks = [block_shape(placed[i].spec, placed[i].block[:2], PLATE_LAYERS * h, printer,
+                          placed[i].coupon.label, placed[i].along_x) for i in mine]
+    count = max(round(b.top_z_mm / h) for b in blocks)
+    slices = block_slices(blocks, count, PLATE_LAYERS, h)
 
-    Comment lines record the material and geometry, which ``tpslice calibrate`` reads back.
-    """
-    g = coupons.geometry
-    lines = [f"# tpslice coupons: measure each coupon pad to pad, write ohms, then run "
-             f"'tpslice calibrate THIS_FILE --material {material_name} --write'",
-             f"# material={material_name} " + " ".join(f"{k}={v:g}" for k, v in g.items()),
-             "kind,length_mm,sample,ohms"]
-    lines += [f"{c.kind},{c.length_mm:g},{c.sample}," for c in coupons.coupons]
-    return "\n".join(lines) + "\n"
+    def threaded(index: int) -> tuple[ResistorTrace, SerpentineTerms]:
+        spec = placed[mine[index]].spec
+        assert spec is not None
+        found = thread_block(slices, blocks[index], spec, geometry)
+        return found, serpentine_terms(found, blocks[index].ends, trace)
+
+    results = parallel_map(threaded, list(range(len(blocks))))
+    placed = list(placed)
+    for i, block, (_, terms) in zip(mine, blocks, results, strict=True):
+        balls = tuple(tuple(float(v) for v in end.samples_mm[0]) for end in block.ends)
+        radius = block.ends[0].radius_mm
+        pads = tuple((x - radius, y - radius, x + radius, y + radius) for x, y, _ in balls)
+        centreline = np.vstack([block.ends[0].samples_mm[:1], block.conduit.samples_mm,
+                                block.ends[1].samples_mm[:1]])
+        coupon = replace(placed[i].coupon, length_mm=round(terms.length_mm, 3), pads_mm=pads,
+                         pad_top_z_mm=(block.top_z_mm, block.top_z_mm), terms=terms,
+                         terminals_mm=balls, terminal_radius_mm=radius,
+                         centreline_mm=tuple(tuple(float(v) for v in p) for p in centreline))
+        placed[i] = replace(placed[i], coupon=coupon)
+    traces = tuple(found for found, _ in results)
+    return placed, layer_toolpaths(slices, traces, printer, body, trace)
 
 
 def _check_request(request: CouponRequest, printer: Profile, body: Profile,
@@ -192,6 +258,9 @@ def _check_request(request: CouponRequest, printer: Profile, body: Profile,
                         "insulate, pick a plain PLA")
     if not 1 <= request.samples <= 20:
         problems.append(f"--samples {request.samples} is out of range; use 1 to 20")
+    if not 0 <= request.serpentine_samples <= 20:
+        problems.append(f"--serpentine-samples {request.serpentine_samples} is out of range; "
+                        "use 0 (none) to 20")
     if not request.horizontal_mm and not request.vertical_mm:
         problems.append("no coupons asked for; give --horizontal and/or --vertical lengths")
     max_z = printer["bed.max_z_mm"]
@@ -214,8 +283,8 @@ def _check_request(request: CouponRequest, printer: Profile, body: Profile,
         raise InputError(*problems)
 
 
-def _layout(request: CouponRequest, h: float, trace_layers: int,
-            stroke_mm: float) -> tuple[list[_Placed], float, float]:
+def _layout(request: CouponRequest, h: float, trace_layers: int, stroke_mm: float,
+            printer: Profile) -> tuple[list[_Placed], float, float]:
     """Place the coupons on a plate whose lower-left corner is the origin."""
     pad_top = round((PLATE_LAYERS + trace_layers) * h, 6)
     def coupons_of(kind: str, lengths: tuple[float, ...]) -> list[Coupon]:
@@ -232,6 +301,7 @@ def _layout(request: CouponRequest, h: float, trace_layers: int,
     label_w = max((text_width_mm(c.label, LABEL_HEIGHT_MM, stroke_mm)
                    for c in horizontal + vertical), default=0.0)
     placed: list[_Placed] = []
+    taken: list[Rect] = []
     y = MARGIN_MM
     width = 2 * MARGIN_MM
     pad_x = MARGIN_MM + label_w + 2.0
@@ -243,6 +313,7 @@ def _layout(request: CouponRequest, h: float, trace_layers: int,
         coupon = replace(coupon, pads_mm=pads, pad_top_z_mm=(pad_top, pad_top))
         placed.append(_Placed(coupon, (MARGIN_MM, mid - LABEL_HEIGHT_MM / 2),
                               trace=np.array([[start, mid], [end, mid]])))
+        taken.append((MARGIN_MM, row_y, end + PAD_MM, row_y + PAD_MM))
         width = max(width, end + PAD_MM + MARGIN_MM)
     if horizontal:
         y += len(horizontal) * (PAD_MM + GAP_MM) + 1.0
@@ -261,13 +332,46 @@ def _layout(request: CouponRequest, h: float, trace_layers: int,
         coupon = replace(coupon, pads_mm=(exposed, tower), pad_top_z_mm=(pad_top, top))
         placed.append(_Placed(coupon, (x0, label_y),
                               bottom_pad=bottom, tower=tower, via_layers=layers))
+        taken.append((x0, label_y, x0 + slot_w - GAP_MM, pad_y + PAD_MM))
         width = max(width, x0 + 2 * PAD_MM + MARGIN_MM)
     if vertical:
         rows = math.ceil(len(vertical) / per_row)
         y += rows * (LABEL_HEIGHT_MM + 1.5 + PAD_MM + GAP_MM + 1.0) - GAP_MM - 1.0
     else:
         y -= GAP_MM + 1.0
-    return placed, width, y + MARGIN_MM
+    serpentines = _serpentine_slots(request, taken, width, stroke_mm, printer)
+    placed += serpentines
+    top = max([y] + [p.block[3] for p in serpentines if p.block])
+    width = max([width] + [p.block[2] + MARGIN_MM for p in serpentines if p.block])
+    return placed, width, top + MARGIN_MM
+
+
+def _serpentine_slots(request: CouponRequest, taken: list[Rect], width: float,
+                      stroke_mm: float, printer: Profile) -> list[_Placed]:
+    """The serpentine coupons where the plate has room: label in front, block behind it
+    (threaded later, at their printer position)."""
+    coupons = [Coupon("serpentine", spec.tube_mm, 0.0, sample, f"P{spec.number}-{sample}",
+                      (), ()) for spec in request.serpentines
+               for sample in range(1, request.serpentine_samples + 1)]
+    specs = [spec for spec in request.serpentines for _ in range(request.serpentine_samples)]
+    sizes = []
+    for coupon, spec in zip(coupons, specs, strict=True):
+        label_w = text_width_mm(coupon.label, LABEL_HEIGHT_MM, stroke_mm)
+        # The tube along y, or along x (the label is in front of the block either way).
+        sizes.append([(max(block, label_w), LABEL_HEIGHT_MM + 1.5 + length)
+                      for block, length in (block_size_mm(spec, printer),
+                                            block_size_mm(spec, printer)[::-1])])
+    slot_w = min((min(w for w, _ in options) for options in sizes), default=0.0)
+    rects = place_rectangles(taken, sizes, max(width, slot_w + 2 * MARGIN_MM), MARGIN_MM,
+                             GAP_MM)
+    placed = []
+    for coupon, spec, (rect, turned) in zip(coupons, specs, rects, strict=True):
+        w, length = block_size_mm(spec, printer)[::-1] if turned else block_size_mm(spec,
+                                                                                     printer)
+        y0 = rect[1] + LABEL_HEIGHT_MM + 1.5
+        placed.append(_Placed(coupon, (rect[0], rect[1]), spec=spec, along_x=bool(turned),
+                              block=(rect[0], y0, rect[0] + w, y0 + length)))
+    return placed
 
 
 def _shift_rect(rect: Rect, offset: np.ndarray) -> Rect:
@@ -280,7 +384,8 @@ def _shift(p: _Placed, offset: np.ndarray) -> _Placed:
                    label_xy=(p.label_xy[0] + offset[0], p.label_xy[1] + offset[1]),
                    trace=None if p.trace is None else p.trace + offset,
                    bottom_pad=None if p.bottom_pad is None else _shift_rect(p.bottom_pad, offset),
-                   tower=None if p.tower is None else _shift_rect(p.tower, offset))
+                   tower=None if p.tower is None else _shift_rect(p.tower, offset),
+                   block=None if p.block is None else _shift_rect(p.block, offset))
 
 
 class _LayerBuilder:

@@ -6,3 +6,5 @@ DEFAULT_HORIZONTAL_MM: tuple[float, ...] = (40.0, 80.0, 120.0, 160.0)
 DEFAULT_VERTICAL_MM: tuple[float, ...] = (10.0, 20.0, 30.0, 40.0)
 #: Copies of each length.
 DEFAULT_SAMPLES = 3
+#: Copies of each serpentine coupon.
+DEFAULT_SERPENTINE_SAMPLES = 2

@@ -1,8 +1,11 @@
-"""Read a coupon measurements CSV (``kind,length_mm,sample,ohms``).
+"""Read a coupon measurements CSV (``kind,length_mm,sample,ohms``, then tpslice's columns).
 
 Lines starting with ``#`` are comments; a comment of ``key=value`` words (as ``tpslice coupon``
 writes) records the material and geometry. Resistances may carry a unit: ``11200``, ``11.2k``,
-``11.2 kΩ``, ``1.1M``. Every bad row is reported with its line number before anything is fitted.
+``11.2 kΩ``, ``1.1M``. A serpentine row also carries what ``tpslice coupon`` predicted for it:
+``predicted_ohm`` and the lengths its resistance grows with, ``xy_mm`` (times ρ_xy), ``z_mm``
+(times ρ_z) and ``corner_mm`` (what its bends take off). Every bad row is reported with its
+line number before anything is fitted.
 """
 
 from __future__ import annotations
@@ -16,8 +19,10 @@ from pathlib import Path
 
 from tpslice.errors import CalibrationError
 
-KINDS = ("horizontal", "vertical")
+KINDS = ("horizontal", "vertical", "serpentine")
 _REQUIRED = ("kind", "length_mm", "ohms")
+#: What a serpentine row needs besides the required columns (``tpslice coupon`` writes them).
+TERM_COLUMNS = ("xy_mm", "z_mm", "corner_mm")
 _OHMS = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([kKmM]?)\s*"
                    r"(?:ohms?|Ω)?\s*$")
 _MULTIPLIERS = {"": 1.0, "k": 1e3, "K": 1e3, "M": 1e6, "m": 1e6}
@@ -30,7 +35,7 @@ class Measurement:
     Attributes
     ----------
     kind
-        ``horizontal`` or ``vertical``.
+        ``horizontal``, ``vertical`` or ``serpentine``.
     length_mm
         Trace length between the pads, mm.
     sample
@@ -39,6 +44,10 @@ class Measurement:
         Measured resistance, Ω.
     line_no
         1-based line of the CSV.
+    label
+        The coupon's label ("" when the CSV has no label column).
+    serpentine_mm
+        A serpentine's (xy_mm, z_mm, corner_mm); None for straight coupons.
     """
 
     kind: str
@@ -46,6 +55,16 @@ class Measurement:
     sample: str
     ohms: float
     line_no: int
+    label: str = ""
+    serpentine_mm: tuple[float, float, float] | None = None
+
+    @property
+    def terms_mm(self) -> tuple[float, float, float]:
+        """What R grows with: (times ρ_xy, times ρ_z, bends' saving), mm."""
+        if self.serpentine_mm is not None:
+            return self.serpentine_mm
+        return (self.length_mm, 0.0, 0.0) if self.kind == "horizontal" else \
+            (0.0, self.length_mm, 0.0)
 
 
 @dataclass(frozen=True)
@@ -103,7 +122,8 @@ def read_measurements(path: Path) -> MeasurementFile:
         kind = record["kind"].lower()
         if kind not in KINDS:
             close = difflib.get_close_matches(kind, KINDS, n=1, cutoff=0.4)
-            hint = f"did you mean {close[0]!r}?" if close else "use horizontal or vertical"
+            hint = (f"did you mean {close[0]!r}?" if close
+                    else "use horizontal, vertical or serpentine")
             row_problems.append(f"{where}: unknown kind {record['kind']!r}; {hint}")
         length = _number(record["length_mm"])
         if length is None:
@@ -121,15 +141,33 @@ def read_measurements(path: Path) -> MeasurementFile:
         elif ohms <= 0:
             row_problems.append(f"{where}: ohms {record['ohms']} must be positive; "
                                 "re-measure that coupon")
+        terms = _serpentine_terms(record, where, row_problems) if kind == "serpentine" else None
         problems += row_problems
         if not row_problems:
             assert length is not None and ohms is not None
-            rows.append(Measurement(kind, length, record.get("sample", ""), ohms, number))
+            rows.append(Measurement(kind, length, record.get("sample", ""), ohms, number,
+                                    record.get("label", ""), terms))
     if problems:
         raise CalibrationError(*problems)
     if not rows:
         raise CalibrationError(f"{path}: has no measurement rows; fill in the ohms column")
     return MeasurementFile(tuple(rows), metadata)
+
+
+def _serpentine_terms(record: dict[str, str], where: str, problems: list[str]
+                      ) -> tuple[float, float, float] | None:
+    """A serpentine row's (xy_mm, z_mm, corner_mm), each problem appended to ``problems``."""
+    values = []
+    for column in TERM_COLUMNS:
+        text = record.get(column)
+        value = None if text is None else _number(text)
+        if text is None or value is None or value < 0 or (column == "xy_mm" and value == 0):
+            shown = "missing" if text is None else repr(text)
+            problems.append(f"{where}: a serpentine row needs the {column} that tpslice coupon "
+                            f"wrote (found {shown}); copy the row from the CSV it wrote")
+            return None
+        values.append(value)
+    return values[0], values[1], values[2]
 
 
 def _comment_metadata(path: Path, number: int, line: str) -> dict[str, str]:

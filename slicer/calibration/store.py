@@ -6,17 +6,18 @@ import datetime as dt
 from collections.abc import Mapping
 from pathlib import Path
 
-from tpslice.calibration.fit import KindFit
+from tpslice.calibration.fit import CalibrationFit
 from tpslice.profiles import Profile
 from tpslice.profiles.store import set_values, user_file
 
 _GEOMETRY_KEYS = ("trace_width_mm", "trace_height_mm", "via_size_mm")
 
 
-def store_calibration(material: Profile, fits: Mapping[str, KindFit],
+def store_calibration(material: Profile, fit: CalibrationFit,
                       metadata: Mapping[str, str], source: Path,
                       today: dt.date | None = None) -> Path:
-    """Write ρ_xy and/or ρ_z, their contact resistances, the geometry and the date.
+    """Write the fitted ρ_xy and/or ρ_z, their contact resistances, the geometry and the
+    date.
 
     The geometry is the one the CSV's comments record (as ``tpslice coupon`` writes them),
     else the material's current trace geometry.
@@ -27,12 +28,12 @@ def store_calibration(material: Profile, fits: Mapping[str, KindFit],
         The user profile file written.
     """
     updates: dict[str, object] = {}
-    if "horizontal" in fits:
-        updates["resistivity.xy_ohm_per_mm"] = fits["horizontal"].ohm_per_mm
-        updates["calibration.xy_contact_ohm"] = fits["horizontal"].contact_ohm
-    if "vertical" in fits:
-        updates["resistivity.z_ohm_per_mm"] = fits["vertical"].ohm_per_mm
-        updates["calibration.z_contact_ohm"] = fits["vertical"].contact_ohm
+    keys = {"xy_ohm_per_mm": "resistivity.xy_ohm_per_mm",
+            "z_ohm_per_mm": "resistivity.z_ohm_per_mm",
+            "xy_contact_ohm": "calibration.xy_contact_ohm",
+            "z_contact_ohm": "calibration.z_contact_ohm"}
+    for name, value in fit.values.items():
+        updates[keys[name]] = value
     current = {"trace_width_mm": material["trace.width_mm"],
                "via_size_mm": material["trace.via_size_mm"],
                "trace_height_mm": material["calibration.trace_height_mm"]}

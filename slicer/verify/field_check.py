@@ -76,13 +76,6 @@ def field_resistances(parsed: ParsedGcode, report: dict[str, Any], printer: Prof
     cell_mm
         Grid pitch, mm.
     """
-    e = parsed.extrusions
-    mine = (e.tool == tool) & (e.width_mm > 0)
-    start, end = e.start_mm[mine], e.end_mm[mine]
-    layer, width = e.layer[mine], e.width_mm[mine]
-    mid_z = e.z_mm[mine] - e.height_mm[mine] / 2
-    middle = np.column_stack([(start + end) / 2, mid_z])
-    height = float(np.median(e.height_mm[mine])) if mine.any() else 0.0
     xy_ohm_mm, z_ohm_mm = volume_resistivities(trace)
     shapes = {s.name: s for s in terminal_shapes(
         report, printer["template.touchpoint_diameter_mm"],
@@ -93,21 +86,55 @@ def field_resistances(parsed: ParsedGcode, report: dict[str, Any], printer: Prof
         if conduit["kind"] not in kinds:
             continue
         began = time.perf_counter()
-        high_shape, low_shape = shapes[conduit["from"]], shapes[conduit["to"]]
-        chosen = _in_tube(middle, np.asarray(conduit["centreline_mm"], float), reach)
-        ohm, cells = float("inf"), 0
-        if chosen.any():
-            deposit = rasterise(start[chosen], end[chosen], layer[chosen], width[chosen],
-                                height, cell_mm)
-            centres = _cell_centres(deposit.centres_mm(), deposit.layer, layer[chosen],
-                                    mid_z[chosen])
-            high = _inside(high_shape, centres)
-            low = _inside(low_shape, centres)
-            solved = resistance(deposit, high, low, xy_ohm_mm, z_ohm_mm)
-            ohm, cells = solved.ohm, solved.cells
+        ohm, cells = field_ohm_between(parsed, np.asarray(conduit["centreline_mm"], float),
+                                       (shapes[conduit["from"]], shapes[conduit["to"]]), reach,
+                                       (xy_ohm_mm, z_ohm_mm), tool, cell_mm)
         results.append(ConduitField(conduit["from"], conduit["to"], conduit["kind"], ohm, cells,
                                     time.perf_counter() - began))
     return results
+
+
+def field_ohm_between(parsed: ParsedGcode, centreline_mm: np.ndarray,
+                      terminals: tuple[TerminalShape, TerminalShape], reach_mm: float,
+                      resistivities: tuple[float, float], tool: int = 1,
+                      cell_mm: float = CELL_MM) -> tuple[float, int]:
+    """Field-solved resistance between two terminals of the deposit along a centreline.
+
+    Parameters
+    ----------
+    parsed
+        The G-code, read back.
+    centreline_mm
+        (m, 3) the conduit's centreline, printer mm: extrusions of ``tool`` whose middle is
+        within ``reach_mm`` of it are solved.
+    terminals
+        The two terminals: their cells are held at 1 V and 0 V.
+    resistivities
+        ρ_xy and ρ_z as volume resistivities, Ω·mm.
+    tool, cell_mm
+        The conductive tool and the grid pitch, mm.
+
+    Returns
+    -------
+    (float, int)
+        Resistance (inf when the deposit does not join the terminals), Ω, and cells solved.
+    """
+    e = parsed.extrusions
+    mine = (e.tool == tool) & (e.width_mm > 0)
+    start, end = e.start_mm[mine], e.end_mm[mine]
+    layer, width = e.layer[mine], e.width_mm[mine]
+    mid_z = e.z_mm[mine] - e.height_mm[mine] / 2
+    middle = np.column_stack([(start + end) / 2, mid_z])
+    height = float(np.median(e.height_mm[mine])) if mine.any() else 0.0
+    chosen = _in_tube(middle, centreline_mm, reach_mm)
+    if not chosen.any():
+        return float("inf"), 0
+    deposit = rasterise(start[chosen], end[chosen], layer[chosen], width[chosen], height,
+                        cell_mm)
+    centres = _cell_centres(deposit.centres_mm(), deposit.layer, layer[chosen], mid_z[chosen])
+    solved = resistance(deposit, _inside(terminals[0], centres), _inside(terminals[1], centres),
+                        *resistivities)
+    return solved.ohm, solved.cells
 
 
 def _in_tube(points_mm: np.ndarray, centreline_mm: np.ndarray, reach_mm: float) -> np.ndarray:

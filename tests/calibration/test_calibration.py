@@ -26,15 +26,18 @@ def template(default_coupons: tuple[Path, ParsedGcode]) -> Path:
 
 
 def _filled(template: Path, tmp_path: Path, noise: float = 0.01, seed: int = 4) -> Path:
-    """'Measure' the printed coupons: R = ρ·L + R_contact with relative noise."""
+    """'Measure' the printed coupons as the model says they read with ρ_xy = `RHO_XY`,
+    ρ_z = `RHO_Z` and the contacts, with relative noise: R = ρ·L + R_contact for straight
+    ones, ρ_xy·xy + ρ_z·z + R_contact for serpentines."""
     rng = np.random.default_rng(seed)
     lines = []
     for line in template.read_text().splitlines():
-        if line.startswith(("horizontal", "vertical")):
-            kind, length, sample, _ = line.split(",")
-            rho, contact = (RHO_XY, CONTACT_XY) if kind == "horizontal" else (RHO_Z, CONTACT_Z)
-            ohms = (rho * float(length) + contact) * (1 + noise * rng.standard_normal())
-            line = f"{kind},{length},{sample},{ohms:.1f}"
+        if line.startswith(("horizontal", "vertical", "serpentine")):
+            kind, length, sample, _, *rest = line.split(",")
+            xy, z = float(rest[2]), float(rest[3])
+            contact = CONTACT_Z if kind == "vertical" else CONTACT_XY
+            ohms = (RHO_XY * xy + RHO_Z * z + contact) * (1 + noise * rng.standard_normal())
+            line = ",".join([kind, length, sample, f"{ohms:.1f}", *rest])
         lines.append(line)
     measured = tmp_path / "measured.csv"
     measured.write_text("\n".join(lines) + "\n")
@@ -58,10 +61,11 @@ def test_exact_data_gives_the_exact_line(tmp_path: Path) -> None:
     csv = tmp_path / "m.csv"
     rows = [f"horizontal,{length},1,{256 * length + 1000}" for length in (40, 80, 120, 160)]
     csv.write_text("kind,length_mm,sample,ohms\n" + "\n".join(rows) + "\n")
-    fit = fit_measurements(read_measurements(csv).rows, str(csv))["horizontal"]
-    assert fit.ohm_per_mm == pytest.approx(256.0, rel=1e-9)
-    assert fit.contact_ohm == pytest.approx(1000.0, rel=1e-9)
-    assert fit.r2 == pytest.approx(1.0)
+    fit = fit_measurements(read_measurements(csv).rows, str(csv), 1013.0)
+    assert fit.values["xy_ohm_per_mm"] == pytest.approx(256.0, rel=1e-9)
+    assert fit.values["xy_contact_ohm"] == pytest.approx(1000.0, rel=1e-9)
+    assert set(fit.values) == {"xy_ohm_per_mm", "xy_contact_ohm"}
+    assert fit.r2["horizontal"] == pytest.approx(1.0)
     assert np.allclose(fit.residual_ohm, 0.0, atol=1e-6)
 
 
@@ -178,5 +182,5 @@ def test_missing_csv_is_a_clear_error(tmp_path: Path, capsys: pytest.CaptureFixt
 def test_an_unfilled_template_is_refused_row_by_row(template: Path) -> None:
     with pytest.raises(CalibrationError) as caught:
         read_measurements(template)
-    assert len(caught.value.problems) == 24
+    assert len(caught.value.problems) == 34   # 12 horizontal, 12 vertical, 10 serpentines
     assert all("ohms is empty" in p for p in caught.value.problems)

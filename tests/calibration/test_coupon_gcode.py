@@ -102,11 +102,24 @@ def test_trace_and_via_beads_are_0_8_mm_wide(default_coupons: tuple[Path, Parsed
         assert np.allclose(beads.height_mm, LAYER_MM)
 
 
+def _outside_serpentines(gcode: Path, points_mm: np.ndarray) -> np.ndarray:
+    """(n,) which of (n, 2) points lie outside every serpentine coupon's block."""
+    summary = json.loads(gcode.with_suffix(".json").read_text())
+    outside = np.ones(len(points_mm), bool)
+    for coupon in summary["coupons"]:
+        if coupon["kind"] == "serpentine":
+            low = np.min([p[:2] for p in coupon["pads_mm"]], axis=0) - 2.0
+            high = np.max([p[2:] for p in coupon["pads_mm"]], axis=0) + 2.0
+            outside &= ~np.all((points_mm >= low) & (points_mm <= high), axis=1)
+    return outside
+
+
 def test_horizontal_traces_have_the_requested_lengths_between_their_pads(
         default_coupons: tuple[Path, ParsedGcode]) -> None:
-    _, parsed = default_coupons
+    gcode, parsed = default_coupons
     x = parsed.extrusions
-    traces = x.select(x.feature == "TRACE")
+    straight = _outside_serpentines(gcode, (x.start_mm + x.end_mm) / 2)
+    traces = x.select((x.feature == "TRACE") & straight)
     layers = sorted(set(traces.layer.tolist()))
     assert len(layers) == 3  # 3 × 0.24 mm tall
     for layer in layers:
@@ -122,9 +135,10 @@ def test_horizontal_traces_have_the_requested_lengths_between_their_pads(
 
 def test_vertical_columns_have_the_requested_heights(
         default_coupons: tuple[Path, ParsedGcode]) -> None:
-    _, parsed = default_coupons
+    gcode, parsed = default_coupons
     x = parsed.extrusions
-    vias = x.select(x.feature == "VIA")
+    vias = x.select((x.feature == "VIA") & _outside_serpentines(gcode, (x.start_mm + x.end_mm)
+                                                                 / 2))
     centres = np.round((vias.start_mm + vias.end_mm) / 2, 2)
     columns = Counter(map(tuple, centres.tolist()))
     heights = sorted(round(n * LAYER_MM, 3) for n in columns.values())
@@ -217,10 +231,18 @@ def test_csv_template_lists_every_coupon(small_coupons: tuple[Path, ParsedGcode]
     path, _ = small_coupons
     lines = path.with_suffix(".csv").read_text().splitlines()
     rows = [line for line in lines if not line.startswith("#")]
-    assert rows[0] == "kind,length_mm,sample,ohms"
-    assert rows[1:] == ["horizontal,20,1,", "horizontal,20,2,", "horizontal,30,1,",
-                        "horizontal,30,2,", "vertical,1.92,1,", "vertical,1.92,2,",
-                        "vertical,2.88,1,", "vertical,2.88,2,"]  # whole 0.24 mm layers
+    assert rows[0] == "kind,length_mm,sample,ohms,label,predicted_ohm,xy_mm,z_mm,corner_mm"
+    # Lengths as printed (vertical: whole 0.24 mm layers), ohms to fill in, then the label
+    # and the prediction at the profile's 256 Ω/mm and 1013 Ω/mm.
+    assert rows[1:] == [
+        "horizontal,20,1,,H20-1,5120,20.0000,0.0000,0.0000",
+        "horizontal,20,2,,H20-2,5120,20.0000,0.0000,0.0000",
+        "horizontal,30,1,,H30-1,7680,30.0000,0.0000,0.0000",
+        "horizontal,30,2,,H30-2,7680,30.0000,0.0000,0.0000",
+        "vertical,1.92,1,,V2-1,1945,0.0000,1.9200,0.0000",
+        "vertical,1.92,2,,V2-2,1945,0.0000,1.9200,0.0000",
+        "vertical,2.88,1,,V3-1,2917,0.0000,2.8800,0.0000",
+        "vertical,2.88,2,,V3-2,2917,0.0000,2.8800,0.0000"]
 
 
 def test_writer_uses_the_printer_profile_for_retraction(tmp_path: Path) -> None:

@@ -9,6 +9,7 @@ from typing import Any
 from tpslice.calibration.defaults import (
     DEFAULT_HORIZONTAL_MM,
     DEFAULT_SAMPLES,
+    DEFAULT_SERPENTINE_SAMPLES,
     DEFAULT_VERTICAL_MM,
 )
 from tpslice.cli.options import add_json_option, add_profile_options, lengths, load_run_profiles
@@ -39,6 +40,9 @@ def add_parser(commands: Any, common: argparse.ArgumentParser) -> None:
                              "rounded to whole layers; 'none' for no vertical coupons)")
     coupon.add_argument("--samples", type=int, default=DEFAULT_SAMPLES,
                         help=f"copies of each (default {DEFAULT_SAMPLES})")
+    coupon.add_argument("--serpentine-samples", type=int, default=DEFAULT_SERPENTINE_SAMPLES,
+                        help="copies of each serpentine coupon, small resistors threaded like "
+                             f"a design's (default {DEFAULT_SERPENTINE_SAMPLES}; 0 for none)")
     add_profile_options(coupon)
     add_json_option(coupon)
     coupon.set_defaults(handler=_coupon)
@@ -54,7 +58,8 @@ def _coupon(args: argparse.Namespace, progress: Progress) -> int:
     from tpslice.calibration.coupons import CouponRequest
 
     printer, body, trace = load_run_profiles(args)
-    request = CouponRequest(args.horizontal, args.vertical, args.samples)
+    request = CouponRequest(args.horizontal, args.vertical, args.samples,
+                            args.serpentine_samples)
     written = write_coupon_files(request, printer, body, trace, args.output, csv_path,
                                  progress.step)
     coupons, rendered = written.coupons, written.rendered
@@ -68,7 +73,12 @@ def _coupon(args: argparse.Namespace, progress: Progress) -> int:
     print(f"traces {g['trace_width_mm']:g} mm wide × {g['trace_height_mm']:g} mm tall in "
           f"{trace.name}; vias {g['via_size_mm']:g} × {g['trace_width_mm']:g} mm")
     for c in coupons.coupons:
-        print(f"  {c.label:<8} {c.kind:<10} {c.length_mm:g} mm")
+        if c.terms is None:
+            print(f"  {c.label:<8} {c.kind:<10} {c.length_mm:g} mm")
+        else:
+            print(f"  {c.label:<8} {c.kind:<10} {c.length_mm:g} mm of trace, "
+                  f"{c.terms.levels} level(s), chords {c.terms.chord_mm:.1f} mm, "
+                  f"about {c.terms.predicted_ohm / 1000:.1f} kΩ")
     print(f"after printing, measure each coupon pad to pad, fill in {csv_path} and run "
           f"'tpslice calibrate {csv_path} --material {trace.name} --write'")
     return 0

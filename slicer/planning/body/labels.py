@@ -18,7 +18,7 @@ _SEGMENTS = {
 _GLYPHS = {
     "0": "abcdef", "1": "bc", "2": "abged", "3": "abgcd", "4": "fgbc", "5": "afgcd",
     "6": "afgedc", "7": "abc", "8": "abcdefg", "9": "abcdfg", "-": "g",
-    "H": "bcefg", "V": "bcdef",
+    "H": "bcefg", "V": "bcdef", "P": "abefg",
 }
 SUPPORTED = frozenset(_GLYPHS) | {".", " "}
 
@@ -30,7 +30,7 @@ def text_strokes(text: str, origin_xy_mm: tuple[float, float], height_mm: float,
     Parameters
     ----------
     text
-        Characters from `SUPPORTED` (digits, ``-``, ``.``, ``H``, ``V``, space).
+        Characters from `SUPPORTED` (digits, ``-``, ``.``, ``H``, ``V``, ``P``, space).
     origin_xy_mm
         Lower-left corner of the first character cell, mm.
     height_mm
