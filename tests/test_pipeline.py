@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import functools
 import json
 import os
@@ -26,7 +27,7 @@ from tpslice.gcode.reader import ParsedGcode
 from tpslice.parallel import JOBS_VARIABLE
 from tpslice.profiles import load_profile
 from tpslice.verify.check import Verification, verify
-from tpslice.verify.field_check import field_resistances
+from tpslice.verify.field_check import add_field_ohms
 from tpslice.verify.hazards import KINDS, MIN_GAP_FILL
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -359,13 +360,13 @@ def test_each_resistor_is_its_target_by_the_field_solve(job: Job) -> None:
     # rectilinear example and one freeform one; every case is in benchmarks/field.py).
     if job.model.parent.name not in ("keypad-4", "pebble"):
         pytest.skip("field-solved on keypad-4 and pebble (minutes each elsewhere)")
-    fields = field_resistances(job.parsed, job.report, job.printer, job.trace)
-    planned = {(c["from"], c["to"]): c for c in _resistors(job)}
-    assert len(fields) == len(planned)
-    for field in fields:
-        conduit = planned[field.from_name, field.to_name]
-        assert field.ohm == pytest.approx(conduit["planned_ohm"], rel=0.02), field
-        assert field.ohm == pytest.approx(conduit["target_ohm"], rel=0.025), field
+    report = copy.deepcopy(job.report)
+    add_field_ohms(report, job.out.read_text(), job.printer, job.trace)   # what --field does
+    resistors = [c for c in report["conduits"] if c["kind"] == "resistor"]
+    assert len(resistors) == len(_resistors(job))
+    for conduit in resistors:
+        assert conduit["field_ohm"] == pytest.approx(conduit["planned_ohm"], rel=0.02), conduit
+        assert conduit["field_ohm"] == pytest.approx(conduit["target_ohm"], rel=0.025), conduit
 
 
 def test_verify_measures_beads_with_the_printer_profiles_filament(

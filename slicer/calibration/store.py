@@ -16,8 +16,8 @@ _GEOMETRY_KEYS = ("trace_width_mm", "trace_height_mm", "via_size_mm")
 def store_calibration(material: Profile, fit: CalibrationFit,
                       metadata: Mapping[str, str], source: Path,
                       today: dt.date | None = None) -> Path:
-    """Write the fitted ρ_xy and/or ρ_z, their contact resistances, the geometry and the
-    date.
+    """Write the fitted ρ_xy and/or ρ_z, their relative standard errors, the contact
+    resistances, the geometry and the date.
 
     The geometry is the one the CSV's comments record (as ``tpslice coupon`` writes them),
     else the material's current trace geometry.
@@ -34,6 +34,11 @@ def store_calibration(material: Profile, fit: CalibrationFit,
             "z_contact_ohm": "calibration.z_contact_ohm"}
     for name, value in fit.values.items():
         updates[keys[name]] = value
+    for axis in ("xy", "z"):
+        name = f"{axis}_ohm_per_mm"
+        if name in fit.values:
+            updates[f"calibration.{axis}_relative_error"] = min(
+                fit.errors[name] / fit.values[name], 1.0)
     current = {"trace_width_mm": material["trace.width_mm"],
                "via_size_mm": material["trace.via_size_mm"],
                "trace_height_mm": material["calibration.trace_height_mm"]}

@@ -292,6 +292,13 @@ MATERIAL_KEYS: tuple[Key, ...] = (
     Key("calibration.z_contact_ohm", float, 0.0,
         "Fitted contact resistance of the vertical coupons.", -1e9, 1e9,
         conductive_only=True),
+    Key("calibration.xy_relative_error", float, 0.0,
+        "Standard error of resistivity.xy_ohm_per_mm over its value, from the coupon fit "
+        "(0: not known); sets the spread of the predicted delays.", 0.0, 1.0,
+        conductive_only=True),
+    Key("calibration.z_relative_error", float, 0.0,
+        "Standard error of resistivity.z_ohm_per_mm over its value, from the coupon fit "
+        "(0: not known).", 0.0, 1.0, conductive_only=True),
 )
 
 BOARD_KEYS: tuple[Key, ...] = (

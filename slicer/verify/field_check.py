@@ -17,7 +17,7 @@ import trimesh
 from scipy.spatial import cKDTree
 
 from tpslice.deposit.beads import volume_resistivities
-from tpslice.gcode.reader import ParsedGcode
+from tpslice.gcode.reader import ParsedGcode, read_gcode
 from tpslice.profiles import Profile
 from tpslice.verify.check import TUBE_SLACK_MM
 from tpslice.verify.field import CELL_MM, rasterise, resistance
@@ -92,6 +92,19 @@ def field_resistances(parsed: ParsedGcode, report: dict[str, Any], printer: Prof
         results.append(ConduitField(conduit["from"], conduit["to"], conduit["kind"], ohm, cells,
                                     time.perf_counter() - began))
     return results
+
+
+def add_field_ohms(report: dict[str, Any], gcode_text: str, printer: Profile,
+                   trace: Profile) -> None:
+    """Read the G-code back and give each resistor conduit of ``report`` its field-solved
+    ``field_ohm`` (None for an open)."""
+    parsed = read_gcode(gcode_text, printer["extruder.filament_diameter_mm"])
+    solved = {(f.from_name, f.to_name): f for f in
+              field_resistances(parsed, report, printer, trace)}
+    for conduit in report["conduits"]:
+        field = solved.get((conduit["from"], conduit["to"]))
+        if field is not None:
+            conduit["field_ohm"] = field.to_dict()["field_ohm"]
 
 
 def field_ohm_between(parsed: ParsedGcode, centreline_mm: np.ndarray,

@@ -103,11 +103,26 @@ def test_write_stores_resistivities_geometry_and_date_in_the_user_profile(
     assert cdp["resistivity.xy_ohm_per_mm"] == pytest.approx(RHO_XY, rel=1e-3)
     assert cdp["resistivity.z_ohm_per_mm"] == pytest.approx(RHO_Z, rel=1e-3)
     assert cdp["calibration.xy_contact_ohm"] == pytest.approx(CONTACT_XY, rel=0.02)
+    # Exact readings: the fit's standard errors (the delays' spread) are all but zero.
+    assert 0 <= cdp["calibration.xy_relative_error"] < 1e-4
     assert cdp["calibration.trace_height_mm"] == pytest.approx(0.72)
     assert cdp["calibration.via_size_mm"] == pytest.approx(2.0)   # the coupons' vias
     assert len(cdp["calibration.date"]) == 10 and cdp["calibration.date"][4] == "-"
     assert cdp.sources["resistivity.xy_ohm_per_mm"].endswith("protopasta-cdp.toml")
     assert "config" in cdp.sources["resistivity.xy_ohm_per_mm"]
+
+
+def test_write_stores_the_relative_error_the_fit_has(
+        template: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    measured = _filled(template, tmp_path, noise=0.02)
+    assert run_cli("calibrate", str(measured), "--json") == 0
+    fit = json.loads(capsys.readouterr().out)["fit"]
+    assert run_cli("-q", "calibrate", str(measured), "--write") == 0
+    cdp = load_profile("protopasta-cdp")
+    for axis in ("xy", "z"):
+        error = fit["errors"][f"{axis}_ohm_per_mm"] / fit["values"][f"{axis}_ohm_per_mm"]
+        assert cdp[f"calibration.{axis}_relative_error"] == pytest.approx(error, rel=1e-9)
+        assert 0.001 < error < 0.02   # 2 % noise on 34 rows
 
 
 def test_without_write_nothing_is_stored(template: Path, tmp_path: Path) -> None:

@@ -45,6 +45,9 @@ def add_parser(commands: Any, common: argparse.ArgumentParser) -> None:
     slice_.add_argument("--allow-loose", action="store_true",
                         help="print parts that touch no other body where they are (refused "
                              "by default: they would print in mid-air)")
+    slice_.add_argument("--field", action="store_true",
+                        help="also field-solve each printed resistor (physics, not the "
+                             "planner's model; about a minute per 100 kΩ) into the report")
     add_set_option(slice_)
     add_profile_options(slice_)
     slice_.set_defaults(handler=_slice)
@@ -60,6 +63,8 @@ def _slice(args: argparse.Namespace, progress: Progress) -> int:
     report_path = args.report or (args.output.with_suffix(".json") if args.output else None)
     if args.design_only and report_path is None:
         raise InputError("--design-only needs --report design.json (where to write the design)")
+    if args.design_only and args.field:
+        raise InputError("--field solves the printed resistors: drop --design-only to print")
     check_outputs({"-o": None if args.design_only else args.output,
                    "--report" if args.report else "the report (default: -o with .json)":
                    report_path, "--preview": args.preview},
@@ -78,6 +83,14 @@ def _slice(args: argparse.Namespace, progress: Progress) -> int:
                            args.allow_loose)
         run = result.design_run
         outputs = {args.output: result.gcode.text}
+        if args.field:
+            from tpslice.verify.field_check import add_field_ohms
+
+            with progress.step("field-solving the resistors"):
+                add_field_ohms(run.report, result.gcode.text, printer, trace)
+    from tpslice.electrical.uncertainty import add_uncertainty
+
+    add_uncertainty(run.report, board, trace)
     for note in run.points.notes:
         print(f"tpslice: note: {note}", file=sys.stderr)
     outputs[report_path] = json.dumps(run.report, indent=1, ensure_ascii=False) + "\n"
@@ -93,17 +106,25 @@ def _slice(args: argparse.Namespace, progress: Progress) -> int:
 
 def _print_design_summary(run: Any, report_path: Path, gcode_path: Path | None) -> None:
     from tpslice.electrical.e24 import format_ohm
+    from tpslice.electrical.uncertainty import margin_sentence
 
     design = run.design
     print(f"buy a {format_ohm(design.external_resistor_ohm)} resistor (E24) for the "
           f"{design.wiring}-wire connection; minimum delay gap {design.min_gap_us:.1f} µs, "
           f"tolerates ±{design.tolerated_shift_pf:.1f} pF ({design.method} design)")
-    for touchpoint in design.touchpoints:
-        print(f"  {touchpoint.name:<12} {touchpoint.delay_us:8.1f} µs")
+    for touchpoint, entry in zip(design.touchpoints, run.report["touchpoints"], strict=True):
+        spread = entry.get("delay_spread_us")
+        shown = f" ({spread[0]:.1f} … {spread[1]:.1f})" if spread else ""
+        print(f"  {touchpoint.name:<12} {touchpoint.delay_us:8.1f} µs{shown}")
+    margin = margin_sentence(run.report["design"].get("least_margin"))
+    if margin:
+        print(f"  {margin}")
     for conduit, entry in zip(design.conduits, run.report["conduits"], strict=True):
         planned = entry.get("planned_ohm")
         what = (f"planned {format_ohm(planned)}" if planned is not None and
                 conduit.kind == "resistor" else f"holds {format_ohm(conduit.max_ohm)}")
+        if entry.get("field_ohm") is not None:
+            what += f", field {format_ohm(entry['field_ohm'])}"
         print(f"  {conduit.from_name} → {conduit.to_name}: {conduit.kind}, "
               f"{format_ohm(conduit.target_ohm)} ({what})")
     printed = run.report.get("print")
