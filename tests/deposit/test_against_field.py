@@ -77,3 +77,58 @@ def test_a_via_between_two_levels_agrees_with_the_field() -> None:
     upper = np.array([[0.0, 1.2], [0.0, 2.4], [8.0, 2.4], [8.0, 3.6], [12.0, 3.6]])
     network, field = both_ohm([(lower, [0, 1, 2]), (via, [3, 4]), (upper, [5, 6, 7])])
     assert network == pytest.approx(field, rel=0.02)
+
+
+def _levels(chord_mm: float, turn_deg: float, count: int
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Beads (start, end, layer) of ``count`` serpentine levels stacked 1.2 mm apart (3 trace
+    layers, 2 via layers), each the one below run backwards and joined to it by a 1.2 mm via
+    along its last link, with leads at both ends; all turned by ``turn_deg`` on the grid.
+    Also the unit vector the leads run along."""
+    path = serpentine(chord_mm, 6)[1:-1]   # chords square to their links, without leads
+    pieces: list[tuple[np.ndarray, list[int]]] = []
+    for k in range(count):
+        level = path if k % 2 == 0 else path[::-1]
+        if k == 0:
+            level = np.vstack([[-LEAD, 0.0], level])
+        if k == count - 1:
+            # Out along x on the side the level ends on, away from its chords.
+            out = np.array([-LEAD, 0.0]) if k % 2 else level[-1] + [LEAD, 0.0]
+            level = np.vstack([level, out])
+        base = 5 * k
+        pieces.append((level, [base, base + 1, base + 2]))
+        if k < count - 1:
+            back = level[-2] - level[-1]
+            via = np.vstack([level[-1], level[-1] + 1.2 * back / np.linalg.norm(back)])
+            pieces.append((via, [base + 3, base + 4]))
+    turn = np.radians(turn_deg)
+    rotation = np.array([[np.cos(turn), -np.sin(turn)], [np.sin(turn), np.cos(turn)]])
+    start = np.vstack([p[:-1] for p, layers in pieces for _ in layers]) @ rotation.T
+    end = np.vstack([p[1:] for p, layers in pieces for _ in layers]) @ rotation.T
+    layer = np.concatenate([np.full(len(p) - 1, j) for p, layers in pieces for j in layers])
+    return start, end, layer, rotation[:, 0]
+
+
+@pytest.mark.parametrize(("chord_mm", "turn_deg", "count"),
+                         [(2.0, 0.0, 6), (5.0, 22.5, 1), (8.0, 45.0, 3), (20.0, 67.5, 2),
+                          (12.0, 90.0, 4)])
+def test_a_serpentine_on_several_levels_agrees_with_the_field(
+        chord_mm: float, turn_deg: float, count: int) -> None:
+    """Chords 2–20 mm, at any angle to the grid, on 1 to 6 levels joined by vias."""
+    start, end, layer, along = _levels(chord_mm, turn_deg, count)
+    top = 5 * (count - 1)
+    width = np.full(len(layer), W)
+    elements = bead_elements(start, end, (layer + 1) * H, width, np.full(len(layer), H))
+    u, on = elements.centre_mm[:, :2] @ along, elements.layer
+    right = (start @ along).max() - 1.0
+    high = np.flatnonzero((on <= 2) & (u < -LEAD + 1.0))
+    low = np.flatnonzero((on >= top) & ((u < -LEAD + 1.0) if count % 2 == 0 else (u > right)))
+    network = terminal_resistances(len(elements), contacts(elements, RHO_XY, RHO_Z),
+                                   [high, low])[0, 1]
+    deposit = rasterise(start, end, layer, width, H)
+    cu = deposit.centres_mm()[:, :2] @ along
+    cell_high = (deposit.layer <= 2) & (cu <= u[high].max())
+    cell_low = (deposit.layer >= top) & ((cu <= u[low].max()) if count % 2 == 0
+                                         else (cu >= u[low].min()))
+    field = resistance(deposit, cell_high, cell_low, RHO_XY, RHO_Z).ohm
+    assert network == pytest.approx(field, rel=0.02)
