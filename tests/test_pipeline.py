@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import base64
 import copy
 import functools
+import io
 import json
 import os
 import signal
@@ -16,6 +18,7 @@ import numpy as np
 import pytest
 import shapely
 import trimesh
+from PIL import Image
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
@@ -435,3 +438,19 @@ def test_ctrl_c_while_the_workers_thread_stops_everything_and_writes_nothing(
     assert list(tmp_path.iterdir()) == []
     with pytest.raises(ProcessLookupError):  # no worker is left behind
         os.killpg(run.pid, 0)
+
+
+def test_the_thumbnail_shows_the_object_filling_the_picture_in_both_tools_colours(
+        job: Job) -> None:
+    # The J1S lists files by it: the part itself, shaded, zoomed to fill the picture.
+    prefix = ";Thumbnail:data:image/png;base64,"
+    line = next(line for line in job.text.splitlines()[:200] if line.startswith(prefix))
+    image = np.asarray(Image.open(io.BytesIO(base64.b64decode(line[len(prefix):])))
+                       .convert("RGB")).astype(int)
+    assert image.shape == (300, 300, 3)
+    drawn = np.abs(image - [32, 32, 36]).sum(axis=-1) > 30
+    rows, cols = np.nonzero(drawn)
+    assert max(np.ptp(rows) + 1, np.ptp(cols) + 1) >= 0.6 * 300
+    orange = (image[..., 0] - image[..., 2] > 80) & (image[..., 1] < image[..., 0])
+    grey = drawn & (np.abs(image[..., 0] - image[..., 2]) < 30)
+    assert orange.sum() > 50 and grey.sum() > 50

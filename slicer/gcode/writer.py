@@ -28,6 +28,11 @@ from tpslice.parallel import parallel_map
 from tpslice.profiles import Profile
 from tpslice.units import feedrate_mm_min, filament_area_mm2
 
+#: What the thumbnail draws: what can be seen of the part from outside (not its infill, its
+#: inner walls or the traces inside it; not the prime towers or purge lines).
+_SEEN_FROM_OUTSIDE = frozenset({Feature.WALL_OUTER, Feature.SKIN, Feature.CONDUCTOR,
+                                Feature.TOUCHPOINT})
+
 
 @dataclass(frozen=True)
 class RenderedGcode:
@@ -262,7 +267,10 @@ class _Writer:
         self.filament_mm[path.extruder] += drawn.filament_mm
         self.xy = points[-1]
         self.last_bead = points
-        self.segments.append(np.hstack([points[:-1], points[1:]]))
+        seen = path.feature in _SEEN_FROM_OUTSIDE
+        self.segments.append(np.column_stack([points[:-1], points[1:],
+                                              np.full((len(points) - 1, 2),
+                                                      (path.z_mm, float(seen)))]))
         self.segment_tools.append(np.full(len(points) - 1, path.extruder))
         self.z_range = [min(self.z_range[0], path.z_mm), max(self.z_range[1], path.z_mm)]
 
@@ -376,15 +384,17 @@ class _Writer:
         self._schedule_heads()
         blocks = self.blocks
         line_count = len(self.lines) + sum(block.rest_lines - 1 for block in blocks.values())
-        segments = np.vstack(self.segments) if self.segments else np.zeros((0, 4))
+        segments = np.vstack(self.segments) if self.segments else np.zeros((0, 6))
         tools = np.concatenate(self.segment_tools) if self.segment_tools else np.zeros(0)
         if len(segments):
-            xy = segments.reshape(-1, 2)
+            xy = segments[:, :4].reshape(-1, 2)
             low = (*xy.min(axis=0), self.z_range[0])
             high = (*xy.max(axis=0), self.z_range[1])
         else:
             low = high = (0.0, 0.0, 0.0)
-        thumbnail = render_thumbnail(segments, tools, self.printer["thumbnail.width_px"],
+        seen = segments[:, 5] > 0
+        thumbnail = render_thumbnail(segments[seen, :5], tools[seen],
+                                     self.printer["thumbnail.width_px"],
                                      self.printer["thumbnail.height_px"])
         facts = HeaderFacts(self.time_s, 0, tuple(map(float, low)), tuple(map(float, high)),
                             thumbnail)

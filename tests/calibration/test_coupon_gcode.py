@@ -189,7 +189,7 @@ def test_header_has_every_key_with_a_well_formed_value(
     assert header["Thumbnail"].startswith(prefix)
     image = Image.open(io.BytesIO(base64.b64decode(header["Thumbnail"][len(prefix):])))
     assert image.size == (300, 300)
-    assert len(image.getcolors(maxcolors=1 << 16)) >= 3  # background and both tools' colours
+    assert len(image.getcolors(maxcolors=1 << 17)) >= 3  # background and both tools' colours
 
 
 def test_end_code_follows_its_marker_and_turns_heaters_off(
