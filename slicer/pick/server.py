@@ -158,7 +158,7 @@ class PickSession:
                 path.write_text(outputs[self.output])
                 run = run_design(self.model_path, path, self.printer, self.trace, self.board,
                                  points.wiring, self.scale)
-            outputs[self.output.with_suffix(".png")] = preview_png(run.template)
+            outputs[self.output.with_suffix(".png")] = preview_png(run.template, run.report)
             written.append(str(self.output.with_suffix(".png")))
         write_files_atomically(outputs)
         return {"ok": True, "written": written}

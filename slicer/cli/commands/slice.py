@@ -98,7 +98,7 @@ def _slice(args: argparse.Namespace, progress: Progress) -> int:
         from tpslice.preview import preview_png
 
         with progress.step("drawing the preview"):
-            outputs[args.preview] = preview_png(run.template)
+            outputs[args.preview] = preview_png(run.template, run.report)
     write_files_atomically(outputs)
     _print_design_summary(run, report_path, args.output if not args.design_only else None)
     return 0
