@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from tests.conftest import run_cli
-from tpslice.calibration.simulate import serpentine_field_ohms
+from tpslice.calibration.simulate import serpentine_field_ohms, simulated_readings
 from tpslice.deposit.beads import bead_elements, contacts, volume_resistivities
 from tpslice.deposit.network import terminal_resistances
 from tpslice.gcode.reader import ParsedGcode
@@ -74,29 +74,11 @@ def test_each_serpentine_printed_has_its_predicted_resistance(
 
 def _measured_csv(folder: Path, csv: Path, field: dict[str, float], noise: float,
                   corner_factor: float = 1.0, seed: int = 7) -> Path:
-    """The CSV as a user fills it in: straight coupons at the true ρ·L + contact, serpentines
-    at their field solve scaled to the true ρ, with relative noise. ``corner_factor``
-    rewrites the serpentines' predicted terms as a model whose bends save that many times
-    what they do would have written them."""
-    rng = np.random.default_rng(seed)
-    lines = []
-    for line in csv.read_text().splitlines():
-        cells = line.split(",")
-        if cells[0] in ("horizontal", "vertical", "serpentine"):
-            length = float(cells[1])
-            if cells[0] == "serpentine":
-                ohms = field[cells[4]] * SCALE + CONTACT_XY
-                xy, z, corner = (float(v) for v in cells[6:9])
-                xy += corner * (1 - corner_factor)
-                cells[6:9] = [f"{xy:.4f}", f"{z:.4f}", f"{corner * corner_factor:.4f}"]
-            elif cells[0] == "horizontal":
-                ohms = TRUE_RHO_XY * length + CONTACT_XY
-            else:
-                ohms = TRUE_RHO_Z * length + CONTACT_Z
-            cells[3] = f"{ohms * (1 + noise * rng.standard_normal()):.1f}"
-        lines.append(",".join(cells))
+    """The CSV as a user fills it in (`simulated_readings`) at the true resistivities."""
+    text = simulated_readings(csv.read_text(), field, SCALE, (CONTACT_XY, CONTACT_Z), noise,
+                              np.random.default_rng(seed), corner_factor)
     out = folder / f"measured-{corner_factor:g}.csv"
-    out.write_text("\n".join(lines) + "\n")
+    out.write_text(text)
     return out
 
 
