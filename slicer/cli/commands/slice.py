@@ -31,8 +31,9 @@ def add_parser(commands: Any, common: argparse.ArgumentParser) -> None:
                         help="route and design only: write the report, no G-code")
     slice_.add_argument("--report", type=Path, help="design report to write (JSON; default: "
                         "OUT.json beside the G-code)")
-    slice_.add_argument("--preview", type=Path, metavar="PNG",
-                        help="also draw the conduits and points in three views")
+    slice_.add_argument("--preview", type=Path, metavar="PNG|HTML",
+                        help="also draw the conduits and points: in three views (.png), or "
+                             "as a 3D page with the planned traces (.html)")
     add_board_option(slice_, "board profile with the design parameters")
     slice_.add_argument("--seed", type=int, default=0, help="seed of the optimisation")
     slice_.add_argument("--wiring", choices=("single", "double"),
@@ -77,12 +78,14 @@ def _slice(args: argparse.Namespace, progress: Progress) -> int:
                          args.scale, args.keep_position, args.seed, progress.step,
                          args.allow_loose)
         outputs: dict[Path, str | bytes] = {}
+        traces = ()
     else:
         result = run_print(args.model, args.points, printer, body, trace, board, args.wiring,
                            args.scale, args.keep_position, args.seed, progress.step,
                            args.allow_loose)
         run = result.design_run
         outputs = {args.output: result.gcode.text}
+        traces = result.traces
         if args.field:
             from tpslice.verify.field_check import add_field_ohms
 
@@ -95,13 +98,22 @@ def _slice(args: argparse.Namespace, progress: Progress) -> int:
         print(f"tpslice: note: {note}", file=sys.stderr)
     outputs[report_path] = json.dumps(run.report, indent=1, ensure_ascii=False) + "\n"
     if args.preview:
-        from tpslice.preview import preview_png
-
         with progress.step("drawing the preview"):
-            outputs[args.preview] = preview_png(run.template, run.report)
+            outputs[args.preview] = _preview(args.preview, run, traces)
     write_files_atomically(outputs)
     _print_design_summary(run, report_path, args.output if not args.design_only else None)
     return 0
+
+
+def _preview(path: Path, run: Any, traces: tuple[Any, ...]) -> str | bytes:
+    """The page (``.html``) or the three views (any other name)."""
+    if path.suffix.lower() in (".html", ".htm"):
+        from tpslice.preview_html import preview_html
+
+        return preview_html(run.template, run.report, traces)
+    from tpslice.preview import preview_png
+
+    return preview_png(run.template, run.report)
 
 
 def _print_design_summary(run: Any, report_path: Path, gcode_path: Path | None) -> None:
