@@ -20,8 +20,9 @@ from tpslice.errors import CalibrationError
 OUTLIER_T = 3.0
 #: A geometry term is named when its coefficient is this many standard errors from zero …
 FINDING_T = 3.0
-#: … and it moves some serpentine's prediction by at least this share.
-FINDING_SHARE = 0.02
+#: … and it moves some serpentine's prediction by at least this share (the deposit model is
+#: held to ±2 % of the field solve: less is within what it claims).
+FINDING_SHARE = 0.03
 #: Unknowns of the fit, in column order.
 UNKNOWNS = ("xy_ohm_per_mm", "z_ohm_per_mm", "xy_contact_ohm", "z_contact_ohm")
 
