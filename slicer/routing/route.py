@@ -12,7 +12,7 @@ clear of the first.
 from __future__ import annotations
 
 import itertools
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,9 +20,14 @@ from scipy.spatial import cKDTree
 
 from tpslice.geometry.polyline import polyline_length
 from tpslice.geometry.voxels import VoxelGrid
+from tpslice.routing.corridor import (
+    PENALTY_MM,
+    clear_of,
+    corridor,
+    on_coarse,
+    refine,
+)
 from tpslice.routing.graph import RoutingGraph
-
-PENALTY_MM = 300.0
 
 
 @dataclass(frozen=True)
@@ -54,7 +59,8 @@ class RoutingError(Exception):
 def route_chain(graph: RoutingGraph, grid: VoxelGrid, endpoints: list[Endpoint],
                 min_lengths_mm: list[float], spacing_mm: float, keep_out_mm: float,
                 earlier: tuple[list[float], list[np.ndarray]] | None = None,
-                double_wire_helps: bool = True) -> list[np.ndarray]:
+                double_wire_helps: bool = True, keep_others: bool = False
+                ) -> list[np.ndarray]:
     """Route conduits between consecutive endpoints.
 
     Parameters
@@ -77,6 +83,11 @@ def route_chain(graph: RoutingGraph, grid: VoxelGrid, endpoints: list[Endpoint],
     double_wire_helps
         Whether a conduit too short for its resistor may suggest double-wire (single-wire
         designs need longer resistors).
+    keep_others
+        With ``earlier``: route again only the conduits whose minimum length changed, each
+        clear of all the others, which stay as they were (the cost grows with the number
+        changed, not with where the first of them is). Raises RoutingError where one of them
+        does not fit clear of the others (routing from the first changed one then may).
 
     Returns
     -------
@@ -88,6 +99,10 @@ def route_chain(graph: RoutingGraph, grid: VoxelGrid, endpoints: list[Endpoint],
     RoutingError
     """
     positions = graph.positions_mm
+    keep_clear = [graph.near(e.target_mm, e.keep_clear_mm) for e in endpoints]
+    if keep_others and earlier is not None and len(earlier[1]) == len(endpoints) - 1:
+        return _route_changed(graph, grid, endpoints, keep_clear, min_lengths_mm, spacing_mm,
+                              keep_out_mm, earlier, double_wire_helps)
     penalised = np.zeros(len(positions), bool)
     lines: list[np.ndarray] = []
     for k, (a, b) in enumerate(itertools.pairwise(endpoints)):
@@ -99,27 +114,53 @@ def route_chain(graph: RoutingGraph, grid: VoxelGrid, endpoints: list[Endpoint],
             # long as was asked then.
             at_least = min(min_lengths_mm[k], earlier[0][k]) if earlier is not None and \
                 k < len(earlier[0]) else min_lengths_mm[k]
-            line = _route_one(graph, grid, endpoints, a, b, lines, penalised,
+            line = _route_one(graph, grid, endpoints, keep_clear, a, b, lines, penalised,
                               min_lengths_mm[k], spacing_mm, keep_out_mm, at_least,
                               double_wire_helps)
         lines.append(line)
-        for index in graph.tree.query_ball_point(line, spacing_mm + graph.step_mm / 2):
-            penalised[index] = True
+        penalised[graph.near(line, spacing_mm + graph.step_mm / 2)] = True
     return lines
 
 
-def _route_one(graph: RoutingGraph, grid: VoxelGrid, endpoints: list[Endpoint], a: Endpoint,
-               b: Endpoint, lines: list[np.ndarray], penalised: np.ndarray, needed: float,
+def _route_changed(graph: RoutingGraph, grid: VoxelGrid, endpoints: list[Endpoint],
+                   keep_clear: list[np.ndarray], min_lengths_mm: list[float],
+                   spacing_mm: float, keep_out_mm: float,
+                   earlier: tuple[list[float], list[np.ndarray]], double_wire_helps: bool
+                   ) -> list[np.ndarray]:
+    """`route_chain` with ``keep_others``: the conduits whose minimum length changed routed
+    again in series order, each clear of every other conduit as it then is."""
+    lines = list(earlier[1])
+    band = spacing_mm + graph.step_mm / 2
+    bands = [graph.near(line, band) for line in lines]
+    for k, (a, b) in enumerate(itertools.pairwise(endpoints)):
+        if min_lengths_mm[k] == earlier[0][k]:
+            continue
+        penalised = np.zeros(len(graph.positions_mm), bool)
+        for other, near in enumerate(bands):
+            if other != k:
+                penalised[near] = True
+        lines[k] = _route_one(graph, grid, endpoints, keep_clear, a, b, lines[:k], penalised,
+                              min_lengths_mm[k], spacing_mm, keep_out_mm,
+                              min(min_lengths_mm[k], earlier[0][k]), double_wire_helps,
+                              crossing=False)
+        bands[k] = graph.near(lines[k], band)
+    return lines
+
+
+def _route_one(graph: RoutingGraph, grid: VoxelGrid, endpoints: list[Endpoint],
+               keep_clear: list[np.ndarray], a: Endpoint, b: Endpoint,
+               lines: list[np.ndarray], penalised: np.ndarray, needed: float,
                spacing_mm: float, keep_out_mm: float, at_least: float,
-               double_wire_helps: bool = True) -> np.ndarray:
+               double_wire_helps: bool = True, crossing: bool = True) -> np.ndarray:
     """The centreline of one conduit from ``a`` to ``b``, clear of the earlier ``lines``
     (whose band is ``penalised``), ``needed`` mm long, or the longest found if that is at
-    least ``at_least`` mm."""
+    least ``at_least`` mm. ``keep_clear``: for each of the ``endpoints``, the nodes other
+    conduits keep out of. ``crossing``: where no path keeps clear of the earlier lines, one
+    may cross them at the penalty (else that is a RoutingError)."""
     positions = graph.positions_mm
     blocked = np.zeros(len(positions), bool)
-    for other in endpoints:
+    for other, near in zip(endpoints, keep_clear, strict=True):
         if other is not a and other is not b:
-            near = graph.tree.query_ball_point(other.target_mm, other.keep_clear_mm)
             blocked[near] = True
     # Sources are picked clear of earlier conduits, so the penalty holds everywhere.
     penalty = penalised
@@ -141,7 +182,7 @@ def _route_one(graph: RoutingGraph, grid: VoxelGrid, endpoints: list[Endpoint], 
     path = _shortest_between(graph, sources, targets, hard, penalty)
     if path is not None:
         blocked = hard
-    else:
+    elif crossing:
         path = _shortest_between(graph, sources, targets, blocked, penalty)
     if path is None:
         raise RoutingError(f"no conduit fits between {a.name!r} and {b.name!r}: the model "
@@ -171,9 +212,8 @@ def _route_one(graph: RoutingGraph, grid: VoxelGrid, endpoints: list[Endpoint], 
 
 def _candidates(graph: RoutingGraph, endpoint: Endpoint, blocked: np.ndarray) -> np.ndarray:
     """Nodes a conduit may end at for this point: within its reach, not blocked."""
-    near = np.array(graph.tree.query_ball_point(endpoint.target_mm, endpoint.reach_mm),
-                    dtype=np.int64)
-    near = near[~blocked[near]] if len(near) else near
+    near = graph.near(endpoint.target_mm, endpoint.reach_mm)
+    near = near[~blocked[near]]
     if len(near) == 0:
         distance = graph.tree.query(endpoint.target_mm)[0]
         raise RoutingError(f"no conduit can reach {endpoint.name!r}: the nearest point deep "
@@ -184,10 +224,16 @@ def _candidates(graph: RoutingGraph, endpoint: Endpoint, blocked: np.ndarray) ->
 
 def _shortest_between(graph: RoutingGraph, sources: np.ndarray, targets: np.ndarray,
                       blocked: np.ndarray, penalty: np.ndarray) -> list[int] | None:
-    """Cheapest path from any source to any target."""
+    """Cheapest path from any source to any target: on a graph with a coarse lattice, the
+    cheapest within a corridor around the coarse lattice's cheapest (`_between_coarse`), and
+    where that finds none, the fine lattice's own."""
     blocked = blocked.copy()
     blocked[sources] = False
     blocked[targets] = False
+    if graph.coarse is not None:
+        path = _between_coarse(graph, sources, targets, blocked, penalty)
+        if path is not None:
+            return path
     positions = graph.positions_mm
     apart = float(np.linalg.norm(positions[sources].mean(axis=0)
                                  - positions[targets].mean(axis=0)))
@@ -198,6 +244,35 @@ def _shortest_between(graph: RoutingGraph, sources: np.ndarray, targets: np.ndar
         if np.isfinite(cost.min()):
             return found.path_to(int(targets[int(np.argmin(cost))]))
     return None
+
+
+def _between_coarse(graph: RoutingGraph, sources: np.ndarray, targets: np.ndarray,
+                    blocked: np.ndarray, penalty: np.ndarray) -> list[int] | None:
+    """The cheapest path from a source to a target within a corridor around the coarse
+    lattice's cheapest path between the coarse nodes nearest them; None where the coarse
+    lattice or the corridor has none. ``blocked`` frees the sources and targets."""
+    lattice, to_fine = graph.coarse.graph, graph.coarse.fine_ids
+    lattice_blocked = blocked[to_fine]
+
+    def nearest(ids: np.ndarray) -> np.ndarray:
+        near = np.unique(lattice.tree.query(graph.positions_mm[ids])[1])
+        return near[~lattice_blocked[near]]
+
+    ends = nearest(sources), nearest(targets)
+    if not len(ends[0]) or not len(ends[1]):
+        return None
+    coarse = _shortest_between(lattice, *ends, lattice_blocked, penalty[to_fine])
+    if coarse is None:
+        return None
+    nodes = np.union1d(corridor(graph, lattice.positions_mm[coarse],
+                                lattice.step_mm + 2 * graph.step_mm),
+                       np.union1d(sources, targets))
+    found = graph.search(sources, np.inf, blocked, penalty, PENALTY_MM, min_only=True,
+                         among=nodes)
+    cost = found.cost_to(targets)
+    if not np.isfinite(cost.min()):
+        return None
+    return found.path_to(int(targets[int(np.argmin(cost))]))
 
 
 def _shortest(graph: RoutingGraph, start: int, end: int, blocked: np.ndarray,
@@ -233,8 +308,38 @@ def _search_radii(first_mm: float) -> Iterator[float]:
 
 def _lengthen(graph: RoutingGraph, start: int, end: int, blocked: np.ndarray,
               penalty: np.ndarray, needed_mm: float, spacing_mm: float) -> list[int] | None:
+    """A path from ``start`` to ``end`` through a waypoint, at least ``needed_mm`` long, its
+    second half clear of its first; None if none is found.
+
+    Waypoints are chosen and the detour routed on the coarse lattice (`RoutingGraph.coarse`,
+    where there is one: a search there costs a small share of one on the whole graph), then
+    each half is routed again on the fine lattice within a corridor around the coarse one.
+    """
     blocked = blocked.copy()
     blocked[[start, end]] = False
+    coarse = on_coarse(graph, start, end, blocked)
+    if coarse is None:
+        return _detour(graph, start, end, blocked, penalty, needed_mm, spacing_mm)
+    lattice, to_fine, ends = coarse
+    lattice_blocked = blocked[to_fine]
+    lattice_blocked[list(ends)] = False
+
+    def refined(path: list[int], at: int) -> list[int] | None:
+        return refine(graph, start, end, to_fine[path], at, blocked, penalty, spacing_mm,
+                      needed_mm, lattice.step_mm)
+
+    return _detour(lattice, *ends, lattice_blocked, penalty[to_fine], needed_mm, spacing_mm,
+                   refined)
+
+
+
+def _detour(graph: RoutingGraph, start: int, end: int, blocked: np.ndarray,
+            penalty: np.ndarray, needed_mm: float, spacing_mm: float,
+            refined: Callable[[list[int], int], list[int] | None] | None = None
+            ) -> list[int] | None:
+    """The cheapest waypoint path on ``graph`` at least ``needed_mm`` long (see `_lengthen`;
+    ``blocked`` already frees ``start`` and ``end``), passed through ``refined`` if given
+    with the waypoint's place in the path (None there: try the next waypoint)."""
     aim = needed_mm
     tried = 0
     # The resistor needs real length, so waypoints are chosen by the real length of the
@@ -253,8 +358,11 @@ def _lengthen(graph: RoutingGraph, start: int, end: int, blocked: np.ndarray,
         order = np.argsort(np.where(known, cost, np.inf), kind="stable")
         for waypoint in found.nodes[order[tried:min(int(known.sum()), _WAYPOINTS)]]:
             tried += 1
-            path = _through(graph, end, int(waypoint), found.path_to(int(waypoint)), blocked,
-                            penalty, aim, spacing_mm)
+            first = found.path_to(int(waypoint))
+            path = _through(graph, end, int(waypoint), first, blocked, penalty, aim,
+                            spacing_mm)
+            if path is not None and refined is not None:
+                path = refined(path, len(first) - 1)
             if path is not None:
                 return path
         if tried >= _WAYPOINTS or not np.isfinite(limit):
@@ -271,21 +379,18 @@ def _through(graph: RoutingGraph, end: int, waypoint: int, first: list[int],
              ) -> list[int] | None:
     """The path ``first`` (from the start to ``waypoint``) on to ``end``, its second half
     clear of its first, if it is at least ``aim`` mm long."""
-    positions = graph.positions_mm
-    clear = penalty.copy()
-    for index in graph.tree.query_ball_point(positions[first],
-                                             spacing_mm + graph.step_mm / 2):
-        clear[index] = True
-    # The second half starts on the first: only around the waypoint may they be close.
-    clear[graph.tree.query_ball_point(positions[waypoint], spacing_mm + graph.step_mm)] \
-        = False
+    clear = clear_of(graph, first, penalty, spacing_mm)
     second = _shortest(graph, waypoint, end, blocked, clear)
     if second is None:
         return None
     path = first + second[1:]
-    if polyline_length(positions[path]) >= aim:
+    if polyline_length(graph.positions_mm[path]) >= aim:
         return path
     return None
+
+
+
+
 
 
 def _tree_lengths(positions: np.ndarray, distances: np.ndarray,

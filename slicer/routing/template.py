@@ -8,7 +8,9 @@ and writes no files.
 
 from __future__ import annotations
 
+import contextlib
 import functools
+import weakref
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
@@ -19,15 +21,22 @@ from shapely.geometry import Point as ShapelyPoint
 
 from tpslice.errors import InputError
 from tpslice.geometry.polyline import polyline_length
+from tpslice.geometry.voxels import VoxelGrid
 from tpslice.io.mesh import Model
 from tpslice.io.points import Point, Points
 from tpslice.profiles import Profile
-from tpslice.routing.graph import build_graph
+from tpslice.routing.graph import RoutingGraph, build_graph
 from tpslice.routing.route import Endpoint, RoutingError, route_chain
 
 #: Routing lattice spacing, about this fraction of the conduit diameter: the lattice takes
 #: every k-th voxel (the distance field keeps the voxels' full resolution).
 _LATTICE_FRACTION = 0.25
+#: On a routing lattice of more than `_COARSE_ABOVE` nodes, searches run first on a coarse
+#: lattice about this fraction of the conduit diameter apart (a multiple of the routing
+#: lattice's spacing), then on the routing lattice within a corridor around the coarse path;
+#: smaller lattices are searched directly.
+_COARSE_FRACTION = 0.5
+_COARSE_ABOVE = 250_000
 _AUTO_ORDER_TRIES = 6
 
 
@@ -169,13 +178,13 @@ def build_template(model: Model, points: Points, printer: Profile,
     radius_tp = printer["template.touchpoint_diameter_mm"] / 2
     grid = model.grid
     pitch = grid.pitch_mm
-    stride = max(1, round(_LATTICE_FRACTION * diameter / pitch))
-    graph = build_graph(grid, keep_out, stride)
+    graph = _routing_graph(grid, keep_out, diameter)
     if len(graph.positions_mm) == 0:
         raise InputError(f"{model.path}: no part of the model is {keep_out:g} mm inside its "
                          "surface, so no conduit fits; use a thicker model")
     connections, endpoints_wire = _wiring_solids(model, points, printer, insulation_gap_mm)
-    touchpoints, endpoints_tp = _touchpoint_solids(model, points, printer, insulation_gap_mm)
+    touchpoints, endpoints_tp = _touchpoint_solids(model, points, printer, insulation_gap_mm,
+                                                   earlier)
     spacing = diameter + 2 * insulation_gap_mm
     orders = _orders_to_try(points, len(touchpoints), seed)
     failures: list[str] = []
@@ -188,12 +197,8 @@ def build_template(model: Model, points: Points, printer: Profile,
         if earlier is not None and tuple(t.name for t in earlier.touchpoints) == names:
             reuse = (list(earlier.min_lengths_mm), [c.centreline_mm for c in earlier.conduits])
         try:
-            lines = route_chain(graph, grid, chain, minimum, spacing, keep_out, reuse,
-                                points.wiring == "single")
-            conduits = tuple(ConduitPath(a.name, b.name, kind, line) for a, b, kind, line
-                             in zip(chain, chain[1:], kinds, lines, strict=False))
-            _check_spacing(conduits, {e.name: np.array(e.target_mm) for e in chain}, spacing,
-                           radius_tp, points.wiring == "single")
+            conduits = _route_and_check(graph, grid, chain, kinds, minimum, spacing, keep_out,
+                                        reuse, points.wiring == "single", radius_tp)
         except RoutingError as failure:
             failures.append(str(failure))
             continue
@@ -202,6 +207,52 @@ def build_template(model: Model, points: Points, printer: Profile,
                                tuple(minimum))
     tried = f" (tried {len(orders)} touchpoint orders)" if len(orders) > 1 else ""
     raise InputError(f"{points.source}: {failures[0]}{tried}")
+
+
+#: Routing graphs by voxel grid, kept while the grid lives (routing again reuses them).
+_GRAPHS: weakref.WeakKeyDictionary[VoxelGrid, dict[tuple[float, float], RoutingGraph]] = \
+    weakref.WeakKeyDictionary()
+
+
+def _routing_graph(grid: VoxelGrid, keep_out_mm: float, diameter_mm: float) -> RoutingGraph:
+    """The routing graph of a grid for this keep-out and conduit diameter, with its coarse
+    lattice; built once per grid."""
+    graphs = _GRAPHS.setdefault(grid, {})
+    key = (keep_out_mm, diameter_mm)
+    if key not in graphs:
+        stride = max(1, round(_LATTICE_FRACTION * diameter_mm / grid.pitch_mm))
+        coarse = max(1, round(_COARSE_FRACTION * diameter_mm / (stride * grid.pitch_mm)))
+        graphs[key] = build_graph(grid, keep_out_mm, stride, coarse, _COARSE_ABOVE)
+    return graphs[key]
+
+
+def _route_and_check(graph: RoutingGraph, grid: VoxelGrid, chain: list[Endpoint],
+                     kinds: list[str], minimum: list[float], spacing_mm: float,
+                     keep_out_mm: float, reuse: tuple[list[float], list[np.ndarray]] | None,
+                     single_wire: bool, shared_radius_mm: float) -> tuple[ConduitPath, ...]:
+    """The conduits of one touchpoint order, spaced apart. With ``reuse`` (an earlier
+    routing's lengths and centrelines), first only the conduits whose length changed are
+    routed again, clear of the others; where that fails, every conduit from the first of
+    them on.
+
+    Raises
+    ------
+    RoutingError
+    """
+    targets = {e.name: np.array(e.target_mm) for e in chain}
+
+    def routed(keep_others: bool) -> tuple[ConduitPath, ...]:
+        lines = route_chain(graph, grid, chain, minimum, spacing_mm, keep_out_mm, reuse,
+                            single_wire, keep_others)
+        conduits = tuple(ConduitPath(a.name, b.name, kind, line) for a, b, kind, line
+                         in zip(chain, chain[1:], kinds, lines, strict=False))
+        _check_spacing(conduits, targets, spacing_mm, shared_radius_mm, single_wire)
+        return conduits
+
+    if reuse is not None:
+        with contextlib.suppress(RoutingError):
+            return routed(keep_others=True)
+    return routed(keep_others=False)
 
 
 def _in_printer(model: Model, point: Point) -> tuple[np.ndarray, np.ndarray]:
@@ -231,18 +282,24 @@ def _wiring_solids(model: Model, points: Points, printer: Profile, insulation_ga
 
 
 def _touchpoint_solids(model: Model, points: Points, printer: Profile,
-                       insulation_gap_mm: float) -> tuple[list[PointSolid], list[Endpoint]]:
-    """Each touchpoint's sphere clipped to the model and its routing endpoint."""
+                       insulation_gap_mm: float, earlier: CircuitTemplate | None = None
+                       ) -> tuple[list[PointSolid], list[Endpoint]]:
+    """Each touchpoint's sphere clipped to the model and its routing endpoint; the solids of
+    an ``earlier`` template of the same model and points are reused."""
+    known = {t.name: t for t in earlier.touchpoints} if earlier is not None else {}
     diameter = printer["template.conduit_diameter_mm"]
     radius_tp = printer["template.touchpoint_diameter_mm"] / 2
     touchpoints, endpoints_tp = [], []
     for tp in points.touchpoints:
         position, normal = _in_printer(model, tp)
         r = tp.radius_mm or radius_tp
-        sphere = trimesh.creation.icosphere(subdivisions=3, radius=r)
-        sphere.apply_translation(position)
-        solid = trimesh.boolean.intersection([sphere, model.mesh], engine="manifold")
-        touchpoints.append(PointSolid(tp.name, "touchpoint", position, normal, solid))
+        if tp.name in known and np.array_equal(known[tp.name].position_mm, position):
+            touchpoints.append(known[tp.name])
+        else:
+            sphere = trimesh.creation.icosphere(subdivisions=3, radius=r)
+            sphere.apply_translation(position)
+            solid = trimesh.boolean.intersection([sphere, model.mesh], engine="manifold")
+            touchpoints.append(PointSolid(tp.name, "touchpoint", position, normal, solid))
         # A conduit may end up to a quarter diameter outside the sphere: its tube still
         # overlaps the touchpoint solid by a quarter diameter.
         endpoints_tp.append(Endpoint(tp.name, tuple(position), r + diameter / 4,
