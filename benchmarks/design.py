@@ -4,7 +4,8 @@ For each reference model (single and double wire), each example, a generated 250
 torus and the generated inputs of `benchmarks/inputs.py` (the 16-key pad in single and double
 wire, the organic figure), in a fresh process each: the time to read the model and points, to
 build the template (graph and routing; "routing" is the pipeline's whole routing stage, which
-also finds the resistance the conduits need), and to design the resistances, with the process's
+also finds the resistance the conduits need, "cpu" its CPU time in this process: what the
+stage costs however busy the machine is), and to design the resistances, with the process's
 peak memory; only the cases whose label contains one of the WORDs, if any are given. Targets on
 the dev machine (2 cores): keypad_4 template ≤ 3 s, keypad_9 ≤ 6 s, the 250 000-triangle model
 ≤ 15 s, peak memory ≤ 2 GB; routing ≤ 10 s and peak memory ≤ 1.5 GB on every example and
@@ -79,9 +80,10 @@ def _run(model_path: str, points_path: str, wiring: str | None) -> tuple:
 
         @contextlib.contextmanager
         def timed():
-            begun = time.perf_counter()
+            begun, cpu = time.perf_counter(), time.process_time()
             yield
             times[name] = times.get(name, 0.0) + time.perf_counter() - begun
+            times[f"{name} cpu"] = times.get(f"{name} cpu", 0.0) + time.process_time() - cpu
 
         return timed()
 
@@ -114,7 +116,7 @@ def main() -> None:
     cases = [case for case in cases if not wanted or any(w in case[0] for w in wanted)]
     context = multiprocessing.get_context("spawn")
     print(f"{'model':<16} {'triangles':>9} {'points':>6} {'read':>6} {'template':>8} "
-          f"{'routing':>8} "
+          f"{'routing':>8} {'cpu':>6} "
           f"{'capacity':>8} {'design':>7} {'total':>6} {'peak MB':>8}")
     for label, model_path, points_path, wiring in cases:
         queue = context.Queue()
@@ -129,6 +131,7 @@ def main() -> None:
         faces, n, times, peak, _ = result
         print(f"{label:<16} {faces:>9} {n:>6} {times['read']:>6.2f} {times['template']:>8.2f} "
               f"{times.get('routing the conduits', 0):>8.2f} "
+              f"{times.get('routing the conduits cpu', 0):>6.2f} "
               f"{times.get('rating conduit capacity', 0):>8.2f} "
               f"{times.get('designing the resistances', 0):>7.2f} {times['total']:>6.2f} "
               f"{peak:>8.0f}")

@@ -48,7 +48,7 @@ from tpslice.planning.conductive import SweptSolid
 from tpslice.planning.print_plan import plan_print
 from tpslice.planning.resistor.conductor import TraceError
 from tpslice.planning.resistor.measure import cut_to_network, network_ohm
-from tpslice.planning.resistor.search import plan_traces
+from tpslice.planning.resistor.search import ThreadingError, plan_traces
 from tpslice.planning.resistor.space import conduit_key
 from tpslice.planning.resistor.trace import ResistorTrace
 from tpslice.planning.slices import Slices, slice_model
@@ -269,9 +269,10 @@ def _design_on_planned(prepared: _Prepared, model_path: Path, points_path: Path,
     for attempt in range(REROUTE_ATTEMPTS + 1):
         if attempt:
             # Route again with the conduits that held too little longer (a little at a
-            # time: much longer ones may not fit the model), or all of them when one could
-            # not be threaded through its conduit's shape. Where the longer ones do not
-            # fit, try half as much longer.
+            # time: much longer ones may not fit the model), or those that could not be
+            # threaded through their conduit's shape (only the conduits whose length
+            # changes are routed again). Where the longer ones do not fit, try half as
+            # much longer.
             try:
                 prepared = _prepare(model_path, points_path, printer, trace, board, wiring,
                                     options, seed, step, margin,
@@ -328,7 +329,11 @@ def _measure(slices: Slices, geometry: TraceGeometry, full: tuple[ResistorTrace,
 def _longer_margin(margin: np.ndarray, error: TpsliceError, capacity: list[float],
                    needed_ohm: float, resistors: int) -> np.ndarray:
     """(R,) margins to route again with after ``error``: the conduits that held less than
-    ``needed_ohm`` longer (by what they lacked, at most `MAX_MARGIN_STEP`), else all 10 %."""
+    ``needed_ohm`` longer (by what they lacked, at most `MAX_MARGIN_STEP`); those no
+    serpentine could be threaded through 10 % longer (routed again, their shape changes);
+    else all 10 %."""
+    if isinstance(error, ThreadingError) and len(margin) == resistors:
+        return margin * np.where(np.isin(np.arange(resistors), error.conduits), 1.1, 1.0)
     held = np.array(capacity) if isinstance(error, DesignError) else np.zeros(0)
     short = held < needed_ohm
     if len(held) == resistors and short.any():

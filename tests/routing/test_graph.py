@@ -84,3 +84,40 @@ def test_weights_kept_between_searches_are_the_fresh_weights(graph: RoutingGraph
     whole = fresh.tocsr()[part][:, part].toarray()
     assert np.array_equal(np.where(np.isinf(local), 0, local),
                           np.where(np.isinf(whole), 0, whole))
+
+
+def test_the_nodes_near_points_are_the_kd_trees_ball() -> None:
+    from scipy.spatial import cKDTree
+
+    box = trimesh.creation.box((90.0, 70.0, 30.0))
+    graph = build_graph(voxelize(box, 0.8), keep_out_mm=3.0, stride=1)
+    tree = cKDTree(graph.positions_mm)
+    rng = np.random.default_rng(5)
+    for _ in range(40):
+        # Lines of 1 mm samples anywhere, partly beyond the lattice's edge.
+        start, direction = rng.uniform([-48, -38, -18], [48, 38, 18]), rng.normal(size=3)
+        points = start + np.outer(np.arange(rng.integers(1, 60)), direction
+                                  / np.linalg.norm(direction))
+        radius = float(rng.uniform(0.5, 9.0))
+        expected = np.unique(np.concatenate([np.asarray(found, dtype=np.int64) for found
+                                             in tree.query_ball_point(points, radius)]))
+        assert np.array_equal(graph.near(points, radius), expected)
+
+
+def test_the_coarse_lattice_is_every_kth_node_of_the_fine_one() -> None:
+    box = trimesh.creation.box((60.0, 24.0, 16.0))
+    grid = voxelize(box, 1.0)
+    fine = build_graph(grid, keep_out_mm=2.0, stride=1, coarse_factor=3)
+    assert fine.coarse is not None
+    coarse, to_fine = fine.coarse.graph, fine.coarse.fine_ids
+    assert coarse.step_mm == pytest.approx(3 * fine.step_mm)
+    assert np.array_equal(coarse.positions_mm, fine.positions_mm[to_fine])
+    assert coarse.neighbours.shape == (len(coarse.positions_mm), 26)
+    # Neighbours on the coarse lattice are three fine steps apart, in the same direction.
+    own = np.arange(len(coarse.positions_mm))[:, None]
+    steps = coarse.positions_mm[coarse.neighbours] - coarse.positions_mm[:, None, :]
+    real = coarse.neighbours != own
+    assert np.allclose(np.linalg.norm(steps, axis=2)[real],
+                       np.broadcast_to(coarse.direction_lengths_mm, real.shape)[real])
+    # Below the size where it pays, no coarse lattice.
+    assert build_graph(grid, 2.0, 1, coarse_factor=3, coarse_above=10 ** 6).coarse is None

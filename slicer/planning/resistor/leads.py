@@ -111,14 +111,22 @@ def leads(solid: SolidTarget, first: Piece, frame: Frame, pitch: float, layers: 
 
 
 def way_in(from_name: str, solid: SolidTarget, pieces: list[Piece], entries: list[Entry],
-           frame: Frame, pitch: float, layers: int, bead_mm: float) -> list[Entry]:
+           frame: Frame, pitch: float, layers: int, bead_mm: float,
+           failure: str | None = None) -> list[Entry]:
     """``entries`` (`leads`) into the first piece; while there are none, the first piece is
-    dropped from ``pieces`` and the lead reaches for the next level instead."""
+    dropped from ``pieces`` and the lead reaches for the next level instead.
+
+    Raises
+    ------
+    TraceError
+        When no level is left to enter: with ``failure`` (why the entries tried before led
+        nowhere) if given, else because no lead reaches the start solid.
+    """
     while not entries and len(pieces) > 1:
         del pieces[0]
         entries = leads(solid, pieces[0], frame, pitch, layers, bead_mm)
     if not entries:
-        raise TraceError(f"the trace cannot reach touchpoint {from_name}'s solid")
+        raise TraceError(failure or f"the trace cannot reach touchpoint {from_name}'s solid")
     return entries
 
 

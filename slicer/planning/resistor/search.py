@@ -59,6 +59,20 @@ class Trial:
         return self.trace
 
 
+class ThreadingError(InputError):
+    """No continuous serpentine fits some resistor conduits' shapes.
+
+    Attributes
+    ----------
+    conduits
+        Their indices among the resistor conduits, in series order.
+    """
+
+    def __init__(self, problem: str, conduits: tuple[int, ...]) -> None:
+        super().__init__(problem)
+        self.conduits = conduits
+
+
 def level_phases(geometry: TraceGeometry) -> int:
     """How many level phases (bottom layers modulo the level pitch) there are to try."""
     return max(geometry.layers + 1, round(geometry.level_pitch_mm / geometry.layer_height_mm))
@@ -128,8 +142,9 @@ def plan_traces(slices: Slices, geometry: TraceGeometry,
 
     Raises
     ------
-    InputError
-        When a conduit's shape leaves no continuous serpentine, naming it.
+    ThreadingError
+        When a conduit's shape leaves no continuous serpentine, naming the first such and
+        listing every one.
     """
     cache = {} if cache is None else cache
     conduits = {conduit_key(slices, conduit, geometry): conduit
@@ -172,12 +187,15 @@ def plan_traces(slices: Slices, geometry: TraceGeometry,
     for step in REFINE_STEPS_DEG:
         run(at_best(lambda best, step=step: ((best.angle_deg - step) % 180,
                                              (best.angle_deg + step) % 180)))
-    for key, conduit in conduits.items():
+    failed: list[tuple[int, str]] = []
+    for index, (key, conduit) in enumerate(conduits.items()):
         if key in cache:
             continue
         try:
             cache[key] = best_trial(trials[key]).result()
         except TraceError as err:
-            raise InputError(f"conduit {conduit.name}: {err}; move the touchpoints apart or "
-                             "choose another order") from None
+            failed.append((index, f"conduit {conduit.name}: {err}"))
+    if failed:
+        raise ThreadingError(f"{failed[0][1]}; move the touchpoints apart or choose another "
+                             "order", tuple(index for index, _ in failed))
     return tuple(cache[key] for key in conduits)

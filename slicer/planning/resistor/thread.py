@@ -150,9 +150,9 @@ class _Snake:
         self.start_u: float | None = None
         self.states: list[_Resume] = []
 
-    def _way_in(self, entries: list[Entry]) -> list[Entry]:
+    def _way_in(self, entries: list[Entry], failure: str | None = None) -> list[Entry]:
         return way_in(self.space.from_name, self.ends.start, self.pieces, entries, self.frame,
-                      self.pitch, self.layers, self.bead)
+                      self.pitch, self.layers, self.bead, failure)
 
     def _enter(self, entry: Entry) -> None:
         self.line, self.side, self.lead_in, self.vias_in = (entry.line, entry.side, entry.lead,
@@ -235,8 +235,15 @@ class _Snake:
             When nothing is left to change.
         """
         if index == 0:
-            # Enter the first level another way, or let the lead reach the next level.
-            self.entries = self._way_in(self.entries[1:])
+            # Enter the first level another way, or let the lead reach the next level; when
+            # none is left, the reason is what stopped the ways in tried, not the lead in.
+            if following is None:
+                failure = (f"the trace cannot reach touchpoint {self.space.to_name}'s solid "
+                           "from its only level")
+            else:
+                failure = ("the trace's first level has no way from the lead out of "
+                           f"touchpoint {self.space.from_name}'s solid to a via into the next")
+            self.entries = self._way_in(self.entries[1:], failure)
             self._enter(self.entries[0])
             return index - 1
         if following is None and index >= 1:

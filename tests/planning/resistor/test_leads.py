@@ -93,3 +93,25 @@ def test_a_lead_back_past_a_short_last_chord_keeps_off_the_link_into_it() -> Non
     assert crossing.horizontal is not None
     link = shapely.LineString([chords[0].end, chords[1].start])
     assert shapely.LineString(crossing.horizontal).distance(link) < 0.85
+
+
+def test_a_trace_stuck_at_its_end_names_the_end_solid_not_the_start() -> None:
+    from tests.shipped import printer, trace
+    from tpslice.model.trace_geometry import TraceGeometry
+    from tpslice.planning.resistor.leads import EndSolids
+    from tpslice.planning.resistor.space import ConduitSpace
+    from tpslice.planning.resistor.thread import snake
+
+    geometry = TraceGeometry.from_profiles(printer(), trace())
+    level = Piece(0, {n: (0.0, 10.0) for n in range(3)})
+    start, _ = _ball((-2.0, 0.0), 1.5, range(0, geometry.layers))   # beside line 0's start
+    end, _ = _ball((60.0, 60.0), 1.5, range(0, geometry.layers))    # out of every lead's reach
+    space = ConduitSpace("a", "b", np.zeros((2, 3)), lambda j: EMPTY, start.solid, end.solid,
+                         (0, 0))
+    with pytest.raises(TraceError, match="cannot reach touchpoint b's solid from its only "
+                                         "level"):
+        snake(space, geometry, FLAT, [level], EndSolids(start, end))
+    # With no lead into the start solid either, it is the start solid that is named.
+    far, _ = _ball((-40.0, 0.0), 1.5, range(0, geometry.layers))
+    with pytest.raises(TraceError, match="cannot reach touchpoint a's solid"):
+        snake(space, geometry, FLAT, [level], EndSolids(far, end))
