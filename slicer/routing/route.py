@@ -6,7 +6,10 @@ penalty per edge. A conduit leaving a touchpoint starts from a node of the touch
 clear of the conduit that arrived there, so the two part inside it. Conduits never pass
 through another point's solid. A resistor conduit shorter than the design needs is lengthened
 through a waypoint: the cheapest node whose detour reaches the length, the second half routed
-clear of the first.
+clear of the first. On a graph with a coarse lattice, both searches run there first and are
+routed again on the fine lattice within a corridor around the coarse path
+(`tpslice.routing.corridor`). Routed again with some conduits longer, only those are routed
+again, each clear of all the others, where they fit.
 """
 
 from __future__ import annotations
