@@ -182,7 +182,9 @@ def _route_one(graph: RoutingGraph, grid: VoxelGrid, endpoints: list[Endpoint],
     # Keep clear of earlier conduits if the model has room (their band blocked); else
     # cross it at the +300 mm penalty.
     hard = blocked | penalised
-    path = _shortest_between(graph, sources, targets, hard, penalty)
+    # Where the penalised search comes next, it finds a clear path first if there is one:
+    # a coarse lattice's "none" then need not be checked on the whole fine lattice.
+    path = _shortest_between(graph, sources, targets, hard, penalty, fine_after=not crossing)
     if path is not None:
         blocked = hard
     elif crossing:
@@ -226,16 +228,18 @@ def _candidates(graph: RoutingGraph, endpoint: Endpoint, blocked: np.ndarray) ->
 
 
 def _shortest_between(graph: RoutingGraph, sources: np.ndarray, targets: np.ndarray,
-                      blocked: np.ndarray, penalty: np.ndarray) -> list[int] | None:
+                      blocked: np.ndarray, penalty: np.ndarray, fine_after: bool = True
+                      ) -> list[int] | None:
     """Cheapest path from any source to any target: on a graph with a coarse lattice, the
     cheapest within a corridor around the coarse lattice's cheapest (`_between_coarse`), and
-    where that finds none, the fine lattice's own."""
+    where that finds none, the fine lattice's own (unless not ``fine_after``: the coarse
+    answer then stands)."""
     blocked = blocked.copy()
     blocked[sources] = False
     blocked[targets] = False
     if graph.coarse is not None:
         path = _between_coarse(graph, sources, targets, blocked, penalty)
-        if path is not None:
+        if path is not None or not fine_after:
             return path
     positions = graph.positions_mm
     apart = float(np.linalg.norm(positions[sources].mean(axis=0)
