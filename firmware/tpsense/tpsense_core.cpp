@@ -22,34 +22,56 @@ void tp_setup() {
   tp_state.timeout_ticks = us_to_ticks(TP_TIMEOUT_US);
   tp_state.last_ticks = 0;
   tp_state.sequence = 0;
+  tp_state.dither = 0xACE1;
   tp_state.input_length = 0;
   tp_state.input_overflow = false;
   Serial.begin(TP_BAUD);
 }
 
-int32_t tp_measure_once(uint32_t limit_ticks) {
+static void wait_us(uint32_t us) {
+  // delayMicroseconds is exact only up to 16383 µs.
+  for (; us > 10000; us -= 10000) delayMicroseconds(10000);
+  delayMicroseconds((unsigned int)us);
+}
+
+static uint32_t settle_us(uint32_t edge_ticks) {
+  uint32_t us = (uint32_t)(edge_ticks * TP_SETTLE_FACTOR * tp_unit_ns() / 1000);
+  return us > TP_MIN_SETTLE_US ? us : TP_MIN_SETTLE_US;
+}
+
+static uint16_t next_dither_us() {
+  uint16_t x = tp_state.dither;  // xorshift16
+  x ^= x << 7;
+  x ^= x >> 9;
+  x ^= x << 8;
+  tp_state.dither = x;
+  return x % TP_DITHER_US;
+}
+
+static int time_edge(bool rising, uint32_t limit_ticks, uint32_t *ticks) {
+  uint32_t start = tp_start_edge(rising), at;
+  while (!tp_edge_captured(&at)) {
+    if (tp_ticks() - start > limit_ticks) return TP_TIMEOUT;
+  }
+  *ticks = at - start;
+  return TP_OK;
+}
+
+int tp_measure_once(uint32_t limit_ticks, uint32_t *rise_ticks, uint32_t *fall_ticks) {
   tp_send(false);
   uint32_t start = tp_ticks();
   while (tp_receive_high()) {
     if (tp_ticks() - start > limit_ticks) return TP_STUCK_HIGH;
   }
-  uint32_t settle_us = (uint32_t)(tp_state.last_ticks * TP_SETTLE_FACTOR * tp_unit_ns() / 1000);
-  delayMicroseconds(settle_us > TP_MIN_SETTLE_US ? settle_us : TP_MIN_SETTLE_US);
-  noInterrupts();  // no timer interrupt between the edge and the count
-  start = tp_ticks();
-  tp_send(true);
-  while (!tp_receive_high()) {
-    if (tp_ticks() - start > limit_ticks) {
-      interrupts();
-      tp_send(false);
-      return TP_TIMEOUT;
-    }
+  wait_us(settle_us(tp_state.last_ticks) + next_dither_us());
+  if (time_edge(true, limit_ticks, rise_ticks) != TP_OK) {
+    tp_send(false);
+    return TP_TIMEOUT;
   }
-  uint32_t ticks = tp_ticks() - start;
-  interrupts();
-  tp_send(false);
-  tp_state.last_ticks = ticks;
-  return (int32_t)ticks;
+  wait_us(settle_us(*rise_ticks));  // charge fully, so the fall starts from the supply
+  if (time_edge(false, limit_ticks, fall_ticks) != TP_OK) return TP_TIMEOUT;
+  tp_state.last_ticks = *rise_ticks > *fall_ticks ? *rise_ticks : *fall_ticks;
+  return TP_OK;
 }
 
 uint8_t tp_checksum(const char *text, size_t length) {
@@ -68,7 +90,7 @@ size_t tp_frame(char *out, size_t capacity, uint32_t sequence, const char *body)
 }
 
 void tp_send_line(const char *body) {
-  char line[TP_LINE_MAX + 8];
+  char line[TP_OUT_MAX + 1];
   size_t length = tp_frame(line, sizeof line, tp_state.sequence, body);
   if (length == 0) length = tp_frame(line, sizeof line, tp_state.sequence, "E,LINE_TOO_LONG");
   Serial.write((const uint8_t *)line, length);
@@ -86,14 +108,14 @@ size_t tp_info_body(char *out, size_t capacity) {
   char unit[16];
   format_ns(unit, sizeof unit, tp_unit_ns());
   int n = snprintf(out, capacity, "I,board=%s,fw=%s,unit_ns=%s,cycles=%u,send=%d,receive=%d,"
-                   "timeout_us=%lu", TP_BOARD, TP_FIRMWARE_VERSION, unit,
-                   (unsigned)tp_state.cycles, TP_SEND_PIN, TP_RECEIVE_PIN,
-                   (unsigned long)TP_TIMEOUT_US);
+                   "timeout_us=%lu,timing=%s,edges=both,latency_ticks=%d", TP_BOARD,
+                   TP_FIRMWARE_VERSION, unit, (unsigned)tp_state.cycles, TP_SEND_PIN,
+                   TP_RECEIVE_PIN, (unsigned long)TP_TIMEOUT_US, TP_TIMING, TP_LATENCY_TICKS);
   return n < 0 ? 0 : (size_t)n;
 }
 
 void tp_command(const char *line) {
-  char body[TP_LINE_MAX];
+  char body[TP_OUT_MAX];
   if (strcmp(line, "?") == 0) {
     tp_info_body(body, sizeof body);
     tp_send_line(body);
@@ -134,21 +156,24 @@ void tp_receive_byte(char c) {
 
 void tp_loop() {
   while (Serial.available() > 0) tp_receive_byte((char)Serial.read());
-  uint32_t total = 0;
-  char body[32];
+  unsigned long board_us = micros();
+  uint32_t rise_total = 0, fall_total = 0, rise, fall;
+  char body[48];
   for (uint16_t i = 0; i < tp_state.cycles; i++) {
-    int32_t ticks = tp_measure_once(tp_state.timeout_ticks);
-    if (ticks == TP_TIMEOUT) {
-      snprintf(body, sizeof body, "T,%lu", (unsigned long)tp_state.timeout_ticks);
+    int result = tp_measure_once(tp_state.timeout_ticks, &rise, &fall);
+    if (result == TP_TIMEOUT) {
+      snprintf(body, sizeof body, "T,%lu,%lu", board_us, (unsigned long)tp_state.timeout_ticks);
       tp_send_line(body);
       return;
     }
-    if (ticks == TP_STUCK_HIGH) {
+    if (result == TP_STUCK_HIGH) {
       tp_send_line("E,STUCK_HIGH");
       return;
     }
-    total += (uint32_t)ticks;
+    rise_total += rise;
+    fall_total += fall;
   }
-  snprintf(body, sizeof body, "R,%lu,%u", (unsigned long)total, (unsigned)tp_state.cycles);
+  snprintf(body, sizeof body, "R,%lu,%lu,%lu,%u", board_us, (unsigned long)rise_total,
+           (unsigned long)fall_total, (unsigned)tp_state.cycles);
   tp_send_line(body);
 }

@@ -8,15 +8,17 @@
 
 #include "tpsense_config.h"
 
-// tp_measure_once results that are not tick counts.
-#define TP_TIMEOUT (-1L)
-#define TP_STUCK_HIGH (-2L)
+// tp_measure_once results.
+#define TP_OK 0
+#define TP_TIMEOUT (-1)
+#define TP_STUCK_HIGH (-2)
 
 struct TpState {
   uint16_t cycles;          // charge cycles per reading
-  uint32_t timeout_ticks;   // a charge longer than this is a timeout
-  uint32_t last_ticks;      // last charge time, for the settle wait
+  uint32_t timeout_ticks;   // an edge longer than this is a timeout
+  uint32_t last_ticks;      // longer edge of the last charge, for the settle wait
   uint32_t sequence;        // number of the next line sent
+  uint16_t dither;          // state of the start-phase dither's pseudo-random sequence
   char input[TP_LINE_MAX];
   uint8_t input_length;
   bool input_overflow;
@@ -29,10 +31,11 @@ void tp_setup();
 // Answer any complete command line, then measure one reading and send it.
 void tp_loop();
 
-// One charge: discharge, drive the send pin high, count ticks until the receive pin reads
-// high. Ticks, TP_TIMEOUT when it did not cross within limit_ticks, or TP_STUCK_HIGH when
-// the receive pin would not go low before the charge.
-int32_t tp_measure_once(uint32_t limit_ticks);
+// One charge: discharge and settle, drive the send pin high and time the receive pin's
+// rising edge, hold until charged, drive it low and time the falling edge. TP_OK with both
+// times in ticks, TP_TIMEOUT when an edge did not come within limit_ticks, or TP_STUCK_HIGH
+// when the receive pin would not go low before the charge.
+int tp_measure_once(uint32_t limit_ticks, uint32_t *rise_ticks, uint32_t *fall_ticks);
 // XOR of the characters (the NMEA checksum).
 uint8_t tp_checksum(const char *text, size_t length);
 // "$TP,<version>,<sequence>,<body>*HH\n" into out (capacity bytes); returns its length, or 0

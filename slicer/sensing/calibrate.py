@@ -8,6 +8,7 @@ asks for, so calibration runs unattended.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 from collections.abc import Callable
@@ -27,10 +28,16 @@ NO_TOUCH = "none"
 SETTLE_S = 1.5
 #: Seconds recorded per class by default.
 DEFAULT_SECONDS = 5.0
-CALIBRATION_VERSION = 1
+#: 2: delays from both edges less the board's latency (protocol 2 firmware).
+CALIBRATION_VERSION = 2
 
 #: prompt(class name, seconds left): called when a class starts and then about every second.
 Prompt = Callable[[str, float], None]
+
+
+def quantum_us(unit_ns: float) -> float:
+    """Spread one tick of rounding adds to a reading, µs: the least std a class can have."""
+    return unit_ns / 1000.0 / math.sqrt(12.0)
 
 
 @dataclass(frozen=True)
@@ -44,12 +51,30 @@ class ClassStats:
 
 
 @dataclass(frozen=True)
+class Design:
+    """The design a calibration was made for: its report's name and SHA-256 and the delays
+    it predicts for each touchpoint, µs."""
+
+    report: str
+    sha256: str
+    predicted_delay_us: tuple[float, ...]
+
+    @classmethod
+    def of_report(cls, path: Path, report: dict[str, Any]) -> Design:
+        """The design of a report file (read already)."""
+        return cls(path.name, hashlib.sha256(path.read_bytes()).hexdigest(),
+                   tuple(float(t["predicted_delay_us"]) for t in report["touchpoints"]))
+
+
+@dataclass(frozen=True)
 class Calibration:
-    """What a calibration found, with the board it was made on."""
+    """What a calibration found, with the board (its info reply, and ``usb_serial`` when
+    known) and the design it was made on."""
 
     classes: tuple[ClassStats, ...]
     board: dict[str, str]
     unit_ns: float
+    design: Design | None = None
 
     @property
     def touchpoints(self) -> tuple[ClassStats, ...]:
@@ -63,6 +88,7 @@ class Calibration:
 
     def to_dict(self) -> dict[str, Any]:
         return {"version": CALIBRATION_VERSION, "board": self.board, "unit_ns": self.unit_ns,
+                "design": None if self.design is None else asdict(self.design),
                 "classes": [asdict(c) for c in self.classes]}
 
     def write(self, path: Path) -> None:
@@ -76,46 +102,70 @@ class Calibration:
         Raises
         ------
         InputError
-            Missing, not JSON, or malformed, naming the field.
+            Missing, not JSON, of another version, malformed, or with impossible values
+            (not finite, std ≤ 0, a name twice), naming the field.
         """
         data = read_json(path, "no such calibration; make one with 'tpslice sense calibrate'",
                          "make a calibration file with 'tpslice sense calibrate'")
         if not isinstance(data, dict) or data.get("version") != CALIBRATION_VERSION:
-            raise InputError(f"{path}: not a version {CALIBRATION_VERSION} calibration file")
+            found = data.get("version") if isinstance(data, dict) else None
+            raise InputError(f"{path}: version {found!r} is not a version "
+                             f"{CALIBRATION_VERSION} calibration file (version 1 was made "
+                             "with firmware 1, which timed one edge); calibrate again")
         try:
             classes = tuple(ClassStats(str(c["name"]), float(c["mean_us"]), float(c["std_us"]),
                                        int(c["count"])) for c in data["classes"])
-            result = cls(classes, dict(data.get("board", {})), float(data["unit_ns"]))
+            design = data.get("design")
+            if design is not None:
+                design = Design(str(design["report"]), str(design["sha256"]),
+                                tuple(float(d) for d in design["predicted_delay_us"]))
+            result = cls(classes, {str(k): str(v) for k, v in data.get("board", {}).items()},
+                         float(data["unit_ns"]), design)
             result.baseline  # noqa: B018 (must exist)
-        except (KeyError, TypeError, ValueError, StopIteration, OverflowError) as err:
+        except (KeyError, TypeError, ValueError, StopIteration, OverflowError,
+                AttributeError) as err:
             raise InputError(f"{path}: malformed calibration ({err!r} missing or wrong); "
                              "calibrate again") from None
-        for c in classes:
-            if not (math.isfinite(c.mean_us) and math.isfinite(c.std_us) and c.std_us >= 0
-                    and c.count >= 0):
-                raise InputError(f"{path}: class {c.name!r} has mean_us {c.mean_us:g}, std_us "
-                                 f"{c.std_us:g} and count {c.count} (finite, not negative); "
-                                 "calibrate again")
-        if not (math.isfinite(result.unit_ns) and result.unit_ns > 0):
-            raise InputError(f"{path}: unit_ns {result.unit_ns:g} must be a positive tick "
-                             "length; calibrate again")
-        if len(result.touchpoints) < 1:
-            raise InputError(f"{path}: the calibration has no touchpoints; calibrate again")
+        _check_values(path, result)
         return result
+
+
+def _check_values(path: Path, calibration: Calibration) -> None:
+    names = [c.name for c in calibration.classes]
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise InputError(f"{path}: class {twice[0]!r} is in the calibration twice; "
+                         "calibrate again")
+    for c in calibration.classes:
+        if not (math.isfinite(c.mean_us) and math.isfinite(c.std_us) and c.std_us > 0
+                and c.count >= 2):
+            raise InputError(f"{path}: class {c.name!r} has mean_us {c.mean_us:g}, std_us "
+                             f"{c.std_us:g} and count {c.count} (finite, std above 0, two "
+                             "readings at least); calibrate again")
+    if not (math.isfinite(calibration.unit_ns) and calibration.unit_ns > 0):
+        raise InputError(f"{path}: unit_ns {calibration.unit_ns:g} must be a positive tick "
+                         "length; calibrate again")
+    if len(calibration.touchpoints) < 1:
+        raise InputError(f"{path}: the calibration has no touchpoints; calibrate again")
+    design = calibration.design
+    if design is not None and len(design.predicted_delay_us) != len(calibration.touchpoints):
+        raise InputError(f"{path}: the design has {len(design.predicted_delay_us)} predicted "
+                         f"delays for {len(calibration.touchpoints)} touchpoints; calibrate "
+                         "again")
 
 
 def record_delays(device: Device, seconds: float, settle_s: float = 0.0,
                   tick: Callable[[float], None] | None = None) -> np.ndarray:
     """Delays (µs) of the readings of the next ``seconds``, less the first ``settle_s``;
     ``tick(seconds left)`` about every second."""
-    unit_ns = (device.info or device.request_info()).unit_ns
+    info = device.info or device.request_info()
     start = device.clock()
     told = seconds
     delays = []
     while (elapsed := device.clock() - start) < seconds:
         for message in device.messages():
             if isinstance(message, Reading) and device.clock() - start >= settle_s:
-                delays.append(message.delay_us(unit_ns))
+                delays.append(info.delay_us(message))
         if tick and seconds - elapsed <= told - 1:
             told = max(0.0, round(seconds - elapsed))
             tick(told)
@@ -123,7 +173,8 @@ def record_delays(device: Device, seconds: float, settle_s: float = 0.0,
 
 
 def calibrate(device: Device, names: list[str], seconds: float = DEFAULT_SECONDS,
-              settle_s: float = SETTLE_S, prompt: Prompt | None = None) -> Calibration:
+              settle_s: float = SETTLE_S, prompt: Prompt | None = None,
+              design: Design | None = None) -> Calibration:
     """Record the baseline and every touchpoint.
 
     Parameters
@@ -136,6 +187,14 @@ def calibrate(device: Device, names: list[str], seconds: float = DEFAULT_SECONDS
         Time per class, s; the first ``settle_s`` of it are dropped.
     prompt
         Told which class to do now and the time left.
+    design
+        The design the touchpoints are from, kept with the calibration.
+
+    Returns
+    -------
+    Calibration
+        Each class's std is at least one tick's rounding (`quantum_us`): readings that never
+        change still cannot tell delays closer than a tick apart.
 
     Raises
     ------
@@ -146,6 +205,7 @@ def calibrate(device: Device, names: list[str], seconds: float = DEFAULT_SECONDS
         raise InputError(f"--seconds {seconds:g} must be longer than the {settle_s:g} s "
                          "dropped after each prompt")
     info = device.request_info()
+    floor_us = quantum_us(info.unit_ns)
     found = []
     for index, name in enumerate([NO_TOUCH, *names]):
         if device.simulated:
@@ -158,7 +218,11 @@ def calibrate(device: Device, names: list[str], seconds: float = DEFAULT_SECONDS
             raise InputError(f"{device.url}: only {len(delays)} readings while calibrating "
                              f"{name!r}; check the wiring and that the board sends readings")
         found.append(ClassStats(name, round(float(delays.mean()), 4),
-                                round(float(delays.std(ddof=1)), 4), len(delays)))
+                                round(max(float(delays.std(ddof=1)), floor_us), 4),
+                                len(delays)))
     if device.simulated:
         device.send("#TOUCH 0")
-    return Calibration(tuple(found), dict(info.fields), info.unit_ns)
+    board = dict(info.fields)
+    if device.serial_number:
+        board["usb_serial"] = device.serial_number
+    return Calibration(tuple(found), board, info.unit_ns, design)

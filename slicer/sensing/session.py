@@ -10,12 +10,12 @@ import time
 from collections.abc import Iterator
 from dataclasses import dataclass, replace
 
-from tpslice.sensing.port import Device
-from tpslice.sensing.protocol import DeviceError, Message, Reading, Timeout
+from tpslice.sensing.port import Device, Status
+from tpslice.sensing.protocol import DeviceError, Info, Message, Reading, Timeout
 from tpslice.sensing.recognize import Recognizer, State
 
 #: The header of a raw recording's CSV.
-RECORD_HEADER = "t_s,sequence,kind,delay_us"
+RECORD_HEADER = "t_s,sequence,board_us,kind,delay_us"
 
 
 @dataclass(frozen=True)
@@ -30,11 +30,15 @@ class Event:
         What the board sent.
     state
         The recogniser's state after a reading; None for other messages.
+    status
+        ``disconnected``, ``reconnected``, ``restarted`` or ``timeout`` (the first of a run of
+        timeouts: the wire is off) when the recogniser was reset to no touch; else None.
     """
 
     t_s: float
-    message: Message
+    message: Message | Status
     state: State | None = None
+    status: str | None = None
 
 
 def timed_messages(device: Device, seconds: float | None) -> Iterator[Event]:
@@ -51,9 +55,13 @@ def timed_messages(device: Device, seconds: float | None) -> Iterator[Event]:
         yield Event(device.clock() - start, message)
 
 
-def recognise(device: Device, recognizer: Recognizer, unit_ns: float,
+def recognise(device: Device, recognizer: Recognizer, info: Info,
               seconds: float | None) -> Iterator[Event]:
     """Every message of the next ``seconds``; each reading fed to ``recognizer`` first.
+
+    A disconnection, a reconnection, a board restart and the first of a run of timeouts
+    reset the recogniser to no touch (a touch held then is released) and come as events with
+    a ``status``.
 
     Parameters
     ----------
@@ -61,14 +69,24 @@ def recognise(device: Device, recognizer: Recognizer, unit_ns: float,
         The board, open.
     recognizer
         Fed the delay of every reading, µs.
-    unit_ns
-        The board's timer unit, ns (from its info reply or the calibration).
+    info
+        The board's info reply (its timer unit and latency).
     seconds
         How long to read, s; None: until the caller stops.
     """
+    timed_out = False
     for event in timed_messages(device, seconds):
-        if isinstance(event.message, Reading):
-            event = replace(event, state=recognizer.feed(event.message.delay_us(unit_ns)))
+        message = event.message
+        if isinstance(message, Reading):
+            timed_out = False
+            event = replace(event, state=recognizer.feed(info.delay_us(message)))
+        elif isinstance(message, Status):
+            recognizer.reset(forget_drift=True)  # the board, or the hand, may be another
+            event = replace(event, status=message.kind)
+        elif isinstance(message, Timeout) and not timed_out:
+            timed_out = True
+            recognizer.reset(forget_drift=False)
+            event = replace(event, status="timeout")
         yield event
 
 
@@ -77,17 +95,20 @@ def record_rows(device: Device, seconds: float) -> list[str]:
 
     A reading's delay is in µs; Ctrl-C ends the recording early and keeps what was read.
     """
-    unit_ns = device.request_info().unit_ns
+    info = device.request_info()
     rows = [RECORD_HEADER]
     try:
         for event in timed_messages(device, seconds):
             t, message = f"{event.t_s:.4f}", event.message
             if isinstance(message, Reading):
-                rows.append(f"{t},{message.sequence},reading,{message.delay_us(unit_ns):.4f}")
+                rows.append(f"{t},{message.sequence},{message.board_us},reading,"
+                            f"{info.delay_us(message):.4f}")
             elif isinstance(message, Timeout):
-                rows.append(f"{t},{message.sequence},timeout,")
+                rows.append(f"{t},{message.sequence},{message.board_us},timeout,")
             elif isinstance(message, DeviceError):
-                rows.append(f"{t},{message.sequence},error {message.code},")
+                rows.append(f"{t},{message.sequence},,error {message.code},")
+            elif isinstance(message, Status):
+                rows.append(f"{t},,,{message.kind},")
     except KeyboardInterrupt:
         pass
     return rows

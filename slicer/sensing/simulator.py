@@ -16,7 +16,12 @@ URL: ``sim://REPORT.json?touch=1,3,2&drift=2pF&noise=0.2us`` or ``sim://?delays=
 | ``seed`` | noise seed | 0 |
 
 Commands besides the firmware's: ``#TOUCH k`` touches point k (0: none) until the next one,
-overriding the script; calibration on a ``sim://`` port uses it so it runs unattended.
+overriding the script (calibration on a ``sim://`` port uses it so it runs unattended);
+``#WIRE 0`` takes the wire off (every charge times out) and ``#WIRE 1`` puts it back;
+``#RESTART`` restarts the board (its line numbers start again at 0).
+
+Drift changes the finger's capacitance, so it scales how far a touch delay stands above the
+no-touch one (which comes from the pin, the wire and the object, not the finger).
 """
 
 from __future__ import annotations
@@ -38,6 +43,8 @@ UNIT_NS = 62.5
 #: Finger capacitance the design's delays are predicted for, pF.
 NOMINAL_PF = 100.0
 CYCLES = 16
+#: The firmware's timeout (10 ms) in ticks.
+TIMEOUT_TICKS = 160000
 
 
 @dataclass
@@ -57,6 +64,7 @@ class SimulatedBoard:
     seed: int = 0
     cycles: int = CYCLES
     forced: int | None = None
+    wired: bool = True
     sequence: int = 0
     next_reading_s: float = 0.0
     pending: list[str] = field(default_factory=list)
@@ -77,11 +85,13 @@ class SimulatedBoard:
         return 0
 
     def delay_us(self, t_s: float) -> float:
-        """True delay at t: the touched point's (or the no-touch one), scaled by the drift."""
+        """True delay at t: the touched point's, its rise above the no-touch delay scaled by
+        the drift, or the no-touch one."""
         point = self.touched(t_s)
-        nominal = self.delays_us[point - 1] if point else self.base_us
+        if not point:
+            return self.base_us
         scale = (NOMINAL_PF + self.drift_pf_per_min * t_s / 60.0) / NOMINAL_PF
-        return nominal * scale
+        return self.base_us + (self.delays_us[point - 1] - self.base_us) * scale
 
     def command(self, line: str) -> None:
         """Answer one line from the host."""
@@ -95,6 +105,10 @@ class SimulatedBoard:
                 self._send("E,BAD_COMMAND")
                 return
             self.forced = point if 0 <= point <= len(self.delays_us) else self.forced
+        elif line in ("#WIRE 0", "#WIRE 1"):
+            self.wired = line.endswith("1")
+        elif line == "#RESTART":
+            self.sequence = 0
         elif line.startswith("N"):
             try:
                 cycles = int(line[1:])
@@ -109,17 +123,21 @@ class SimulatedBoard:
             self._send("E,BAD_COMMAND")
 
     def info_body(self) -> str:
-        return (f"I,board=sim,fw=1.0.0,unit_ns={UNIT_NS:.3f},cycles={self.cycles},send=4,"
-                "receive=2,timeout_us=10000")
+        return (f"I,board=sim,fw=2.0.0,unit_ns={UNIT_NS:.3f},cycles={self.cycles},send=4,"
+                "receive=8,timeout_us=10000,timing=sim,edges=both,latency_ticks=0")
 
     def lines_until(self, t_s: float) -> list[str]:
         """Lines sent up to simulated time t (replies first, then readings in time order)."""
         out, self.pending = self.pending, []
         while self.next_reading_s <= t_s:
             at = self.next_reading_s
-            delay = self.delay_us(at) + self.random.normal(0.0, self.noise_us)
-            ticks = max(1, round(max(delay, 0.01) * 1000.0 / UNIT_NS * self.cycles))
-            out.append(self._frame(f"R,{ticks},{self.cycles}"))
+            board_us = round(at * 1e6) % 2 ** 32
+            if not self.wired:
+                out.append(self._frame(f"T,{board_us},{TIMEOUT_TICKS}"))
+            else:
+                delay = self.delay_us(at) + self.random.normal(0.0, self.noise_us)
+                ticks = max(1, round(max(delay, 0.01) * 1000.0 / UNIT_NS * self.cycles))
+                out.append(self._frame(f"R,{board_us},{ticks},{ticks},{self.cycles}"))
             self.next_reading_s += 1.0 / self.rate_hz
         return out
 

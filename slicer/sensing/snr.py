@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tpslice.sensing.calibrate import Calibration
+from tpslice.sensing.calibrate import Calibration, quantum_us
 
 USABLE = 7.0
 ROBUST = 15.0
@@ -40,9 +40,11 @@ def snr_matrix(calibration: Calibration) -> SnrMatrix:
     """The SNR matrix of a calibration's classes."""
     rows = calibration.touchpoints
     columns = calibration.classes
+    # A class that never changed is still only known to a tick's rounding.
+    floor_us = quantum_us(calibration.unit_ns)
     values = np.full((len(rows), len(columns)), np.nan)
     for i, u in enumerate(rows):
         for j, p in enumerate(columns):
             if p.name != u.name:
-                values[i, j] = abs(u.mean_us - p.mean_us) / max(u.std_us, 1e-9)
+                values[i, j] = abs(u.mean_us - p.mean_us) / max(u.std_us, floor_us)
     return SnrMatrix(tuple(r.name for r in rows), tuple(c.name for c in columns), values)

@@ -3,6 +3,7 @@ the lines it frames read back by the Python parser."""
 
 from __future__ import annotations
 
+import itertools
 import os
 import re
 import shutil
@@ -53,13 +54,30 @@ def test_what_the_firmware_frames_the_host_parser_reads(host_binary: Path) -> No
     assert all(m is not None for m in messages), run.stdout
     info, first, second, timeout, error = messages
     assert isinstance(info, Info) and info.unit_ns == 62.5 and info.fields["cycles"] == "16"
+    assert info.fields["timing"] == "capture" and info.fields["edges"] == "both"
+    assert info.fields["receive"] == "8" and info.latency_ticks == 1
     for reading in (first, second):
         assert isinstance(reading, Reading) and reading.cycles == 16
-        # The mock's RC constant is 1500 ticks: the charge to half takes 1500·ln 2 ticks.
-        assert reading.total_ticks / 16 == pytest.approx(1500 * 0.6931, abs=10)
+        # The mock's RC constant is 1500 ticks: each edge to half way takes 1500·ln 2 ticks.
+        assert info.delay_us(reading) == pytest.approx(1500 * 0.6931 * 0.0625, rel=0.003)
+        assert reading.rise_ticks == pytest.approx(reading.fall_ticks, abs=16)
+    assert first.board_us == 0 and second.board_us > first.board_us
     assert isinstance(timeout, Timeout) and isinstance(error, DeviceError)
-    assert error.code == "STUCK_HIGH"
+    assert timeout.board_us > second.board_us and error.code == "STUCK_HIGH"
     assert [m.sequence for m in messages] == [0, 1, 2, 3, 4]
+
+
+def test_delays_a_quarter_microsecond_apart_read_apart(host_binary: Path) -> None:
+    """Through a polling loop as costly as the R3's old one (67 cycles), a 4.2 µs step."""
+    run = subprocess.run([str(host_binary), "resolution"], capture_output=True, text=True,
+                         timeout=60, check=True)
+    true_us, read_us = zip(*(map(float, line.split()) for line in run.stdout.splitlines()),
+                           strict=True)
+    assert true_us[0] == 10.0 and true_us[-1] == 12.0 and len(true_us) == 9
+    steps = [b - a for a, b in itertools.pairwise(read_us)]
+    assert all(abs(step - 0.25) <= 0.0625 for step in steps), steps
+    assert all(abs(r - t) <= 0.0625 + 0.0015 * t for r, t in zip(read_us, true_us,
+                                                                 strict=True))
 
 
 def test_the_protocol_document_examples_are_valid_lines() -> None:

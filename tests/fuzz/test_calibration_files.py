@@ -59,10 +59,10 @@ _class = st.fixed_dictionaries(
      "std_us": st.one_of(st.floats(0, 5), st.sampled_from([float("nan"), -1.0]), json_values),
      "count": st.one_of(st.integers(0, 500), json_values)})
 _calibration = st.one_of(
-    st.fixed_dictionaries({"version": st.one_of(st.just(1), json_values),
+    st.fixed_dictionaries({"version": st.one_of(st.just(2), json_values),
                            "unit_ns": st.one_of(st.just(62.5), json_values),
                            "classes": st.one_of(st.lists(_class, max_size=5), json_values)},
-                          optional={"board": json_values}),
+                          optional={"board": json_values, "design": json_values}),
     json_values)
 
 

@@ -18,7 +18,8 @@ _numbers = st.one_of(st.integers(-5, 10 ** 6).map(str), st.sampled_from(
     ["", "0", "-1", "nan", "inf", "1e999", "9" * 5000, "٣", "0x10", " 7", "+3"]))
 _fields = st.lists(st.one_of(_numbers, st.text(max_size=12),
                              st.builds(lambda k, v: f"{k}={v}",
-                                       st.sampled_from(["unit_ns", "board", "fw", ""]),
+                                       st.sampled_from(["unit_ns", "board", "fw",
+                                                        "latency_ticks", ""]),
                                        _numbers)), max_size=5).map(",".join)
 
 
@@ -37,8 +38,10 @@ def framed(draw: st.DrawFn) -> str:
 def test_any_line_is_a_message_nothing_or_a_protocol_error(line: str | bytes) -> None:
     message = check_loader(parse_line, line)
     if isinstance(message, Reading):
-        assert message.cycles > 0 and message.total_ticks >= 0
+        assert message.cycles > 0 and message.rise_ticks >= 0 and message.fall_ticks >= 0
+        assert message.board_us >= 0
     if isinstance(message, Timeout):
-        assert message.limit_ticks >= 0
+        assert message.limit_ticks >= 0 and message.board_us >= 0
     if isinstance(message, Info):
         assert math.isfinite(message.unit_ns) and message.unit_ns > 0
+        assert math.isfinite(message.latency_ticks)

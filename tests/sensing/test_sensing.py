@@ -15,7 +15,7 @@ import serial
 from tests.conftest import run_cli
 from tpslice.errors import InputError
 from tpslice.sensing.calibrate import Calibration, ClassStats, calibrate
-from tpslice.sensing.port import Device, PortInfo, open_port, pick_port
+from tpslice.sensing.port import REOPEN_EVERY_S, Device, PortInfo, Status, open_port, pick_port
 from tpslice.sensing.protocol import Reading, frame
 from tpslice.sensing.recognize import Recognizer
 from tpslice.sensing.session import recognise
@@ -73,11 +73,12 @@ def test_ports_are_never_opened_at_the_reset_rates(baud: int) -> None:
 
 def test_a_device_on_a_loopback_port_reads_framed_lines() -> None:
     device = Device("loop://")
-    device.port.write((frame(0, "R,1600,16") + "noise\n" + frame(1, "T,99"))[:-3].encode())
+    device.port.write((frame(0, "R,5,1600,1600,16") + "noise\n"
+                       + frame(1, "T,9,99"))[:-3].encode())
     first = device.messages()
-    device.port.write(frame(1, "T,99")[-3:].encode())
+    device.port.write(frame(1, "T,9,99")[-3:].encode())
     second = device.messages()
-    assert first == [Reading(0, 1600, 16)]
+    assert first == [Reading(0, 5, 1600, 1600, 16)]
     assert [type(m).__name__ for m in second] == ["Timeout"]
     device.close()
 
@@ -85,13 +86,13 @@ def test_a_device_on_a_loopback_port_reads_framed_lines() -> None:
 def test_a_device_on_a_pty_reads_what_the_board_writes() -> None:
     master, slave = os.openpty()
     device = Device(os.ttyname(slave))
-    os.write(master, frame(7, "R,3200,16").encode())
+    os.write(master, frame(7, "R,0,3200,3200,16").encode())
     found = []
     for _ in range(20):
         found += device.messages()
         if found:
             break
-    assert found == [Reading(7, 3200, 16)]
+    assert found == [Reading(7, 0, 3200, 3200, 16)]
     device.close()
     os.close(master)
     os.close(slave)
@@ -125,11 +126,15 @@ def test_a_device_reconnects_to_the_same_port_after_an_unplug() -> None:
         if len(opened) == 2:
             raise InputError("not back yet")
         port = serial.serial_for_url("loop://", timeout=0.1)
-        port.write(frame(0, "R,1600,16").encode())
+        port.write(frame(0, "R,0,1600,1600,16").encode())
         return port
 
     device = Device("loop://board", opener, reconnect_s=5)
-    assert device.messages() == [Reading(0, 1600, 16)]
+    assert device.messages() == [Status("disconnected")]
+    assert device.messages() == []  # not back yet
+    time.sleep(REOPEN_EVERY_S)
+    assert device.messages() == [Status("reconnected")]
+    assert device.messages() == [Reading(0, 0, 1600, 1600, 16)]
     assert opened == ["loop://board"] * 3 and device.reconnects == 1
 
 
@@ -158,9 +163,9 @@ def _calibration(noise: float = 0.2) -> Calibration:
 
 def _events(url: str, recognizer: Recognizer, seconds: float) -> list[str | None]:
     device = Device(url)
-    unit = device.request_info().unit_ns
+    info = device.request_info()
     states = [None]
-    states += [e.state.touchpoint for e in recognise(device, recognizer, unit, seconds)
+    states += [e.state.touchpoint for e in recognise(device, recognizer, info, seconds)
                if e.state is not None and e.state.changed]
     device.close()
     return states
@@ -173,9 +178,9 @@ def test_recognition_follows_a_script_of_touches() -> None:
 
 
 def test_drift_is_followed_when_adaptive_and_confuses_the_fixed_classes() -> None:
-    # 25 pF a minute: after a minute every touch delay is a quarter longer, so 'c' (18 µs)
-    # reads 22.6 µs — nearer 'd' (24 µs) than 'c' at the calibrated values.
-    url = sim("touch=1,2,3,4,1,2,3,4,1,2,3,4,1,2,3,4,1,2,3,4,3&drift=25pF&gap=1.5&hold=1.5"
+    # 18 pF a minute: after a minute every touch rises 18 % more above no touch (0.9 µs), so
+    # 'c' (18 µs) reads 21.1 µs — nearer 'd' (24 µs) than 'c' at the calibrated values.
+    url = sim("touch=1,2,3,4,1,2,3,4,1,2,3,4,1,2,3,4,1,2,3,4,3&drift=18pF&gap=1.5&hold=1.5"
               "&speed=60&noise=0.2")
     adaptive = _events(url, Recognizer(_calibration()), 63.0)
     fixed = _events(url, Recognizer(_calibration(), adaptive=False), 63.0)
@@ -226,7 +231,7 @@ def test_the_sense_commands_on_a_simulated_board(tmp_path: Path,
     assert run_cli("-q", "sense", "record", "--port", port, "-o", str(raw),
                    "--seconds", "1") == 0
     rows = raw.read_text().splitlines()
-    assert rows[0] == "t_s,sequence,kind,delay_us" and 90 <= len(rows) - 1 <= 110
+    assert rows[0] == "t_s,sequence,board_us,kind,delay_us" and 90 <= len(rows) - 1 <= 110
     capsys.readouterr()
     assert run_cli("sense", "info", "--port", port, "--json") == 0
     assert json.loads(capsys.readouterr().out)["unit_ns"] == "62.500"
@@ -263,7 +268,8 @@ def test_calibrate_run_and_snr_through_a_pty_with_an_unplug(tmp_path: Path) -> N
         board.next_reading_s = 0.0
         states: list[str | None] = [None]
         phase = "before"
-        for event in recognise(device, Recognizer(calibration), calibration.unit_ns, 7.6):
+        info = device.request_info()
+        for event in recognise(device, Recognizer(calibration), info, 7.6):
             if phase == "before" and event.t_s > 3.0:
                 # Noise and a line cut short by pulling the cable for half a second.
                 pty.extra = b"garbage\n\x00\xff\n$TP,1,99,R,12"
@@ -285,7 +291,7 @@ def test_calibrate_run_and_snr_through_a_pty_with_an_unplug(tmp_path: Path) -> N
 
 def _calibration_file(tmp_path: Path, mean_us: object = 20.0, unit_ns: object = 62.5) -> Path:
     path = tmp_path / "cal.json"
-    path.write_text(json.dumps({"version": 1, "board": {}, "unit_ns": unit_ns, "classes": [
+    path.write_text(json.dumps({"version": 2, "board": {}, "unit_ns": unit_ns, "classes": [
         {"name": "none", "mean_us": 10.0, "std_us": 0.2, "count": 50},
         {"name": "one", "mean_us": mean_us, "std_us": 0.2, "count": 50}]}))
     return path

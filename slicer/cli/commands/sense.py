@@ -59,6 +59,10 @@ def add_parser(commands: Any, common: argparse.ArgumentParser) -> None:
                      help="share of the window a touch needs (default 70)")
     run.add_argument("--no-adaptive", action="store_true",
                      help="do not follow capacitance drift")
+    run.add_argument("--clamp", type=float, default=20.0, metavar="PERCENT",
+                     help="most the drift correction may scale the touches (default 20)")
+    run.add_argument("--report", type=Path,
+                     help="design report: warn when the calibration was made for another")
     run.add_argument("--seconds", type=float, help="stop after this long (default: Ctrl-C)")
     run.set_defaults(handler=_sense_run)
 
@@ -118,6 +122,16 @@ def _sense_info(args: argparse.Namespace, progress: Progress) -> int:
     return 0
 
 
+def _design(path: Path | None) -> Any:
+    """The design of a report file, or None without one."""
+    if path is None:
+        return None
+    from tpslice.sensing.calibrate import Design
+    from tpslice.verify.report import read_report
+
+    return Design.of_report(path, read_report(path))
+
+
 def _touchpoint_names(args: argparse.Namespace) -> list[str]:
     if args.names:
         return [n.strip() for n in args.names.split(",") if n.strip()]
@@ -128,14 +142,11 @@ def _touchpoint_names(args: argparse.Namespace) -> list[str]:
     return [t["name"] for t in read_report(args.report)["touchpoints"]]
 
 
-def _sense_calibrate(args: argparse.Namespace, progress: Progress) -> int:
-    from tpslice.files import check_outputs
+def _calibrate_with_prompts(args: argparse.Namespace, names: list[str], design: Any) -> Any:
+    """Calibrate on the board, telling the user on stderr what to touch (unless -q)."""
     from tpslice.sensing.calibrate import NO_TOUCH, calibrate
 
-    check_outputs({"-o": args.output}, {"--report": args.report})
-    names = _touchpoint_names(args)
     device = _device(args)
-
     shown: list[str] = []
 
     def prompt(name: str, left: float) -> None:
@@ -146,74 +157,100 @@ def _sense_calibrate(args: argparse.Namespace, progress: Progress) -> int:
         print(f"\r{what}: {left:2.0f} s ", end="", file=sys.stderr, flush=True)
 
     try:
-        result = calibrate(device, names, args.seconds, prompt=None if args.quiet else prompt)
+        return calibrate(device, names, args.seconds, prompt=None if args.quiet else prompt,
+                         design=design)
     finally:
         device.close()
         if shown:
             print(file=sys.stderr)
+
+
+def _warn(warnings: list[str]) -> None:
+    for warning in warnings:
+        print(f"tpslice: warning: {warning}", file=sys.stderr)
+
+
+def _sense_calibrate(args: argparse.Namespace, progress: Progress) -> int:
+    from tpslice.files import check_outputs
+    from tpslice.sensing.checks import calibration_warnings
+
+    check_outputs({"-o": args.output}, {"--report": args.report})
+    names = _touchpoint_names(args)
+    result = _calibrate_with_prompts(args, names, None if args.names else _design(args.report))
     result.write(args.output)
     for c in result.classes:
         print(f"{c.name:<20} {c.mean_us:9.3f} µs ± {c.std_us:.3f} ({c.count} readings)")
     print(f"wrote {args.output}")
-    return 0
+    warnings = calibration_warnings(result)
+    _warn(warnings)
+    return 1 if warnings else 0
 
 
 def _sense_run(args: argparse.Namespace, progress: Progress) -> int:
     from tpslice.sensing.calibrate import Calibration
-    from tpslice.sensing.protocol import DeviceError, Timeout
+    from tpslice.sensing.checks import foreign_warnings
     from tpslice.sensing.recognize import Recognizer
-    from tpslice.sensing.session import recognise
 
     calibration = Calibration.read(args.calibration)
-    if not 0 < args.accept <= 100 or args.window < 1:
-        raise InputError("--accept must be a percentage above 0 and --window at least 1")
+    if not 0 < args.accept <= 100 or args.window < 1 or not 0 <= args.clamp < 100:
+        raise InputError("--accept must be a percentage above 0, --window at least 1 and "
+                         "--clamp a percentage from 0 to below 100")
+    design = _design(args.report)
     recognizer = Recognizer(calibration, args.window, args.accept / 100,
-                            adaptive=not args.no_adaptive)
+                            adaptive=not args.no_adaptive, clamp=args.clamp / 100)
     device = _device(args)
-    unit_ns = device.request_info().unit_ns
     try:
-        for event in recognise(device, recognizer, unit_ns, args.seconds):
-            message, state = event.message, event.state
-            if isinstance(message, Timeout | DeviceError) and not args.jsonl:
-                what = "timeout" if isinstance(message, Timeout) else message.code
-                print(f"\r{'(' + what + ')':<40}", end="", flush=True)
-            if state is None:
-                continue
-            if args.jsonl:
-                if state.changed:
-                    print(json.dumps({"t_s": round(event.t_s, 3),
-                                      "touchpoint": state.touchpoint,
-                                      "delay_us": round(state.delay_us, 3),
-                                      "confidence": round(state.confidence, 2)}),
-                          flush=True)
-            else:
-                name = state.touchpoint or "—"
-                print(f"\r{name:<20} {state.delay_us:8.2f} µs {state.confidence:4.0%}",
-                      end="", flush=True)
+        info = device.request_info()
+        _warn(foreign_warnings(calibration, info, device.serial_number, design))
+        _print_states(args, device, recognizer, info)
     except KeyboardInterrupt:
         pass
     finally:
         device.close()
     if not args.jsonl:
         print()
-    if device.skipped:
-        print(f"tpslice: skipped {device.skipped} line(s) that were not tpsense messages",
-              file=sys.stderr)
+    if device.skipped or device.lost:
+        print(f"tpslice: skipped {device.skipped} line(s) that were not tpsense messages; "
+              f"{device.lost} line(s) the board sent were lost", file=sys.stderr)
     return 0
 
 
+def _print_states(args: argparse.Namespace, device: Any, recognizer: Any, info: Any) -> None:
+    """The recogniser's states, as a status line or (``--jsonl``) one object per change."""
+    from tpslice.sensing.protocol import DeviceError, Timeout
+    from tpslice.sensing.session import recognise
+
+    for event in recognise(device, recognizer, info, args.seconds):
+        message, state = event.message, event.state
+        if event.status and args.jsonl:
+            print(json.dumps({"t_s": round(event.t_s, 3), "touchpoint": None,
+                              "status": event.status}), flush=True)
+        elif isinstance(message, Timeout | DeviceError) and not args.jsonl:
+            what = "timeout" if isinstance(message, Timeout) else message.code
+            print(f"\r{'(' + what + ')':<40}", end="", flush=True)
+        elif event.status:
+            print(f"\r{'(' + event.status + ')':<40}", end="", flush=True)
+        if state is None:
+            continue
+        if args.jsonl:
+            if state.changed:
+                print(json.dumps({"t_s": round(event.t_s, 3), "touchpoint": state.touchpoint,
+                                  "delay_us": round(state.delay_us, 3),
+                                  "confidence": round(state.confidence, 2)}), flush=True)
+        else:
+            name = state.touchpoint or "—"
+            print(f"\r{name:<20} {state.delay_us:8.2f} µs {state.confidence:4.0%}",
+                  end="", flush=True)
+
+
 def _sense_snr(args: argparse.Namespace, progress: Progress) -> int:
-    from tpslice.sensing.calibrate import Calibration, calibrate
+    from tpslice.sensing.calibrate import Calibration
     from tpslice.sensing.snr import snr_matrix
 
     calibration = Calibration.read(args.calibration)
     if args.port:
-        device = _device(args)
-        try:
-            calibration = calibrate(device, [c.name for c in calibration.touchpoints],
-                                    args.seconds)
-        finally:
-            device.close()
+        calibration = _calibrate_with_prompts(args, [c.name for c in calibration.touchpoints],
+                                              calibration.design)
     matrix = snr_matrix(calibration)
     if args.json:
         print_json({"rows": matrix.rows, "columns": matrix.columns,

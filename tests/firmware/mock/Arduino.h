@@ -1,6 +1,9 @@
 // A small mock of the Arduino API for compiling the tpsense core on the host.
-// Time is simulated: every tick read advances the clock by mock_ticks_per_poll; the receive
-// pin follows an RC charge with time constant mock_tau_ticks (negative: never crosses).
+// Time is simulated and continuous (in 62.5 ns ticks): every platform call advances the clock
+// by what it costs on the Uno R3 (mock_cost_*), so a polling loop would show its step; the
+// object follows an RC charge with time constant mock_tau_ticks (negative: never crosses);
+// the receive pin switches at mock_threshold_rise going up and mock_threshold_fall going
+// down (fractions of the supply); timed edges are latched as the R3's input capture does.
 #ifndef MOCK_ARDUINO_H
 #define MOCK_ARDUINO_H
 
@@ -46,9 +49,20 @@ extern MockSerial Serial;
 
 // Simulation controls.
 extern double mock_tau_ticks;       // RC time constant in ticks; < 0: the pin never rises
-extern uint32_t mock_ticks_per_poll;
+extern double mock_threshold_rise;  // receive pin goes high at this level (fraction of 5 V)
+extern double mock_threshold_fall;  // and low again at this one
 extern bool mock_stuck_high;        // the receive pin reads high whatever happens
-extern uint64_t mock_now;           // simulated clock, ticks
+extern double mock_now;             // simulated clock, ticks
 extern int mock_interrupts_off;     // > 0 while interrupts are disabled
+// Cost of each platform call, ticks (cycles at 16 MHz, counted on the R3 build).
+extern double mock_cost_ticks;      // tp_ticks()
+extern double mock_cost_poll;       // tp_edge_captured() before the edge
+extern double mock_cost_start;      // tp_start_edge()
+// Ticks from the send pin's change to the start count's read, and from the crossing to the
+// capture (the input synchroniser): together TP_LATENCY_TICKS.
+#define MOCK_START_READ_TICKS 1
+#define MOCK_CAPTURE_SYNC_TICKS 2
+extern uint32_t mock_rising_starts[64];  // start ticks of the last timed rising edges
+extern unsigned mock_rising_count;
 
 #endif
