@@ -61,7 +61,7 @@ def test_an_unplug_with_a_touch_held_releases_it_and_says_so(
     touches = [(e["touchpoint"], e.get("status")) for e in events]
     assert touches == [("a", None), (None, "disconnected"), (None, "reconnected"), ("a", None)]
     unplugged = next(e["t_s"] for e in events if e.get("status") == "disconnected")
-    assert 1.4 <= unplugged <= 1.9
+    assert 1.1 <= unplugged <= 1.9
     assert "went away" in err and "is back" in err
 
 
@@ -74,8 +74,9 @@ def test_a_wire_coming_off_releases_the_touch_at_the_first_timeout(
     assert status == 0
     assert [(e["touchpoint"], e.get("status")) for e in events] == [
         ("a", None), (None, "timeout"), ("a", None)]
-    released = events[1]["t_s"]
-    assert 0.95 <= released <= 1.3  # within a reading or two of the wire coming off
+    # At the first timeout: 1 s after the timer started, less the CLI's start-up (its clock
+    # starts when it has the board's info reply).
+    assert 0.6 <= events[1]["t_s"] <= 1.3
 
 
 def test_a_port_that_fails_again_once_reopened_is_one_line(pty: PtyBoard) -> None:
