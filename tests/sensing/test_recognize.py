@@ -1,0 +1,90 @@
+"""The recogniser: a drift scale that learns only from steady readings, stays clamped and
+scales the rise above the baseline; votes by each class's own spread; reset."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tpslice.sensing.calibrate import Calibration, ClassStats
+from tpslice.sensing.recognize import Recognizer
+
+BASE_US = 5.0
+# Rises 5, 10, 20, 40 µs above a 5 µs baseline: every point teaches (each ≥ 12 % apart).
+MEANS = {"a": 10.0, "b": 15.0, "c": 25.0, "d": 45.0}
+
+
+def _calibration(std_us: float = 0.1) -> Calibration:
+    classes = [ClassStats("none", BASE_US, std_us, 100)]
+    classes += [ClassStats(name, mean, std_us, 100) for name, mean in MEANS.items()]
+    return Calibration(tuple(classes), {"board": "test"}, 62.5)
+
+
+def _feed(recognizer: Recognizer, values: np.ndarray) -> list[str | None]:
+    return [recognizer.feed(float(v)).touchpoint for v in values]
+
+
+def test_the_scale_is_of_the_rise_above_the_baseline() -> None:
+    recognizer = Recognizer(_calibration())
+    rng = np.random.default_rng(1)
+    # 'd' touched with 10 % more finger: 5 + 40 × 1.1 = 49 µs (a ratio of the whole delay
+    # would be 49 / 45 = 1.089).
+    states = _feed(recognizer, 49.0 + rng.normal(0, 0.1, 400))
+    assert states[-1] == "d"
+    assert recognizer.scale == pytest.approx(1.1, abs=0.003)
+    assert recognizer.expected_us()[1] == pytest.approx(5.0 + 5.0 * recognizer.scale)
+
+
+def test_the_scale_is_clamped_whatever_it_is_shown() -> None:
+    # A calibration from another design: every touch reads 2.58 times as far above no touch.
+    recognizer = Recognizer(_calibration())
+    rng = np.random.default_rng(2)
+    for name in ("a", "b", "a", "b"):
+        _feed(recognizer, BASE_US + (MEANS[name] - BASE_US) * 2.58 + rng.normal(0, 0.1, 200))
+        assert recognizer.scale <= 1.2 + 1e-12
+    assert recognizer.scale == pytest.approx(1.2)
+    narrow = Recognizer(_calibration(), clamp=0.05)
+    _feed(narrow, 10.6 + rng.normal(0, 0.1, 300))  # 'a' 12 % longer
+    assert narrow.scale == pytest.approx(1.05)
+
+
+def test_a_release_teaches_nothing() -> None:
+    recognizer = Recognizer(_calibration())
+    states = _feed(recognizer, np.full(50, MEANS["d"]))
+    assert states[-1] == "d" and recognizer.scale == pytest.approx(1.0)
+    # The finger comes off over 60 ms (3 readings): the averages pass through 'c' and 'b'
+    # while 'd' still leads the window; none of them is steady, so none teaches.
+    ramp = np.concatenate([np.linspace(MEANS["d"], BASE_US, 5)[1:], np.full(30, BASE_US)])
+    states = _feed(recognizer, ramp)
+    assert states[-1] is None
+    assert recognizer.scale == pytest.approx(1.0, abs=1e-9)
+    assert recognizer.baseline_shift == pytest.approx(0.0, abs=1e-9)
+
+
+def test_each_class_votes_with_its_own_spread() -> None:
+    classes = (ClassStats("none", 0.9, 0.02, 100), ClassStats("a", 6.0, 0.05, 100),
+               ClassStats("b", 7.0, 1.0, 100))
+    recognizer = Recognizer(Calibration(classes, {}, 62.5), window=1, accept=1.0,
+                            adaptive=False)
+    # 6.4 µs is nearer a's mean, but 8 of a's spreads away and within one of b's.
+    assert _feed(recognizer, np.full(3, 6.4))[-1] == "b"
+    assert _feed(recognizer, np.full(3, 6.1))[-1] == "a"
+
+
+def test_reset_releases_the_touch_and_forgets_the_drift_when_asked() -> None:
+    recognizer = Recognizer(_calibration())
+    _feed(recognizer, np.full(300, 49.0))
+    learnt = recognizer.scale
+    recognizer.reset()
+    assert recognizer.state == 0 and not recognizer.votes and recognizer.scale == learnt
+    assert _feed(recognizer, np.full(1, 49.0)) == [None]  # one vote is not 70 % of ten
+    recognizer.reset(forget_drift=True)
+    assert recognizer.scale == 1.0 and recognizer.baseline_shift == 0.0
+
+
+def test_the_baseline_shift_is_clamped_to_a_fifth_of_the_least_rise() -> None:
+    recognizer = Recognizer(_calibration())
+    # 1.5 µs above the calibrated no touch, still far nearer it than 'a' (10 µs).
+    states = _feed(recognizer, np.full(500, BASE_US + 1.5))
+    assert set(states) == {None}
+    assert recognizer.baseline_shift == pytest.approx(0.2 * 5.0)
