@@ -140,3 +140,20 @@ def test_snr_with_a_port_prompts_as_calibrate_does(
     captured = capsys.readouterr()
     assert "hands off the object" in captured.err and "touch 'p2'" in captured.err
     assert json.loads(captured.out)["verdict"] == "robust"
+
+
+def test_run_anchored_takes_the_first_touch_for_the_anchor(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    report = _report(tmp_path / "out.json", (6.0, 12.0))
+    cal = tmp_path / "cal.json"
+    assert run_cli("-q", "sense", "calibrate", "--port", f"sim://{report}?speed=40",
+                   "--report", str(report), "-o", str(cal), "--seconds", "2") == 0
+    capsys.readouterr()
+    port = f"sim://{report}?speed=40&touch=1,2&gap=0.5&hold=1"
+    assert run_cli("sense", "run", "--port", port, "--calibration", str(cal), "--anchor", "p2",
+                   "--seconds", "3.6", "--jsonl") == 0
+    touches = [e["touchpoint"] for e in map(json.loads, capsys.readouterr().out.splitlines())]
+    assert touches == ["p2", None, "p2", None]  # p1 touched first is taken for the anchor
+    assert run_cli("sense", "run", "--port", port, "--calibration", str(cal), "--anchor", "p9",
+                   "--seconds", "1") == 2
+    assert "--anchor 'p9' is not a touchpoint" in capsys.readouterr().err

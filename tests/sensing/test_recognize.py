@@ -29,7 +29,7 @@ def test_the_scale_is_of_the_rise_above_the_baseline() -> None:
     rng = np.random.default_rng(1)
     # 'd' touched with 10 % more finger: 5 + 40 × 1.1 = 49 µs (a ratio of the whole delay
     # would be 49 / 45 = 1.089).
-    states = _feed(recognizer, 49.0 + rng.normal(0, 0.1, 400))
+    states = _feed(recognizer, 49.0 + rng.normal(0, 0.1, 1000))
     assert states[-1] == "d"
     assert recognizer.scale == pytest.approx(1.1, abs=0.003)
     assert recognizer.expected_us()[1] == pytest.approx(5.0 + 5.0 * recognizer.scale)
@@ -88,3 +88,19 @@ def test_the_baseline_shift_is_clamped_to_a_fifth_of_the_least_rise() -> None:
     states = _feed(recognizer, np.full(500, BASE_US + 1.5))
     assert set(states) == {None}
     assert recognizer.baseline_shift == pytest.approx(0.2 * 5.0)
+
+
+def test_an_anchor_touch_is_taken_for_the_anchor_and_teaches_the_scale() -> None:
+    anchored = Recognizer(_calibration(), anchor="c")
+    rng = np.random.default_rng(3)
+    # The first touch reads 44 µs, where 'd' is: taken for 'c' (25 µs) all the same.
+    first = _feed(anchored, 44.0 + rng.normal(0, 0.1, 60))
+    assert set(first[10:]) == {"c"} and anchored.anchoring
+    assert anchored.scale == pytest.approx(1.2)  # 39 / 20 µs, clamped
+    _feed(anchored, np.full(20, BASE_US))
+    assert not anchored.anchoring  # released: the next touches are recognised as they read
+    assert _feed(anchored, 44.0 + rng.normal(0, 0.1, 30))[-1] == "d"
+    unanchored = Recognizer(_calibration())
+    assert _feed(unanchored, 44.0 + rng.normal(0, 0.1, 30))[-1] == "d"
+    with pytest.raises(ValueError, match="anchor 'x' is not a touchpoint"):
+        Recognizer(_calibration(), anchor="x")

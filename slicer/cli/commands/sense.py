@@ -63,6 +63,9 @@ def add_parser(commands: Any, common: argparse.ArgumentParser) -> None:
                      help="most the drift correction may scale the touches (default 20)")
     run.add_argument("--report", type=Path,
                      help="design report: warn when the calibration was made for another")
+    run.add_argument("--anchor", metavar="TOUCHPOINT",
+                     help="touch this point first: the first touch is taken for it and "
+                          "teaches the finger's drift")
     run.add_argument("--seconds", type=float, help="stop after this long (default: Ctrl-C)")
     run.set_defaults(handler=_sense_run)
 
@@ -195,9 +198,14 @@ def _sense_run(args: argparse.Namespace, progress: Progress) -> int:
     if not 0 < args.accept <= 100 or args.window < 1 or not 0 <= args.clamp < 100:
         raise InputError("--accept must be a percentage above 0, --window at least 1 and "
                          "--clamp a percentage from 0 to below 100")
+    names = [c.name for c in calibration.touchpoints]
+    if args.anchor is not None and args.anchor not in names:
+        raise InputError(f"--anchor {args.anchor!r} is not a touchpoint of "
+                         f"{args.calibration} ({', '.join(names)})")
     design = _design(args.report)
     recognizer = Recognizer(calibration, args.window, args.accept / 100,
-                            adaptive=not args.no_adaptive, clamp=args.clamp / 100)
+                            adaptive=not args.no_adaptive, clamp=args.clamp / 100,
+                            anchor=args.anchor)
     device = _device(args)
     try:
         info = device.request_info()
