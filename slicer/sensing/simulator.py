@@ -9,7 +9,8 @@ URL: ``sim://REPORT.json?touch=1,3,2&drift=2pF&noise=0.2us`` or ``sim://?delays=
 | ``touch`` | touchpoints touched one after another (1-based numbers or names) | none |
 | ``hold``, ``gap`` | seconds each scripted touch lasts, and the pause before each | 1.5, 1 |
 | ``noise`` | standard deviation of a reading, µs (``us`` optional) | 0.15 |
-| ``drift`` | finger and object capacitance drift, pF per minute (``pF`` optional) | 0 |
+| ``drift`` | finger capacitance drift, pF per minute (``pF`` optional) | 0 |
+| ``drift_max`` | most the drift adds or takes away in all, pF | 20 |
 | ``base`` | no-touch delay, µs | 15 % of the smallest delay |
 | ``rate`` | readings per second | 100 |
 | ``speed`` | simulated seconds per real second | 1 |
@@ -58,6 +59,7 @@ class SimulatedBoard:
     gap_s: float = 1.0
     noise_us: float = 0.15
     drift_pf_per_min: float = 0.0
+    drift_max_pf: float = 20.0
     base_us: float | None = None
     rate_hz: float = 100.0
     speed: float = 1.0
@@ -90,7 +92,9 @@ class SimulatedBoard:
         point = self.touched(t_s)
         if not point:
             return self.base_us
-        scale = (NOMINAL_PF + self.drift_pf_per_min * t_s / 60.0) / NOMINAL_PF
+        drift_pf = self.drift_pf_per_min * t_s / 60.0
+        drift_pf = min(max(drift_pf, -self.drift_max_pf), self.drift_max_pf)
+        scale = (NOMINAL_PF + drift_pf) / NOMINAL_PF
         return self.base_us + (self.delays_us[point - 1] - self.base_us) * scale
 
     def command(self, line: str) -> None:
@@ -163,8 +167,8 @@ def board_from_url(url: str) -> SimulatedBoard:
     """
     parts = urlsplit(url)
     options = {k: v[-1] for k, v in parse_qs(parts.query, keep_blank_values=True).items()}
-    known = {"delays", "touch", "hold", "gap", "noise", "drift", "base", "rate", "speed",
-             "seed"}
+    known = {"delays", "touch", "hold", "gap", "noise", "drift", "drift_max", "base", "rate",
+             "speed", "seed"}
     unknown = sorted(set(options) - known)
     if unknown:
         raise InputError(f"{url}: unknown option {unknown[0]!r}; the simulator knows "
@@ -193,6 +197,7 @@ def board_from_url(url: str) -> SimulatedBoard:
     for key, attr, units in (("hold", "hold_s", ("s",)), ("gap", "gap_s", ("s",)),
                              ("noise", "noise_us", ("us", "µs")),
                              ("drift", "drift_pf_per_min", ("pf", "pF")),
+                             ("drift_max", "drift_max_pf", ("pf", "pF")),
                              ("base", "base_us", ("us", "µs")), ("rate", "rate_hz", ("hz",)),
                              ("speed", "speed", ())):
         if key in options:

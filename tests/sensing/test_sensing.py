@@ -310,3 +310,12 @@ def test_a_calibration_with_impossible_numbers_is_refused(
     with pytest.raises(InputError) as caught:
         Calibration.read(path)
     assert caught.value.problems[0].startswith(f"{path}: {message}")
+
+
+def test_the_simulated_drift_moves_the_touches_not_the_baseline_and_stops_at_its_bound() -> None:
+    board = board_from_url(sim("noise=0&drift=30pF&drift_max=10pF&base=2us"))
+    board.forced = 4  # 'd', 24 µs: 22 µs above the baseline
+    assert board.delay_us(60.0) == pytest.approx(2.0 + 22.0 * 1.1)  # 30 pF capped at 10
+    assert board.delay_us(10.0) == pytest.approx(2.0 + 22.0 * 1.05)
+    board.forced = 0
+    assert board.delay_us(60.0) == pytest.approx(2.0)
