@@ -201,9 +201,9 @@ def accuracy(design: Design, world: World, sigma_pf: float, mode: str, order: st
 
 
 def paper_sigma(design: Design, world: World, order: str, participants: int) -> float:
-    """The σ at which the uncorrected accuracy is the paper's 89.49 % (bisection, ±0.15 pF)."""
+    """The σ at which the uncorrected accuracy is the paper's 89.49 % (bisection, ±0.25 pF)."""
     low, high = 0.0, 20.0
-    while high - low > 0.3:
+    while high - low > 0.5:
         middle = (low + high) / 2
         if accuracy(design, world, middle, "off", order, participants) > PAPER_ACCURACY:
             low = middle
@@ -225,7 +225,7 @@ def report(design: Design, world: World, order: str, participants: int) -> None:
                              for mode in ("on", "off", "anchored"))
         note = "   (σ where uncorrected is the paper's 89.49 %)" if sigma == paper else ""
         print(f"{sigma:7.1f} {on:14.1%} {off:15.1%} {(on - off) * 100:+10.1f} pt "
-              f"{anchored:13.1%}{note}")
+              f"{anchored:13.1%}{note}", flush=True)
 
 
 def main() -> None:

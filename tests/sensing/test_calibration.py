@@ -157,3 +157,16 @@ def test_run_anchored_takes_the_first_touch_for_the_anchor(
     assert run_cli("sense", "run", "--port", port, "--calibration", str(cal), "--anchor", "p9",
                    "--seconds", "1") == 2
     assert "--anchor 'p9' is not a touchpoint" in capsys.readouterr().err
+
+
+def test_a_class_that_never_changed_is_known_to_a_tick_only() -> None:
+    from tpslice.sensing.calibrate import quantum_us
+    from tpslice.sensing.snr import snr_matrix
+
+    # Readings rounded alike every time: std 0.0001 µs is not 0.0001 µs of certainty.
+    calibration = Calibration((ClassStats("none", 1.0, 0.0001, 50),
+                               ClassStats("a", 1.1, 0.0001, 50)), {}, 62.5)
+    assert quantum_us(62.5) == pytest.approx(0.0625 / 12 ** 0.5)
+    matrix = snr_matrix(calibration)
+    assert matrix.minimum == pytest.approx(0.1 / quantum_us(62.5))  # 5.5, not 1000
+    assert matrix.verdict == "poor"
