@@ -224,7 +224,7 @@ def report(design: Design, world: World, order: str, participants: int) -> None:
         on, off, anchored = (accuracy(design, world, sigma, mode, order, participants)
                              for mode in ("on", "off", "anchored"))
         note = "   (σ where uncorrected is the paper's 89.49 %)" if sigma == paper else ""
-        print(f"{sigma:7.1f} {on:14.1%} {off:15.1%} {(on - off) * 100:+10.1f} pt "
+        print(f"{sigma:7.2f} {on:14.1%} {off:15.1%} {(on - off) * 100:+10.1f} pt "
               f"{anchored:13.1%}{note}", flush=True)
 
 

@@ -4,6 +4,7 @@ or touched out of turn warned about (exit 1), and ``run`` warning about another 
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -72,9 +73,10 @@ def test_a_calibration_nobody_touched_warns_and_exits_1(
     finally:
         pty.stop()
     err = capsys.readouterr().err
-    assert status == 1
+    assert status == 1, err
     assert err.count("tpslice: warning: touchpoint") == 2
-    assert "touchpoint 'a' reads 0.9" in err and "not apart from no touch" in err
+    assert re.search(r"touchpoint 'a' reads 0\.[89]\d* µs ± 0\.\d+, not apart from no touch "
+                     r"\(0\.[89]\d* µs; SNR \d\.\d < 7\)", err), err
     # The file is written: the user may still look at it.
     means = [c.mean_us for c in Calibration.read(tmp_path / "cal.json").classes]
     assert np.allclose(means, 0.9, atol=0.05)
