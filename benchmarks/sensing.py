@@ -25,6 +25,11 @@ What the world adds (`World`, every effect on by default; ``--kind`` turns them 
 - the firmware rounds every edge to a tick (62.5 ns: the worst case, all edges of a reading
   rounded alike) and has a tick of latency the host may misjudge by one tick.
 
+The sizes of these effects are estimates, not measurements (no recording of a printed object
+has been made yet): replace `World`'s defaults with measured ones when there are some. The
+per-touch jitter and the walk set a ceiling (about 97.5 % at σ = 0 on ``uniform``) that no
+correction of a person's shift can pass.
+
 Prints, per design and touch order, the accuracy for σ = 0 … 5 pF with the drift correction
 on and off, and on with an anchor (the participant touches the top point first, ``sense run
 --anchor``; that touch is not counted), and at the σ at which the uncorrected accuracy is the
