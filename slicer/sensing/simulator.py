@@ -9,14 +9,20 @@ URL: ``sim://REPORT.json?touch=1,3,2&drift=2pF&noise=0.2us`` or ``sim://?delays=
 | ``touch`` | touchpoints touched one after another (1-based numbers or names) | none |
 | ``hold``, ``gap`` | seconds each scripted touch lasts, and the pause before each | 1.5, 1 |
 | ``noise`` | standard deviation of a reading, µs (``us`` optional) | 0.15 |
-| ``drift`` | finger and object capacitance drift, pF per minute (``pF`` optional) | 0 |
+| ``drift`` | finger capacitance drift, pF per minute (``pF`` optional) | 0 |
+| ``drift_max`` | most the drift adds or takes away in all, pF | 20 |
 | ``base`` | no-touch delay, µs | 15 % of the smallest delay |
 | ``rate`` | readings per second | 100 |
 | ``speed`` | simulated seconds per real second | 1 |
 | ``seed`` | noise seed | 0 |
 
 Commands besides the firmware's: ``#TOUCH k`` touches point k (0: none) until the next one,
-overriding the script; calibration on a ``sim://`` port uses it so it runs unattended.
+overriding the script (calibration on a ``sim://`` port uses it so it runs unattended);
+``#WIRE 0`` takes the wire off (every charge times out) and ``#WIRE 1`` puts it back;
+``#RESTART`` restarts the board (its line numbers start again at 0).
+
+Drift changes the finger's capacitance, so it scales how far a touch delay stands above the
+no-touch one (which comes from the pin, the wire and the object, not the finger).
 """
 
 from __future__ import annotations
@@ -38,6 +44,8 @@ UNIT_NS = 62.5
 #: Finger capacitance the design's delays are predicted for, pF.
 NOMINAL_PF = 100.0
 CYCLES = 16
+#: The firmware's timeout (10 ms) in ticks.
+TIMEOUT_TICKS = 160000
 
 
 @dataclass
@@ -51,12 +59,14 @@ class SimulatedBoard:
     gap_s: float = 1.0
     noise_us: float = 0.15
     drift_pf_per_min: float = 0.0
+    drift_max_pf: float = 20.0
     base_us: float | None = None
     rate_hz: float = 100.0
     speed: float = 1.0
     seed: int = 0
     cycles: int = CYCLES
     forced: int | None = None
+    wired: bool = True
     sequence: int = 0
     next_reading_s: float = 0.0
     pending: list[str] = field(default_factory=list)
@@ -77,11 +87,15 @@ class SimulatedBoard:
         return 0
 
     def delay_us(self, t_s: float) -> float:
-        """True delay at t: the touched point's (or the no-touch one), scaled by the drift."""
+        """True delay at t: the touched point's, its rise above the no-touch delay scaled by
+        the drift, or the no-touch one."""
         point = self.touched(t_s)
-        nominal = self.delays_us[point - 1] if point else self.base_us
-        scale = (NOMINAL_PF + self.drift_pf_per_min * t_s / 60.0) / NOMINAL_PF
-        return nominal * scale
+        if not point:
+            return self.base_us
+        drift_pf = self.drift_pf_per_min * t_s / 60.0
+        drift_pf = min(max(drift_pf, -self.drift_max_pf), self.drift_max_pf)
+        scale = (NOMINAL_PF + drift_pf) / NOMINAL_PF
+        return self.base_us + (self.delays_us[point - 1] - self.base_us) * scale
 
     def command(self, line: str) -> None:
         """Answer one line from the host."""
@@ -95,6 +109,10 @@ class SimulatedBoard:
                 self._send("E,BAD_COMMAND")
                 return
             self.forced = point if 0 <= point <= len(self.delays_us) else self.forced
+        elif line in ("#WIRE 0", "#WIRE 1"):
+            self.wired = line.endswith("1")
+        elif line == "#RESTART":
+            self.sequence = 0
         elif line.startswith("N"):
             try:
                 cycles = int(line[1:])
@@ -109,17 +127,21 @@ class SimulatedBoard:
             self._send("E,BAD_COMMAND")
 
     def info_body(self) -> str:
-        return (f"I,board=sim,fw=1.0.0,unit_ns={UNIT_NS:.3f},cycles={self.cycles},send=4,"
-                "receive=2,timeout_us=10000")
+        return (f"I,board=sim,fw=2.0.0,unit_ns={UNIT_NS:.3f},cycles={self.cycles},send=4,"
+                "receive=8,timeout_us=10000,timing=sim,edges=both,latency_ticks=0")
 
     def lines_until(self, t_s: float) -> list[str]:
         """Lines sent up to simulated time t (replies first, then readings in time order)."""
         out, self.pending = self.pending, []
         while self.next_reading_s <= t_s:
             at = self.next_reading_s
-            delay = self.delay_us(at) + self.random.normal(0.0, self.noise_us)
-            ticks = max(1, round(max(delay, 0.01) * 1000.0 / UNIT_NS * self.cycles))
-            out.append(self._frame(f"R,{ticks},{self.cycles}"))
+            board_us = round(at * 1e6) % 2 ** 32
+            if not self.wired:
+                out.append(self._frame(f"T,{board_us},{TIMEOUT_TICKS}"))
+            else:
+                delay = self.delay_us(at) + self.random.normal(0.0, self.noise_us)
+                ticks = max(1, round(max(delay, 0.01) * 1000.0 / UNIT_NS * self.cycles))
+                out.append(self._frame(f"R,{board_us},{ticks},{ticks},{self.cycles}"))
             self.next_reading_s += 1.0 / self.rate_hz
         return out
 
@@ -145,8 +167,8 @@ def board_from_url(url: str) -> SimulatedBoard:
     """
     parts = urlsplit(url)
     options = {k: v[-1] for k, v in parse_qs(parts.query, keep_blank_values=True).items()}
-    known = {"delays", "touch", "hold", "gap", "noise", "drift", "base", "rate", "speed",
-             "seed"}
+    known = {"delays", "touch", "hold", "gap", "noise", "drift", "drift_max", "base", "rate",
+             "speed", "seed"}
     unknown = sorted(set(options) - known)
     if unknown:
         raise InputError(f"{url}: unknown option {unknown[0]!r}; the simulator knows "
@@ -175,6 +197,7 @@ def board_from_url(url: str) -> SimulatedBoard:
     for key, attr, units in (("hold", "hold_s", ("s",)), ("gap", "gap_s", ("s",)),
                              ("noise", "noise_us", ("us", "µs")),
                              ("drift", "drift_pf_per_min", ("pf", "pF")),
+                             ("drift_max", "drift_max_pf", ("pf", "pF")),
                              ("base", "base_us", ("us", "µs")), ("rate", "rate_hz", ("hz",)),
                              ("speed", "speed", ())):
         if key in options:
