@@ -8,6 +8,7 @@ layer, and through the overlap of footprints on adjacent layers.
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -16,6 +17,7 @@ import shapely
 from scipy.spatial import cKDTree
 
 from tpslice.deposit.corners import corner_saving_mm
+from tpslice.deposit.separation import footprints_apart
 from tpslice.gcode.reader import Extrusions
 from tpslice.profiles import Profile
 
@@ -64,6 +66,8 @@ class Elements:
         continues into the next).
     layer_z_mm
         Distinct z of the layers, ascending, mm.
+    shape
+        (k,) index of its footprint among the distinct ones (copies share one polygon).
     """
 
     start_mm: np.ndarray
@@ -80,6 +84,7 @@ class Elements:
     conducting_mm: np.ndarray
     footprints: np.ndarray
     layer_z_mm: np.ndarray
+    shape: np.ndarray
 
     def __len__(self) -> int:
         return len(self.z_mm)
@@ -203,15 +208,28 @@ def bead_elements(start_mm: np.ndarray, end_mm: np.ndarray, z_mm: np.ndarray,
     conducting = _conducting_mm(end - start, length, np.asarray(width_mm, float), follows,
                                 pieces, owner, index)
     lines = shapely.linestrings(np.stack([el_start, el_end], axis=1))
-    footprints = shapely.buffer(lines, width / 2, quad_segs=4, cap_style="flat")
-    # A bead is round where it starts and stops, flat where it goes on.
-    for mask, ends in ((starts_chain, el_start), (ends_a_chain, el_end)):
-        if mask.any():
-            discs = shapely.buffer(shapely.points(ends[mask]), width[mask] / 2, quad_segs=8)
-            footprints[mask] = shapely.union(footprints[mask], discs)
+    footprints, shape = _footprints(lines, el_start, el_end, width, starts_chain, ends_a_chain)
     return Elements(el_start, el_end, z[owner], width, height, layer[owner], rows[owner],
                     owner, length[owner], chain_of_move[owner], along, conducting, footprints,
-                    layer_z)
+                    layer_z, shape)
+
+
+def _footprints(lines: np.ndarray, start: np.ndarray, end: np.ndarray, width: np.ndarray,
+                round_start: np.ndarray, round_end: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(k,) footprint of each element (``lines``: its centreline) and (k,) index of it among
+    the distinct ones: a bead is flat where it goes on and round (a disc of its width) where
+    its chain starts or stops. Elements that are copies (a trace's layers) share one
+    polygon, built once."""
+    key = np.column_stack([start, end, width, round_start, round_end])
+    row_bytes = np.ascontiguousarray(key).view(np.dtype((np.void, key.itemsize * key.shape[1])))
+    _, first, shape = np.unique(row_bytes.ravel(), return_index=True, return_inverse=True)
+    distinct = shapely.buffer(lines[first], width[first] / 2, quad_segs=4, cap_style="flat")
+    for mask, ends in ((round_start[first], start[first]), (round_end[first], end[first])):
+        if mask.any():
+            discs = shapely.buffer(shapely.points(ends[mask]), width[first][mask] / 2,
+                                   quad_segs=8)
+            distinct[mask] = shapely.union(distinct[mask], discs)
+    return distinct[shape], shape.ravel()
 
 
 def _conducting_mm(steps: np.ndarray, length: np.ndarray, width: np.ndarray,
@@ -276,9 +294,9 @@ def near_pairs(elements: Elements, first: np.ndarray, second: np.ndarray, reach_
         a, b = np.where(swap, b, a), np.where(swap, a, b)
     else:
         hits = tree_first.query_ball_tree(cKDTree(centre(second)), radius)
-        counts = np.fromiter((len(h) for h in hits), int, len(hits))
+        counts = np.fromiter(map(len, hits), int, len(hits))
         a = np.repeat(first, counts)
-        b = second[np.fromiter((j for h in hits for j in h), int, int(counts.sum()))]
+        b = second[np.fromiter(itertools.chain.from_iterable(hits), int, int(counts.sum()))]
     gap = (segment_distance_mm(e.start_mm[a], e.end_mm[a], e.start_mm[b], e.end_mm[b])
            - (e.width_mm[a] + e.width_mm[b]) / 2)
     close = gap <= reach_mm
@@ -340,13 +358,29 @@ def stacked(elements: Elements, lower: int, upper: np.ndarray) -> bool:
     return z[lower + 1] - z[lower] <= 1.5 * height + Z_RESOLUTION_MM
 
 
-def _overlap_area(first: np.ndarray, second: np.ndarray) -> np.ndarray:
-    """Area shared by each pair of footprints, mm². A bead repeated on the next layer (most
-    pairs of a trace) is its own overlap: only the others need an intersection."""
-    area = np.empty(len(first))
+def _overlap_area(e: Elements, a: np.ndarray, b: np.ndarray,
+                  known: dict[int, float] | None = None) -> np.ndarray:
+    """Area shared by the footprints of each pair of elements ``a``, ``b``, mm². A bead
+    repeated on the next layer (most pairs of a trace) is its own overlap, and pairs that
+    `footprints_apart` separates share none that counts: only the others need an
+    intersection, once per pair of distinct footprints."""
+    first, second = e.footprints[a], e.footprints[b]
+    area = np.zeros(len(first))
     twin = shapely.equals_exact(first, second, tolerance=0.0)
     area[twin] = shapely.area(first[twin])
-    area[~twin] = shapely.area(shapely.intersection(first[~twin], second[~twin]))
+    rest = np.flatnonzero(~twin & ~footprints_apart(e.start_mm, e.end_mm, e.width_mm, e.chain,
+                                                     a, b))
+    # Pairs of the same two footprints (a trace's layers repeat) are intersected once;
+    # ``known`` keeps the areas across calls (pair code → mm²).
+    known = {} if known is None else known
+    codes, once, same = np.unique(e.shape[a[rest]] * (int(e.shape.max()) + 1)
+                                  + e.shape[b[rest]], return_index=True, return_inverse=True)
+    new = [i for i, code in enumerate(codes.tolist()) if code not in known]
+    pick = rest[once[new]]
+    known.update(zip(codes[new].tolist(),
+                     shapely.area(shapely.intersection(first[pick], second[pick])).tolist(),
+                     strict=True))
+    area[rest] = np.array([known[code] for code in codes.tolist()])[same.ravel()]
     return area
 
 
@@ -367,10 +401,12 @@ def _copy_corner(e: Elements, upper: np.ndarray, lower: np.ndarray, aligned: np.
 
 
 def _between_layers(e: Elements, upper: np.ndarray, lower: np.ndarray, direction: np.ndarray,
-                    z_ohm_mm: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Contacts through the overlap of footprints of a layer (``upper``) and the one below."""
+                    z_ohm_mm: float, known: dict[int, float]
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Contacts through the overlap of footprints of a layer (``upper``) and the one below
+    (``known``: see `_overlap_area`)."""
     ua, lb, _ = near_pairs(e, upper, lower, 0.0)
-    area = _overlap_area(e.footprints[ua], e.footprints[lb])
+    area = _overlap_area(e, ua, lb, known)
     touching = area > 1e-6
     ua, lb, area = ua[touching], lb[touching], area[touching]
     # Where beads are stacked copies, current goes up through the copy; the corner where a
@@ -414,6 +450,7 @@ def contacts(elements: Elements, xy_ohm_mm: float, z_ohm_mm: float) -> Contacts:
     # Along-bead resistance of half an element, per Ω·mm.
     half = e.conducting_mm / (2 * e.width_mm * e.height_mm)
     found_a, found_b, found_g = [], [], []
+    overlaps: dict[int, float] = {}
     for rank, members in enumerate(groups):
         if len(members) == 0:
             continue
@@ -447,7 +484,8 @@ def contacts(elements: Elements, xy_ohm_mm: float, z_ohm_mm: float) -> Contacts:
         upper = groups[rank + 1] if rank + 1 < len(groups) else members[:0]
         if stacked(e, rank, upper):
             for found, values in zip((found_a, found_b, found_g),
-                                     _between_layers(e, upper, members, direction_of, z_ohm_mm),
+                                     _between_layers(e, upper, members, direction_of, z_ohm_mm,
+                                                     overlaps),
                                      strict=True):
                 found.append(values)
     if not found_a:

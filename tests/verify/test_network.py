@@ -158,18 +158,26 @@ def test_verify_rejects_unusable_input_in_one_line(tmp_path: Path,
 
 
 def test_repeated_beads_overlap_by_their_own_footprint_and_others_by_intersection() -> None:
-    from shapely import area, buffer, intersection, linestrings
+    from shapely import area, intersection
 
-    from tpslice.deposit.beads import _overlap_area
+    from tpslice.deposit.beads import _overlap_area, bead_elements
 
     rng = np.random.default_rng(4)
     ends = rng.uniform(0, 5, size=(40, 2, 2))
-    footprints = buffer(linestrings(ends), 0.4, quad_segs=4, cap_style="flat")
-    copies = buffer(linestrings(ends.copy()), 0.4, quad_segs=4, cap_style="flat")
-    shifted = buffer(linestrings(ends + rng.uniform(-0.3, 0.3, size=(40, 1, 2))), 0.4,
-                     quad_segs=4, cap_style="flat")
-    first = np.concatenate([footprints, footprints])
-    second = np.concatenate([copies, shifted])
-    expected = area(intersection(first, second))
-    assert _overlap_area(first, second) == pytest.approx(expected, rel=1e-12, abs=1e-12)
-    assert np.all(expected[40:] < area(first[40:]))  # the shifted ones are no copies
+    shifted = ends + rng.uniform(-0.3, 0.3, size=(40, 1, 2))
+    start = np.concatenate([ends[:, 0], ends[:, 0], shifted[:, 0]])
+    end = np.concatenate([ends[:, 1], ends[:, 1], shifted[:, 1]])
+    z = np.repeat([0.24, 0.48, 0.48], 40)
+    elements = bead_elements(start, end, z, np.full(120, 0.8), np.full(120, 0.24))
+    lower = np.flatnonzero(elements.layer == 0)
+    a = np.concatenate([lower, lower])
+    b = np.concatenate([lower + len(lower), lower + 2 * len(lower)])
+    expected = area(intersection(elements.footprints[a], elements.footprints[b]))
+    got = _overlap_area(elements, a, b)
+    copies, others = np.arange(len(lower)), np.arange(len(lower), len(a))
+    assert np.array_equal(got[copies], area(elements.footprints[lower]))
+    assert got[copies] == pytest.approx(expected[copies], rel=1e-12)
+    counted = expected[others] > 1e-6
+    assert np.array_equal(got[others] > 1e-6, counted)
+    assert np.array_equal(got[others][counted], expected[others][counted])
+    assert np.all(expected[others] < got[copies])  # the shifted ones are no copies
