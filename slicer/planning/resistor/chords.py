@@ -8,6 +8,7 @@ apart.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -47,25 +48,46 @@ class Frame:
 
 
 def _scan(region: BaseGeometry, angle_deg: float, pitch_mm: float
-          ) -> list[tuple[int, float, float]]:
-    """(line index, u_low, u_high) of every chord piece of the region on the global lines."""
+          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(c,) line index, u_low and u_high of every chord piece of the region on the global
+    lines."""
     rotated = affinity.rotate(region, -angle_deg, origin=(0, 0))
     xmin, ymin, xmax, ymax = rotated.bounds
     first, last = math.ceil(ymin / pitch_mm - 1e-9), math.floor(ymax / pitch_mm + 1e-9)
+    none = (np.zeros(0, int), np.zeros(0), np.zeros(0))
     if last < first:
-        return []
+        return none
     ns = np.arange(first, last + 1)
     ys = ns * pitch_mm
     lines = shapely.linestrings(np.stack([np.column_stack([np.full_like(ys, xmin - 1), ys]),
                                           np.column_stack([np.full_like(ys, xmax + 1), ys])],
                                          axis=1))
-    out = []
-    for n, clipped in zip(ns, shapely.intersection(lines, rotated), strict=True):
-        for part in shapely.get_parts(clipped):
-            if isinstance(part, shapely.LineString) and part.length > 1e-6:
-                xs = np.asarray(part.coords)[:, 0]
-                out.append((int(n), float(xs.min()), float(xs.max())))
-    return out
+    parts, line = shapely.get_parts(shapely.intersection(lines, rotated), return_index=True)
+    kept = (np.isin(shapely.get_type_id(parts), (1, 2))  # line strings and rings
+            & (shapely.length(parts) > 1e-6))
+    parts, line = parts[kept], line[kept]
+    if not len(parts):
+        return none
+    xy, part = shapely.get_coordinates(parts, return_index=True)
+    starts = np.flatnonzero(np.append(True, part[1:] != part[:-1]))
+    return (ns[line], np.minimum.reduceat(xy[:, 0], starts),
+            np.maximum.reduceat(xy[:, 0], starts))
+
+
+def _linspaces(low: np.ndarray, high: np.ndarray, counts: np.ndarray) -> np.ndarray:
+    """``np.linspace(low[i], high[i], counts[i])`` for every i, concatenated, with the same
+    arithmetic (so the same values); every count at least 2."""
+    div = counts - 1
+    delta = high - low
+    step = delta / div
+    owner = np.repeat(np.arange(len(low)), counts)
+    index = (np.arange(int(counts.sum())) - np.repeat(np.cumsum(counts) - counts, counts)
+             ).astype(float)
+    # numpy divides first where the step underflows to zero.
+    u = np.where(step[owner] == 0, index / div[owner] * delta[owner], index * step[owner])
+    u += low[owner]
+    u[np.cumsum(counts) - 1] = high
+    return u
 
 
 
@@ -97,14 +119,16 @@ class LevelSamples:
         lies in [s_low, s_high), kept half the separation away from where a chord leaves
         that stretch (line → (u_low, u_high))."""
         inside = (self.arc >= s_low) & (self.arc < s_high)
-        chord_start = np.zeros(len(inside), bool)
-        chord_start[self.first] = True
-        chord_end = np.zeros(len(inside), bool)
-        chord_end[self.last] = True
-        before = np.concatenate([[False], inside[:-1]]) & ~chord_start
-        after = np.concatenate([inside[1:], [False]]) & ~chord_end
-        starts = np.flatnonzero(inside & ~before)
-        ends = np.flatnonzero(inside & ~after)
+        chord_start, chord_end = self._chord_ends
+        # A part starts where the sample before is outside or on another chord; it ends
+        # where the one after is.
+        neighbour = np.empty_like(inside)
+        neighbour[0] = False
+        neighbour[1:] = inside[:-1]
+        starts = np.flatnonzero(inside & (chord_start | ~neighbour))
+        neighbour[:-1] = inside[1:]
+        neighbour[-1] = False
+        ends = np.flatnonzero(inside & (chord_end | ~neighbour))
         low = self.u[starts] + np.where(chord_start[starts], 0.0, separation_mm / 2)
         high = self.u[ends] - np.where(chord_end[ends], 0.0, separation_mm / 2)
         keep = (high - low > 1e-3) | (chord_start[starts] & chord_end[ends])
@@ -113,7 +137,17 @@ class LevelSamples:
         order = np.lexsort((np.arange(len(lines)), -(high - low), lines))
         best = order[np.concatenate([[True], lines[order][1:] != lines[order][:-1]])] \
             if len(order) else order
-        return {int(lines[i]): (float(low[i]), float(high[i])) for i in best}
+        return dict(zip(lines[best].tolist(), zip(low[best].tolist(), high[best].tolist(),
+                                                 strict=True), strict=True))
+
+    @functools.cached_property
+    def _chord_ends(self) -> tuple[np.ndarray, np.ndarray]:
+        """(k,) whether each sample starts a chord piece, and whether it ends one."""
+        chord_start = np.zeros(len(self.u), bool)
+        chord_start[self.first] = True
+        chord_end = np.zeros(len(self.u), bool)
+        chord_end[self.last] = True
+        return chord_start, chord_end
 
 
 
@@ -128,17 +162,15 @@ def level_sampler(space: ConduitSpace, geometry: TraceGeometry,
     def sampled(j: int) -> LevelSamples | None:
         if j not in samples:
             z = (j + geometry.layers / 2) * geometry.layer_height_mm
-            rows = [(n, np.linspace(u0, u1, max(2, math.ceil((u1 - u0) / 0.1) + 1)))
-                    for n, u0, u1 in _scan(regions[j], angle_deg, pitch)]
-            if rows:
-                u_all = np.concatenate([u for _, u in rows])
-                v_all = np.concatenate([np.full(len(u), n * pitch) for n, u in rows])
+            lines, low, high = _scan(regions[j], angle_deg, pitch)
+            if len(lines):
+                counts = np.maximum(2, np.ceil((high - low) / 0.1).astype(int) + 1)
+                u_all = _linspaces(low, high, counts)
+                v_all = np.repeat(lines * pitch, counts)
                 xy = frame.xy(u_all, v_all)
                 nearest = tree.query(np.column_stack([xy, np.full(len(u_all), z)]))[1]
-                counts = np.array([len(u) for _, u in rows])
-                samples[j] = LevelSamples(np.repeat([n for n, _ in rows], counts), u_all,
-                                           s[nearest], np.cumsum(counts) - counts,
-                                           np.cumsum(counts) - 1)
+                samples[j] = LevelSamples(np.repeat(lines, counts), u_all, s[nearest],
+                                           np.cumsum(counts) - counts, np.cumsum(counts) - 1)
             else:
                 samples[j] = None
         return samples[j]

@@ -1,0 +1,46 @@
+"""Chord pieces of a level's region and their samples along the chord lines."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import shapely
+
+from tpslice.planning.resistor.chords import LevelSamples, _linspaces, _scan
+
+
+def test_samples_are_what_linspace_gives_chord_by_chord() -> None:
+    rng = np.random.default_rng(1)
+    low = rng.uniform(-50, 50, 500)
+    high = low + np.concatenate([rng.uniform(0, 20, 495), np.zeros(3), np.full(2, 1e-310)])
+    counts = np.maximum(2, np.ceil((high - low) / 0.1).astype(int) + 1)
+    expected = np.concatenate([np.linspace(a, b, max(2, math.ceil((b - a) / 0.1) + 1))
+                               for a, b in zip(low.tolist(), high.tolist(), strict=True)])
+    assert np.array_equal(_linspaces(low, high, counts), expected)
+
+
+def test_a_region_with_a_hole_gives_two_pieces_on_the_lines_through_the_hole() -> None:
+    ring = shapely.box(0, 0, 10, 6).difference(shapely.box(4, 2, 6, 4))
+    lines, low, high = _scan(ring, 0.0, 1.2)
+    # Lines at y = 0, 1.2, …, 6.0: the ones at 2.4 and 3.6 cross the hole.
+    assert lines.tolist() == [0, 1, 2, 2, 3, 3, 4, 5]
+    assert np.allclose(low, [0, 0, 0, 6, 0, 6, 0, 0])
+    assert np.allclose(high, [10, 10, 4, 10, 4, 10, 10, 10])
+    rotated = shapely.affinity.rotate(ring, 30.0, origin=(0, 0))
+    lines30, low30, high30 = _scan(rotated, 30.0, 1.2)
+    assert lines30.tolist() == lines.tolist()
+    assert np.allclose(low30, low) and np.allclose(high30, high)
+    # A sliver between two lines has no chord.
+    assert [len(a) for a in _scan(shapely.box(0, 0.1, 5, 1.0), 0.0, 1.2)] == [0, 0, 0]
+
+
+def test_the_longest_part_of_each_chord_inside_a_stretch_is_kept() -> None:
+    u = np.array([0.0, 1.0, 2.0, 3.0, 4.0, 0.0, 1.0, 2.0])
+    arc = np.array([0.0, 0.0, 5.0, 0.0, 0.0, 9.0, 0.0, 0.0])
+    level = LevelSamples(np.array([3, 3, 3, 3, 3, 4, 4, 4]), u, arc, np.array([0, 5]),
+                         np.array([4, 7]))
+    # Line 3 leaves the stretch [0, 1) at its middle sample: two parts, each kept 0.5 mm
+    # (half the separation) from where it leaves, equally long, the first kept; line 4 is
+    # inside from its second sample to its end.
+    assert level.chords_between(0.0, 1.0, 1.0) == {3: (0.0, 0.5), 4: (1.5, 2.0)}
