@@ -43,6 +43,10 @@ def _no_negative_zero(values: np.ndarray, decimals: int) -> np.ndarray:
 
 def moves(x_mm: np.ndarray, y_mm: np.ndarray, e_mm: np.ndarray) -> list[str]:
     """``" X… Y… E…"`` words of extrusion moves (`coord` and `extrusion` formats)."""
-    rows = zip(_no_negative_zero(x_mm, 3).tolist(), _no_negative_zero(y_mm, 3).tolist(),
-               _no_negative_zero(e_mm, 5).tolist(), strict=True)
-    return [f" X{x:.3f} Y{y:.3f} E{e:.5f}" for x, y, e in rows]
+    values = np.column_stack([_no_negative_zero(x_mm, 3), _no_negative_zero(y_mm, 3),
+                              _no_negative_zero(e_mm, 5)])
+    if not len(values):
+        return []
+    # One %-format over all rows: the digits of f"{v:.3f}", made in one call.
+    text = (" X%.3f Y%.3f E%.5f\n" * len(values)) % tuple(values.ravel().tolist())
+    return text[:-1].split("\n")

@@ -90,7 +90,8 @@ def rectilinear_lines(region: BaseGeometry, spacing_mm: float,
     pieces = [np.asarray(g.coords) for g in shapely.get_parts(clipped)
               if isinstance(g, shapely.LineString) and g.length > 1e-6]
     direction = np.array([np.cos(np.radians(angle_deg)), np.sin(np.radians(angle_deg))])
-    pieces.sort(key=lambda p: (_scanline(p, angle_deg, ys[0], spacing_mm),
+    normal = _normal(angle_deg)
+    pieces.sort(key=lambda p: (round((float(p[0] @ normal) - ys[0]) / spacing_mm),
                                float(min(p[0] @ direction, p[-1] @ direction))))
     ordered = []
     for index, piece in enumerate(pieces):
@@ -99,10 +100,9 @@ def rectilinear_lines(region: BaseGeometry, spacing_mm: float,
     return ordered
 
 
-def _scanline(piece: np.ndarray, angle_deg: float, first_y: float, spacing_mm: float) -> int:
-    """Index of the scan line a clipped piece lies on."""
-    normal = np.array([-np.sin(np.radians(angle_deg)), np.cos(np.radians(angle_deg))])
-    return round((float(piece[0] @ normal) - first_y) / spacing_mm)
+def _normal(angle_deg: float) -> np.ndarray:
+    """(2,) unit normal of lines at ``angle_deg``: a point's offset across them is ``p @ n``."""
+    return np.array([-np.sin(np.radians(angle_deg)), np.cos(np.radians(angle_deg))])
 
 
 def join_zigzag(lines: list[np.ndarray], region: BaseGeometry, spacing_mm: float,
@@ -128,12 +128,14 @@ def join_zigzag(lines: list[np.ndarray], region: BaseGeometry, spacing_mm: float
         return []
     allowed = shapely.prepared.prep(region.buffer(1e-6))
     max_link = 2.5 * spacing_mm
-    first_y = min(_raw_offset(line, angle_deg) for line in lines)
+    normal = _normal(angle_deg)
+    offsets = [float(line[0] @ normal) for line in lines]
+    first_y = min(offsets)
     chains: list[list[np.ndarray]] = []
     chain_line: list[int] = []
     active: list[int] = []  # chains that end on the previous or the current scan line
-    for line in lines:
-        k = round((_raw_offset(line, angle_deg) - first_y) / spacing_mm)
+    for line, offset in zip(lines, offsets, strict=True):
+        k = round((offset - first_y) / spacing_mm)
         active = [c for c in active if chain_line[c] >= k - 1]
         best, best_gap, best_piece = -1, max_link, line
         for c in active:
@@ -152,11 +154,6 @@ def join_zigzag(lines: list[np.ndarray], region: BaseGeometry, spacing_mm: float
             chains[best].append(best_piece)
             chain_line[best] = k
     return [np.vstack(chain) for chain in chains]
-
-
-def _raw_offset(line: np.ndarray, angle_deg: float) -> float:
-    normal = np.array([-np.sin(np.radians(angle_deg)), np.cos(np.radians(angle_deg))])
-    return float(line[0] @ normal)
 
 
 def solid_fill(region: BaseGeometry, walls: int, width_mm: float,

@@ -40,22 +40,28 @@ def order_by_travel(paths: Sequence[Toolpath], start_xy: np.ndarray | None) -> l
     if not remaining:
         return []
     position = remaining[0].points_mm[0] if start_xy is None else np.asarray(start_xy)
-    starts = np.array([p.points_mm[0] for p in remaining])
-    ends = np.array([p.points_mm[-1] for p in remaining])
-    alive = np.ones(len(remaining), dtype=bool)
+    # Rows of the paths not yet printed (in their order, so ties go as they would over all
+    # of them): their starts, then their ends. Printed rows are dropped now and then.
+    rows = np.arange(len(remaining))
+    ends = np.array([p.points_mm[0] for p in remaining] + [p.points_mm[-1] for p in remaining])
+    alive = np.ones(len(rows), dtype=bool)
     ordered: list[Toolpath] = []
     for _ in range(len(remaining)):
-        d_start = np.where(alive, np.hypot(*(starts - position).T), np.inf)
-        d_end = np.where(alive, np.hypot(*(ends - position).T), np.inf)
-        i_start, i_end = int(np.argmin(d_start)), int(np.argmin(d_end))
-        if d_end[i_end] < d_start[i_start] and not remaining[i_end].closed:
-            chosen, path = i_end, remaining[i_end].reversed()
+        count = len(rows)
+        distance = np.hypot(ends[:, 0] - position[0], ends[:, 1] - position[1])
+        distance[np.concatenate([~alive, ~alive])] = np.inf
+        i_start, i_end = int(np.argmin(distance[:count])), int(np.argmin(distance[count:]))
+        if distance[count + i_end] < distance[i_start] and not remaining[rows[i_end]].closed:
+            chosen, path = i_end, remaining[rows[i_end]].reversed()
         else:
-            chosen, path = i_start, remaining[i_start]
+            chosen, path = i_start, remaining[rows[i_start]]
             if path.closed:
                 ring = path.points_mm[:-1]
                 path = path.starting_at(int(np.argmin(np.hypot(*(ring - position).T))))
         alive[chosen] = False
         ordered.append(path)
         position = path.points_mm[-1]
+        if 2 * alive.sum() < count and count > 16:
+            rows, ends = rows[alive], ends[np.concatenate([alive, alive])]
+            alive = np.ones(len(rows), dtype=bool)
     return ordered
