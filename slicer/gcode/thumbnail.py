@@ -91,24 +91,22 @@ def _depth_buffer(col: np.ndarray, row: np.ndarray, depth: np.ndarray, colour: n
     nearest = np.full(h * w, np.inf)
     seen = np.zeros(h * w, int)
     base_c, base_r = np.rint(col).astype(int), np.rint(row).astype(int)
-    for dr in range(-radius, radius + 1):
-        for dc in range(-radius, radius + 1):
-            if dr * dr + dc * dc > radius * radius:
-                continue
-            c, r = base_c + dc, base_r + dr
-            inside = (c >= 0) & (c < w) & (r >= 0) & (r < h)
-            pixel = r[inside] * w + c[inside]
-            np.minimum.at(nearest, pixel, depth[inside])
+    offsets = [(dr, dc) for dr in range(-radius, radius + 1)
+               for dc in range(-radius, radius + 1) if dr * dr + dc * dc <= radius * radius]
+
+    def covered(dr: int, dc: int) -> tuple[np.ndarray, np.ndarray]:
+        c, r = base_c + dc, base_r + dr
+        inside = (c >= 0) & (c < w) & (r >= 0) & (r < h)
+        return r[inside] * w + c[inside], inside
+
+    for dr, dc in offsets:
+        pixel, inside = covered(dr, dc)
+        np.minimum.at(nearest, pixel, depth[inside])
     # The tool of the nearest point at each pixel: the points that reach the buffer's depth.
-    for dr in range(-radius, radius + 1):
-        for dc in range(-radius, radius + 1):
-            if dr * dr + dc * dc > radius * radius:
-                continue
-            c, r = base_c + dc, base_r + dr
-            inside = (c >= 0) & (c < w) & (r >= 0) & (r < h)
-            pixel = r[inside] * w + c[inside]
-            front = depth[inside] <= nearest[pixel]
-            seen[pixel[front]] = colour[inside][front]
+    for dr, dc in offsets:
+        pixel, inside = covered(dr, dc)
+        front = depth[inside] <= nearest[pixel]
+        seen[pixel[front]] = colour[inside][front]
     return nearest.reshape(h, w), seen.reshape(h, w)
 
 
