@@ -358,16 +358,16 @@ def _serpentine_slots(request: CouponRequest, taken: list[Rect], width: float,
     for coupon, spec in zip(coupons, specs, strict=True):
         label_w = text_width_mm(coupon.label, LABEL_HEIGHT_MM, stroke_mm)
         # The tube along y, or along x (the label is in front of the block either way).
+        across, along = block_size_mm(spec, printer)
         sizes.append([(max(block, label_w), LABEL_HEIGHT_MM + 1.5 + length)
-                      for block, length in (block_size_mm(spec, printer),
-                                            block_size_mm(spec, printer)[::-1])])
+                      for block, length in ((across, along), (along, across))])
     slot_w = min((min(w for w, _ in options) for options in sizes), default=0.0)
     rects = place_rectangles(taken, sizes, max(width, slot_w + 2 * MARGIN_MM), MARGIN_MM,
                              GAP_MM)
     placed = []
     for coupon, spec, (rect, turned) in zip(coupons, specs, rects, strict=True):
-        w, length = block_size_mm(spec, printer)[::-1] if turned else block_size_mm(spec,
-                                                                                     printer)
+        across, along = block_size_mm(spec, printer)
+        w, length = (along, across) if turned else (across, along)
         y0 = rect[1] + LABEL_HEIGHT_MM + 1.5
         placed.append(_Placed(coupon, (rect[0], rect[1]), spec=spec, along_x=bool(turned),
                               block=(rect[0], y0, rect[0] + w, y0 + length)))

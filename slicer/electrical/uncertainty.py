@@ -26,10 +26,17 @@ def report_delays_us(report: dict[str, Any], board: Profile, scale: float = 1.0)
     planned resistance (its target before the print is planned), µs."""
     ohms = [c["planned_ohm"] if c.get("planned_ohm") is not None else c["target_ohm"]
             for c in report["conduits"]]
+    return conduit_delays_us(report, [scale * o for o in ohms], board)
+
+
+def conduit_delays_us(report: dict[str, Any], ohms: list[float], board: Profile) -> np.ndarray:
+    """(N,) delay of each report touchpoint when its conduits have ``ohms`` (report order) and
+    the external resistor is the report's, µs: the first conduit is the wire's lead and, in
+    double wiring, the last its tail."""
     kinds = [c["kind"] for c in report["conduits"]]
-    resistors = [scale * o for o, k in zip(ohms, kinds, strict=True) if k == "resistor"]
-    lead = scale * ohms[0] if kinds[0] == "conductor" else 0.0
-    tail = scale * ohms[-1] if report["wiring"] == "double" and kinds[-1] == "conductor" else 0.0
+    resistors = [o for o, k in zip(ohms, kinds, strict=True) if k == "resistor"]
+    lead = ohms[0]
+    tail = ohms[-1] if report["wiring"] == "double" else 0.0
     chain = np.array([report["external_resistor_ohm"], *resistors], float)
     params = DesignParams.from_board(board)
     return touch_response(report["wiring"], chain, params.constants, lead, tail).delay_s * 1e6

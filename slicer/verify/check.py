@@ -30,8 +30,7 @@ from tpslice.deposit.beads import (
     volume_resistivities,
 )
 from tpslice.deposit.network import nets, terminal_resistances
-from tpslice.electrical.circuit import touch_response
-from tpslice.electrical.design import DesignParams
+from tpslice.electrical.uncertainty import conduit_delays_us
 from tpslice.errors import InputError
 from tpslice.gcode.reader import ParsedGcode
 from tpslice.model.toolpath import CONDUCTIVE_TOOL
@@ -325,18 +324,14 @@ def _min_conduit_gap(elements: Elements, terminals: list[Terminal], owner: np.nd
 def _delays(report: dict[str, Any], measured: list[float], board: Profile
             ) -> list[dict[str, Any]]:
     """Delay each touchpoint gives with the measured conduits and the report's resistor."""
-    params = DesignParams.from_board(board)
-    conduits = report["conduits"]
-    kinds = [c["kind"] for c in conduits]
-    resistors = [m for m, k in zip(measured, kinds, strict=True) if k == "resistor"]
-    lead = measured[0]
-    tail = measured[-1] if report["wiring"] == "double" else 0.0
-    chain = np.array([report["external_resistor_ohm"], *resistors], float)
-    if not np.all(np.isfinite(chain)) or not math.isfinite(lead + tail):
+    kinds = [c["kind"] for c in report["conduits"]]
+    used = [report["external_resistor_ohm"], measured[0],
+            *(m for m, k in zip(measured, kinds, strict=True) if k == "resistor"),
+            measured[-1] if report["wiring"] == "double" else 0.0]
+    if not all(math.isfinite(v) for v in used):
         delays = np.full(len(report["touchpoints"]), np.nan)
     else:
-        delays = touch_response(report["wiring"], chain, params.constants, lead,
-                                tail).delay_s * 1e6
+        delays = conduit_delays_us(report, measured, board)
     return [{"name": t["name"], "delay_us": round(float(d), 3) if np.isfinite(d) else None,
              "designed_delay_us": t.get("predicted_delay_us")}
             for t, d in zip(report["touchpoints"], delays, strict=True)]
