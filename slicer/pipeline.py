@@ -266,6 +266,7 @@ def _design_on_planned(prepared: _Prepared, model_path: Path, points_path: Path,
     threaded: dict[bytes, ResistorTrace] = {}
     measured: dict[bytes, tuple[float, float]] = {}
     sections = None
+    unthreaded: set[int] = set()
     for attempt in range(REROUTE_ATTEMPTS + 1):
         if attempt:
             # Route again with the conduits that held too little longer (a little at a
@@ -301,7 +302,10 @@ def _design_on_planned(prepared: _Prepared, model_path: Path, points_path: Path,
             first_error = first_error or error
             if attempt == REROUTE_ATTEMPTS:
                 raise first_error from None
-            margin = _longer_margin(margin, error, capacity, prepared.needed_ohm, resistors)
+            margin = _longer_margin(margin, error, capacity, prepared.needed_ohm, resistors,
+                                    unthreaded)
+            if isinstance(error, ThreadingError):
+                unthreaded.update(error.conduits)
     return _Designed(prepared, slices, full, capacity, design)
 
 
@@ -327,12 +331,15 @@ def _measure(slices: Slices, geometry: TraceGeometry, full: tuple[ResistorTrace,
 
 
 def _longer_margin(margin: np.ndarray, error: TpsliceError, capacity: list[float],
-                   needed_ohm: float, resistors: int) -> np.ndarray:
+                   needed_ohm: float, resistors: int, unthreaded: set[int]) -> np.ndarray:
     """(R,) margins to route again with after ``error``: the conduits that held less than
     ``needed_ohm`` longer (by what they lacked, at most `MAX_MARGIN_STEP`); those no
-    serpentine could be threaded through 10 % longer (routed again, their shape changes);
-    else all 10 %."""
-    if isinstance(error, ThreadingError) and len(margin) == resistors:
+    serpentine could be threaded through 10 % longer (routed again, their shape changes),
+    unless one of them (in ``unthreaded``) failed before; else all 10 %."""
+    # A conduit routed again alone keeps the others' tubes round its ends; when that did
+    # not let it thread, every conduit is routed again (dome: pad-4 → pad-5).
+    if (isinstance(error, ThreadingError) and len(margin) == resistors
+            and not unthreaded.intersection(error.conduits)):
         return margin * np.where(np.isin(np.arange(resistors), error.conduits), 1.1, 1.0)
     held = np.array(capacity) if isinstance(error, DesignError) else np.zeros(0)
     short = held < needed_ohm

@@ -77,7 +77,7 @@ def _measured_csv(folder: Path, csv: Path, field: dict[str, float], noise: float
     """The CSV as a user fills it in (`simulated_readings`) at the true resistivities."""
     text = simulated_readings(csv.read_text(), field, SCALE, (CONTACT_XY, CONTACT_Z), noise,
                               np.random.default_rng(seed), corner_factor)
-    out = folder / f"measured-{corner_factor:g}.csv"
+    out = folder / f"measured-{noise:g}-{corner_factor:g}.csv"
     out.write_text(text)
     return out
 
@@ -99,10 +99,20 @@ def _calibrate(csv: Path, capsys: pytest.CaptureFixture[str]) -> dict[str, Any]:
 def test_field_solved_coupons_calibrate_to_the_true_resistivities(
         printed: tuple[Path, ParsedGcode, dict[str, Any]], field: dict[str, float],
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    gcode = printed[0]
-    fit = _calibrate(_measured_csv(tmp_path, gcode.with_suffix(".csv"), field, 0.03), capsys)
-    assert fit["horizontal"]["ohm_per_mm"] == pytest.approx(TRUE_RHO_XY, rel=0.03)
-    assert fit["vertical"]["ohm_per_mm"] == pytest.approx(TRUE_RHO_Z, rel=0.03)
+    csv = printed[0].with_suffix(".csv")
+    # Read without noise, the coupons give back the material's resistivities: the deposit
+    # model the predictions come from agrees with the field solve.
+    exact = _calibrate(_measured_csv(tmp_path, csv, field, 0.0), capsys)
+    assert exact["horizontal"]["ohm_per_mm"] == pytest.approx(TRUE_RHO_XY, rel=0.005)
+    assert exact["vertical"]["ohm_per_mm"] == pytest.approx(TRUE_RHO_Z, rel=0.005)
+    assert exact["geometry"] is None
+    # With 3 % noise on every reading they land within three of the fit's own standard
+    # errors, which are a few per cent; no geometry term is blamed for noise.
+    fit = _calibrate(_measured_csv(tmp_path, csv, field, 0.03), capsys)
+    for kind, true in (("horizontal", TRUE_RHO_XY), ("vertical", TRUE_RHO_Z)):
+        error = fit[kind]["error_ohm_per_mm"]
+        assert 0 < error < 0.03 * true
+        assert abs(fit[kind]["ohm_per_mm"] - true) < 3 * error, kind
     assert len(fit["serpentine"]["rows"]) == 10
     assert fit["geometry"] is None
 

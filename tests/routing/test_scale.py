@@ -63,7 +63,7 @@ def test_one_reroute_lengthens_every_short_conduit_and_keeps_the_others(pad: Des
     short = [1, 4, 9]
     held[short] = [70e3, 90e3, 95e3]
     longer = _longer_margin(margin, DesignError("no design fits"), list(held), needed,
-                            resistors)
+                            resistors, set())
     assert np.flatnonzero(longer > margin).tolist() == short
     # Routed again once with those lengths: only those conduits change, each as long as
     # asked now; the others are the same arrays.
@@ -81,5 +81,14 @@ def test_one_reroute_lengthens_every_short_conduit_and_keeps_the_others(pad: Des
 def test_a_conduit_no_serpentine_fits_is_routed_again_alone() -> None:
     margin = np.full(5, 1.2)
     error = ThreadingError("conduit c → d: the trace cannot reach touchpoint d's solid", (2,))
-    assert _longer_margin(margin, error, [], 1e5, 5).tolist() == pytest.approx(
+    assert _longer_margin(margin, error, [], 1e5, 5, set()).tolist() == pytest.approx(
         [1.2, 1.2, 1.32, 1.2, 1.2])
+
+
+def test_a_conduit_that_failed_alone_before_has_every_conduit_routed_again() -> None:
+    # The others' tubes round its ends stay when it is routed alone (the dome's pad-4 →
+    # pad-5 failed four times so): the second failure lengthens them all.
+    margin = np.array([1.2, 1.2, 1.32, 1.2, 1.2])
+    error = ThreadingError("conduit c → d: the trace cannot reach touchpoint c's solid", (2,))
+    assert _longer_margin(margin, error, [], 1e5, 5, {2}).tolist() == pytest.approx(
+        (margin * 1.1).tolist())
