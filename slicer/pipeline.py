@@ -37,6 +37,7 @@ from tpslice.electrical.design import (
     ElectricalDesign,
 )
 from tpslice.electrical.search import minimum_double_wire_r, minimum_single_wire_r
+from tpslice.engine.body import PRUSASLICER, slice_body
 from tpslice.errors import InputError, TpsliceError
 from tpslice.gcode.writer import RenderedGcode, render_gcode
 from tpslice.io.mesh import Model, ModelOptions, load_model
@@ -202,12 +203,15 @@ class PrintRun:
 def run_print(model_path: Path, points_path: Path, printer: Profile, body: Profile,
               trace: Profile, board: Profile, wiring: Wiring | None = None,
               scale: float = 1.0, keep_position: bool = False, seed: int = 0,
-              step: Step = _no_step, allow_loose: bool = False) -> PrintRun:
+              step: Step = _no_step, allow_loose: bool = False,
+              body_config: dict[str, str] | None = None) -> PrintRun:
     """Template, planned traces, electrical design on the planned capacities, print plan and
     G-code.
 
     Every resistor conduit's conductor is planned at full length first, so the design knows
-    what each conduit really holds; then each is cut to its designed resistance.
+    what each conduit really holds; then each is cut to its designed resistance. With the
+    printer's ``body.engine`` ``prusaslicer``, PrusaSlicer slices the body (with the user's
+    settings ``body_config`` under the merge's own, `tpslice.engine.config`).
 
     Raises
     ------
@@ -223,11 +227,20 @@ def run_print(model_path: Path, points_path: Path, printer: Profile, body: Profi
     prepared, design = designed.prepared, designed.design
     traces = tuple(trace for trace, _ in cuts)
     title = f"tpslice {prepared.model.path.name} {len(prepared.points.touchpoints)} touchpoints"
+    engine = None
+    if printer["body.engine"] == PRUSASLICER:
+        with step("slicing the body with PrusaSlicer"):
+            engine = slice_body(prepared.model.mesh, designed.slices, printer, body,
+                                body_config)
     with step("planning the layers"):
-        plan = plan_print(designed.slices, traces, printer, body, trace, title)
+        plan = plan_print(designed.slices, traces, printer, body, trace, title,
+                          engine.layers if engine is not None else None)
     with step("writing the G-code"):
         gcode = render_gcode(plan, printer, {BODY_TOOL: body, CONDUCTIVE_TOOL: trace})
     report = _print_report(prepared, design, cuts, len(plan.layers), gcode)
+    if engine is not None:
+        report["print"]["body_engine"] = {"engine": PRUSASLICER,
+                                          "seconds": round(engine.seconds, 1)}
     design_run = DesignRun(prepared.model, prepared.points, prepared.template, design, report)
     return PrintRun(design_run, traces, gcode, report)
 

@@ -4,13 +4,15 @@
 returns the `PrintPlan`: per layer the conductive solids (T1, 100 % rectilinear), the traces
 and vias (T1), the resistor tubes printed solid in PLA around their traces with a PLA line in
 every gap between neighbouring chords, and the body (T0: walls, top and bottom skins, sparse
-infill), grouped by tool and ordered by `tpslice.planning.body.layers`. It writes no files and
-knows no G-code.
+infill), grouped by tool and ordered by `tpslice.planning.body.layers`. With the body
+engine's toolpaths (`tpslice.engine.body`) those replace the body's own, in the engine's order.
+It writes no files and knows no G-code.
 """
 
 from __future__ import annotations
 
 import functools
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -33,7 +35,8 @@ from tpslice.profiles import Profile
 
 
 def plan_print(slices: Slices, traces: tuple[ResistorTrace, ...], printer: Profile,
-               body: Profile, trace: Profile, title: str = "") -> PrintPlan:
+               body: Profile, trace: Profile, title: str = "",
+               engine_body: Mapping[int, list[Toolpath]] | None = None) -> PrintPlan:
     """Per-layer toolpaths of the whole object (see the module docstring).
 
     Parameters
@@ -46,22 +49,34 @@ def plan_print(slices: Slices, traces: tuple[ResistorTrace, ...], printer: Profi
         Printer profile, body (T0) material and conductive (T1) material.
     title
         Comment for the G-code.
+    engine_body
+        Layer index → the body's toolpaths in print order from the body engine, printed
+        instead of the body's own (walls, skins, infill outside the tubes and solids); None
+        for the built-in body.
     """
-    return _assemble(slices, layer_toolpaths(slices, traces, printer, body, trace), printer,
-                     body, trace, title)
+    layer_paths = layer_toolpaths(slices, traces, printer, body, trace, engine_body is None)
+    if engine_body is None:
+        return _assemble(slices, layer_paths, printer, body, trace, title)
+    count = max([len(layer_paths), *(index + 1 for index in engine_body)])
+    layer_paths += [[] for _ in range(count - len(layer_paths))]
+    return _assemble(slices, layer_paths, printer, body, trace, title,
+                     [engine_body.get(index, []) for index in range(count)])
 
 
 def layer_toolpaths(slices: Slices, traces: tuple[ResistorTrace, ...], printer: Profile,
-                    body: Profile, trace: Profile) -> list[list[Toolpath]]:
+                    body: Profile, trace: Profile, builtin_body: bool = True
+                    ) -> list[list[Toolpath]]:
     """Each layer's toolpaths, unordered, up to the last layer that has any (the parameters
-    as `plan_print`'s)."""
+    as `plan_print`'s; without ``builtin_body``, no body paths outside the tubes and
+    solids)."""
     geometry = TraceGeometry.from_profiles(printer, trace)
     work = _LayerWork(slices, geometry, plan_speeds(printer, body, trace),
                       interiors(slices.sections, printer["body.bottom_layers"],
                                 printer["body.top_layers"]),
                       _trace_beads(traces, geometry), body["line.width_mm"],
                       trace["line.width_mm"], printer["body.wall_count"],
-                      printer["body.infill_pattern"], printer["body.infill_percent"] / 100)
+                      printer["body.infill_pattern"], printer["body.infill_percent"] / 100,
+                      builtin_body)
     # Layers are independent given the traces: planned on every CPU, in order.
     layer_paths = parallel_map(functools.partial(_layer_toolpaths, work), range(slices.count))
     while layer_paths and not layer_paths[-1]:
@@ -83,6 +98,7 @@ class _LayerWork:
     walls: int
     pattern: str
     density: float
+    builtin_body: bool
 
 
 def _layer_toolpaths(work: _LayerWork, layer: int) -> list[Toolpath]:
@@ -125,6 +141,8 @@ def _layer_toolpaths(work: _LayerWork, layer: int) -> list[Toolpath]:
                        closed=True) for ring in loops]
     paths += [Toolpath(line, z_top, Feature.SKIN, BODY_TOOL, body_width, h, speed(speeds.wall))
               for line in lines]
+    if not work.builtin_body:
+        return paths
     # Leads cross from the tubes into the touchpoint solids: the body keeps clear of them.
     body_region = section.difference(shapely.union_all([solid, tubes, bead_area]))
     paths += body_paths(body_region, work.interior[layer], layer, z_top, h, work.walls,
@@ -133,19 +151,22 @@ def _layer_toolpaths(work: _LayerWork, layer: int) -> list[Toolpath]:
 
 
 def _assemble(slices: Slices, layer_paths: list[list[Toolpath]], printer: Profile,
-              body: Profile, trace: Profile, title: str) -> PrintPlan:
-    """The plan of the layers' toolpaths: each layer ordered, with prime towers when both
-    tools print, and the purge lines."""
+              body: Profile, trace: Profile, title: str,
+              in_order: list[list[Toolpath]] | None = None) -> PrintPlan:
+    """The plan of the layers' toolpaths (and of those already in order, ``in_order``):
+    each layer ordered, with prime towers when both tools print, and the purge lines."""
     h = slices.layer_height_mm
     count = len(layer_paths)
     materials = {BODY_TOOL: body, CONDUCTIVE_TOOL: trace}
-    used = sorted({p.extruder for paths in layer_paths for p in paths})
+    every = (layer_paths if in_order is None
+             else [[*a, *b] for a, b in zip(layer_paths, in_order, strict=True)])
+    used = sorted({p.extruder for paths in every for p in paths})
     bounds = shapely.union_all([s for s in slices.sections if not s.is_empty]).bounds
     towers = place_towers(bounds, printer, tuple(used)) if len(used) > 1 else {}
     layers = assemble_layers(layer_paths, [(i + 1) * h for i in range(count)], [h] * count,
                              towers, materials, PRIME_SPEED_MM_S,
-                             printer["prime_tower.prime_volume_mm3"])
-    start = first_tool(layer_paths)
+                             printer["prime_tower.prime_volume_mm3"], in_order)
+    start = first_tool(every)
     order = [t for t in used if t != start] + [start]
     return PrintPlan(layers, purge_lines(printer, materials, order, h),
                      {BODY_TOOL: body.name, CONDUCTIVE_TOOL: trace.name} if len(used) > 1

@@ -49,6 +49,12 @@ def add_parser(commands: Any, common: argparse.ArgumentParser) -> None:
     slice_.add_argument("--field", action="store_true",
                         help="also field-solve each printed resistor (physics, not the "
                              "planner's model; about a minute per 100 kΩ) into the report")
+    slice_.add_argument("--body-engine", choices=("builtin", "prusaslicer"),
+                        help="what slices the body: tpslice's planner or PrusaSlicer "
+                             "(default: the printer profile's body.engine, builtin)")
+    slice_.add_argument("--body-config", type=Path, metavar="FILE.ini",
+                        help="your own PrusaSlicer settings for the body (with --body-engine "
+                             "prusaslicer); keys the merge needs are overridden")
     add_set_option(slice_)
     add_profile_options(slice_)
     slice_.set_defaults(handler=_slice)
@@ -72,7 +78,11 @@ def _slice(args: argparse.Namespace, progress: Progress) -> int:
                   {"the model": args.model, "the points file": args.points})
     from tpslice.pipeline import run_design, run_print  # slow to import: after the checks
 
+    if args.body_engine is not None:
+        # Said once, as a --set after the user's (the later one wins).
+        args.set = [*args.set, f"printer.body.engine={args.body_engine}"]
     printer, body, trace, board = load_run_profiles_with_overrides(args)
+    body_config = _body_config(args, printer, body)
     if args.design_only:
         run = run_design(args.model, args.points, printer, trace, board, args.wiring,
                          args.scale, args.keep_position, args.seed, progress.step,
@@ -82,7 +92,7 @@ def _slice(args: argparse.Namespace, progress: Progress) -> int:
     else:
         result = run_print(args.model, args.points, printer, body, trace, board, args.wiring,
                            args.scale, args.keep_position, args.seed, progress.step,
-                           args.allow_loose)
+                           args.allow_loose, body_config)
         run = result.design_run
         outputs = {args.output: result.gcode.text}
         traces = result.traces
@@ -103,6 +113,30 @@ def _slice(args: argparse.Namespace, progress: Progress) -> int:
     write_files_atomically(outputs)
     _print_design_summary(run, report_path, args.output if not args.design_only else None)
     return 0
+
+
+def _body_config(args: argparse.Namespace, printer: Any, body: Any) -> dict[str, str] | None:
+    """The ``--body-config`` settings; checks, before any work, that the body engine is
+    there and warns (one line) of the user's keys the merge overrides."""
+    from tpslice.engine.body import PRUSASLICER
+    from tpslice.engine.config import engine_config, read_user_config
+    from tpslice.engine.run import find_engine
+
+    uses_engine = printer["body.engine"] == PRUSASLICER and not args.design_only
+    if args.body_config is not None and printer["body.engine"] != PRUSASLICER:
+        raise InputError(f"--body-config {args.body_config} holds PrusaSlicer settings: add "
+                         "--body-engine prusaslicer (the body engine is "
+                         f"{printer['body.engine']})")
+    if not uses_engine:
+        return None
+    find_engine(printer["body.engine_path"])
+    user = read_user_config(args.body_config) if args.body_config is not None else None
+    overridden = engine_config(printer, body, user).overridden
+    if overridden:
+        print(f"tpslice: warning: --body-config {args.body_config}: tpslice sets "
+              f"{', '.join(overridden)} itself (its layers, E, comments and single tool must "
+              "match the merge)", file=sys.stderr)
+    return user
 
 
 def _preview(path: Path, run: Any, traces: tuple[Any, ...]) -> str | bytes:

@@ -28,7 +28,9 @@ def first_tool(layer_paths: Sequence[Sequence[Toolpath]]) -> int:
 def assemble_layers(layer_paths: Sequence[Sequence[Toolpath]], layer_z_mm: Sequence[float],
                     layer_height_mm: Sequence[float], towers: Mapping[int, PrimeTower],
                     materials: Mapping[int, Profile], prime_speed_mm_s: float,
-                    prime_volume_mm3: float) -> tuple[Layer, ...]:
+                    prime_volume_mm3: float,
+                    in_order: Sequence[Sequence[Toolpath]] | None = None
+                    ) -> tuple[Layer, ...]:
     """Order every layer and add the prime towers.
 
     Parameters
@@ -46,12 +48,17 @@ def assemble_layers(layer_paths: Sequence[Sequence[Toolpath]], layer_z_mm: Seque
         Tower speed.
     prime_volume_mm3
         What a tower layer holds.
+    in_order
+        Per layer, toolpaths already in print order (the body engine's), which their tool
+        prints as they are before its other paths; None for none.
 
     Returns
     -------
     tuple of Layer
     """
-    sequences, switched_in = _tool_order(layer_paths)
+    kept = in_order if in_order is not None else [()] * len(layer_paths)
+    sequences, switched_in = _tool_order([[*paths, *fixed] for paths, fixed
+                                          in zip(layer_paths, kept, strict=True)])
     last_prime = {tool: max((i for i, s in enumerate(switched_in) if tool in s), default=-1)
                   for tool in towers}
     if any(s for s in switched_in) and not towers:
@@ -75,6 +82,7 @@ def assemble_layers(layer_paths: Sequence[Sequence[Toolpath]], layer_z_mm: Seque
                 primes += [tower_layer(t, index, tool) for t in sorted(towers)
                            if t not in switched_in[index] and index <= last_prime[t]]
             prefix = [p for prime in primes for p in prime]
+            prefix += [p for p in kept[index] if p.extruder == tool]
             start = prefix[-1].points_mm[-1] if prefix else position
             ordered += prefix + order_by_travel(group, start)
             position = ordered[-1].points_mm[-1] if ordered else position
