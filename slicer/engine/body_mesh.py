@@ -17,9 +17,11 @@ import trimesh
 
 from tpslice.planning.conductive import CircuitSolids, SweptSolid
 
-#: Segments round a ball's equator: as many as the planner's section discs have
-#: (`tpslice.planning.slicing._unit_circle`), so the mesh's sections match them.
-BALL_SEGMENTS = 24
+#: Segments round a ball's equator. The planner's section discs are 24-gons
+#: (`tpslice.planning.slicing._unit_circle`) at any height; a 24-segment ball's coarse
+#: latitudes cut up to 6 % less near its poles, a 32-segment one 2.5 % at most (48: 1 %, at
+#: twice the time).
+BALL_SEGMENTS = 32
 
 
 @functools.lru_cache(maxsize=4)
