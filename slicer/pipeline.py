@@ -229,9 +229,8 @@ def run_print(model_path: Path, points_path: Path, printer: Profile, body: Profi
     title = f"tpslice {prepared.model.path.name} {len(prepared.points.touchpoints)} touchpoints"
     engine = None
     if printer["body.engine"] == PRUSASLICER:
-        with step("slicing the body with PrusaSlicer"):
-            engine = slice_body(prepared.model.mesh, designed.slices, printer, body,
-                                body_config)
+        engine = slice_body(prepared.model.mesh, designed.slices, printer, body, body_config,
+                            step)
     with step("planning the layers"):
         plan = plan_print(designed.slices, traces, printer, body, trace, title,
                           engine.layers if engine is not None else None)

@@ -9,6 +9,9 @@ keeps our tube PLA, conductive paths, tool changes and towers around them
 
 from __future__ import annotations
 
+import contextlib
+from collections.abc import Callable
+from contextlib import AbstractContextManager
 from dataclasses import dataclass
 
 import trimesh
@@ -48,8 +51,13 @@ class EngineBody:
     gcode: str
 
 
+def _no_step(name: str) -> AbstractContextManager[None]:
+    return contextlib.nullcontext()
+
+
 def slice_body(model_mesh: trimesh.Trimesh, slices: Slices, printer: Profile, body: Profile,
-               user_config: dict[str, str] | None = None) -> EngineBody:
+               user_config: dict[str, str] | None = None,
+               step: Callable[[str], AbstractContextManager[None]] = _no_step) -> EngineBody:
     """Slice the body (the model less every circuit solid) with PrusaSlicer.
 
     Parameters
@@ -63,6 +71,8 @@ def slice_body(model_mesh: trimesh.Trimesh, slices: Slices, printer: Profile, bo
         and body material.
     user_config
         The user's PrusaSlicer settings (``--body-config``), or None.
+    step
+        Names and times each part (the pipeline's progress steps).
 
     Raises
     ------
@@ -70,7 +80,8 @@ def slice_body(model_mesh: trimesh.Trimesh, slices: Slices, printer: Profile, bo
         No executable, a failed run, a body off the bed, layers off our grid.
     """
     executable = find_engine(printer["body.engine_path"])
-    mesh = body_mesh(model_mesh, slices.solids)
+    with step("cutting the circuit out of the body"):
+        mesh = body_mesh(model_mesh, slices.solids)
     if len(mesh.faces) == 0:
         return EngineBody({}, 0.0, mesh, "")
     low = float(mesh.bounds[0, 2])
@@ -79,8 +90,10 @@ def slice_body(model_mesh: trimesh.Trimesh, slices: Slices, printer: Profile, bo
         raise InputError(f"the body less its conductive solids starts at Z {low:.3f} mm, not "
                          "on the bed, which PrusaSlicer cannot print where it is; use "
                          "--body-engine builtin")
-    run = run_engine(executable, mesh, engine_config(printer, body, user_config),
-                     printer["body.engine_timeout_s"])
-    layers = engine_toolpaths(run.gcode, slices.layer_height_mm,
-                              printer["extruder.filament_diameter_mm"], BODY_TOOL)
+    with step("slicing the body with PrusaSlicer"):
+        run = run_engine(executable, mesh, engine_config(printer, body, user_config),
+                         printer["body.engine_timeout_s"])
+    with step("reading PrusaSlicer's G-code"):
+        layers = engine_toolpaths(run.gcode, slices.layer_height_mm,
+                                  printer["extruder.filament_diameter_mm"], BODY_TOOL)
     return EngineBody(layers, run.seconds, mesh, run.gcode)

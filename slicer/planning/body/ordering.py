@@ -65,3 +65,41 @@ def order_by_travel(paths: Sequence[Toolpath], start_xy: np.ndarray | None) -> l
             rows, ends = rows[alive], ends[np.concatenate([alive, alive])]
             alive = np.ones(len(rows), dtype=bool)
     return ordered
+
+
+def merge_by_travel(in_order: Sequence[Toolpath], others: Sequence[Toolpath],
+                    start_xy: np.ndarray | None) -> list[Toolpath]:
+    """``in_order`` kept in its order, each of ``others`` printed after the path of it
+    (or before the first, from ``start_xy``) whose end is nearest to one of its ends, those
+    that follow one path in nearest-neighbour order (`order_by_travel`).
+
+    Parameters
+    ----------
+    in_order
+        Toolpaths of one tool on one layer, already in print order (the body engine's).
+    others
+        The tool's other paths on the layer, in any order.
+    start_xy
+        (2,) where the nozzle is before the first of them, or None.
+
+    Returns
+    -------
+    list of Toolpath
+    """
+    if not in_order:
+        return order_by_travel(others, start_xy)
+    if not others:
+        return list(in_order)
+    # Stops: where the nozzle is before the first kept path, and after each.
+    stops = np.array([in_order[0].points_mm[0] if start_xy is None else start_xy]
+                     + [p.points_mm[-1] for p in in_order])
+    ends = np.array([p.points_mm[[0, -1]] for p in others])
+    distance = np.hypot(*(ends[:, :, None, :] - stops[None, None]).transpose(3, 0, 1, 2))
+    after = np.argmin(distance.min(axis=1), axis=1)
+    merged = order_by_travel([p for p, a in zip(others, after, strict=True) if a == 0],
+                             stops[0])
+    for index, path in enumerate(in_order, 1):
+        merged.append(path)
+        merged += order_by_travel([p for p, a in zip(others, after, strict=True)
+                                   if a == index], stops[index])
+    return merged
