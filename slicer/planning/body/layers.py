@@ -12,7 +12,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from tpslice.model.toolpath import Feature, Layer, Toolpath
-from tpslice.planning.body.ordering import merge_by_travel, order_by_travel, tool_sequence
+from tpslice.planning.body.ordering import order_by_travel, tool_sequence
 from tpslice.planning.body.prime_tower import PrimeTower, tower_toolpaths
 from tpslice.profiles import Profile
 
@@ -50,8 +50,9 @@ def assemble_layers(layer_paths: Sequence[Sequence[Toolpath]], layer_z_mm: Seque
         What a tower layer holds.
     in_order
         Per layer, toolpaths already in print order (the body engine's), which their tool
-        prints in that order, its other paths merged in where they are nearest
-        (`merge_by_travel`); None for none.
+        prints as they are before its other paths; None for none. (Its other paths merged
+        in after the engine path nearest to each cost keypad-4 some 800 more T0 retractions
+        for no less travel: the tubes' short paths chain better on their own.)
 
     Returns
     -------
@@ -83,10 +84,9 @@ def assemble_layers(layer_paths: Sequence[Sequence[Toolpath]], layer_z_mm: Seque
                 primes += [tower_layer(t, index, tool) for t in sorted(towers)
                            if t not in switched_in[index] and index <= last_prime[t]]
             prefix = [p for prime in primes for p in prime]
+            prefix += [p for p in kept[index] if p.extruder == tool]
             start = prefix[-1].points_mm[-1] if prefix else position
-            fixed = [p for p in kept[index] if p.extruder == tool]
-            ordered += prefix + (merge_by_travel(fixed, group, start) if fixed
-                                 else order_by_travel(group, start))
+            ordered += prefix + order_by_travel(group, start)
             position = ordered[-1].points_mm[-1] if ordered else position
         layers.append(Layer(index, layer_z_mm[index], layer_height_mm[index], tuple(ordered)))
     return tuple(layers)

@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from tpslice.model.toolpath import Feature, Toolpath
-from tpslice.planning.body.ordering import merge_by_travel, order_by_travel
+from tpslice.planning.body.ordering import order_by_travel
 
 
 def _path(points: list[list[float]], closed: bool = False) -> Toolpath:
@@ -59,18 +59,3 @@ def test_many_paths_are_ordered_as_the_plain_greedy_rule_orders_them() -> None:
     start = np.array([3.0, 4.0])
     ordered = order_by_travel(paths, start)
     assert [[tuple(p) for p in path.points_mm] for path in ordered] == _greedy(paths, start)
-
-
-def test_paths_in_order_keep_it_and_the_others_go_where_they_are_nearest() -> None:
-    kept = [_path([[0, 0], [10, 0]]), _path([[10, 10], [0, 10]]), _path([[0, 20], [10, 20]])]
-    # Nearest the end of the first kept path, of the second (by its far end, so reversed),
-    # and of the start: printed after the first, after the second, and first (each from
-    # its nearer end).
-    after_first = _path([[11, 1], [14, 1]])
-    after_second = _path([[5, 14], [-1, 11]])
-    first = _path([[50, 50], [51, 50]])
-    merged = merge_by_travel(kept, [after_second, first, after_first], np.array([60.0, 60]))
-    assert [p.points_mm.tolist() for p in merged] == [
-        [[51, 50], [50, 50]], [[0, 0], [10, 0]], [[11, 1], [14, 1]], [[10, 10], [0, 10]],
-        [[-1, 11], [5, 14]], [[0, 20], [10, 20]]]
-    assert merge_by_travel(kept, [], None) == kept
