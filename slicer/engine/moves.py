@@ -82,15 +82,13 @@ def _layer_runs(text: str) -> Iterator[tuple[float, float, list[_Run]]]:
     """Per ``;LAYER_CHANGE``: its ``;Z:``, its first ``;HEIGHT:`` (the layer's; later ones
     are a feature's bead, as a bridge's round thread) and its extruding runs (feature name,
     speed mm/s, bead height mm, (n, 2) points, (n - 1,) filament mm per move)."""
-    x = y = 0.0
-    feed = 0.0
+    x = y = feed = 0.0
     feature = ""
     layer, z, height, bead = -1, 0.0, 0.0, 0.0
     runs: list[_Run] = []
     run: _Run | None = None
-    for number, raw in enumerate(text.splitlines(), 1):
-        line = raw.split(";", 1)[0].strip() if not raw.startswith(";") else ""
-        if not line:
+    for number, raw in enumerate(text.split("\n"), 1):
+        if raw.startswith(";"):
             if raw.startswith(";TYPE:"):
                 feature, run = raw[6:].strip(), None
             elif raw.startswith(";LAYER_CHANGE"):
@@ -103,16 +101,24 @@ def _layer_runs(text: str) -> Iterator[tuple[float, float, list[_Run]]]:
                 bead, run = float(raw[8:]), None
                 height = height or bead
             continue
-        words = line.split()
-        if words[0] in ("G2", "G3"):
-            raise InputError(f"PrusaSlicer's G-code line {number} is an arc ({line[:40]}); "
-                             "turn arc fitting off in --body-config")
-        if words[0] not in ("G0", "G1"):
+        if not raw.startswith(("G0 ", "G1 ")):
+            if raw.startswith(("G2 ", "G3 ")):
+                raise InputError(f"PrusaSlicer's G-code line {number} is an arc "
+                                 f"({raw[:40]}); turn arc fitting off in --body-config")
             continue
-        values = {w[0]: float(w[1:]) for w in words[1:]}
-        feed = values.get("F", feed)
-        new_x, new_y = values.get("X", x), values.get("Y", y)
-        e = values.get("E", 0.0)
+        new_x, new_y, e, lifted = x, y, 0.0, False
+        for word in raw.split(";", 1)[0].split()[1:]:
+            letter = word[0]
+            if letter == "X":
+                new_x = float(word[1:])
+            elif letter == "Y":
+                new_y = float(word[1:])
+            elif letter == "E":
+                e = float(word[1:])
+            elif letter == "F":
+                feed = float(word[1:])
+            elif letter == "Z":
+                lifted = True
         moved = new_x != x or new_y != y
         if e > 0 and moved and layer >= 0:
             if feature not in FEATURES:
@@ -124,7 +130,7 @@ def _layer_runs(text: str) -> Iterator[tuple[float, float, list[_Run]]]:
                 runs.append(run)
             run[3].append((new_x, new_y))
             run[4].append(e)
-        elif moved or "Z" in values:
+        elif moved or lifted:
             run = None
         x, y = new_x, new_y
     if layer >= 0:
@@ -138,21 +144,24 @@ def _split_by_width(points: list[tuple[float, float]], filament_mm: list[float],
     xy = np.asarray(points, float)
     lengths = np.hypot(*np.diff(xy, axis=0).T)
     volumes = np.asarray(filament_mm) * area_mm2
-    widths = volumes / np.maximum(lengths, 1e-9) / height_mm
+    widths = (volumes / np.maximum(lengths, 1e-9) / height_mm).tolist()
+    # Where a run of moves starts: each long move whose width is off the run's first.
+    starts = [0]
+    reference = None
+    for k, long_move in enumerate((lengths >= SHORT_MOVE_MM).tolist()):
+        if not long_move:
+            continue
+        if reference is not None and abs(widths[k] - reference) > WIDTH_STEP * reference:
+            starts.append(k)
+            reference = None
+        if reference is None:
+            reference = widths[k]
     feature = FEATURES[feature_name]
     paths = []
-    start = 0
-    reference = None
-    for k in range(len(lengths) + 1):
-        long_move = k < len(lengths) and lengths[k] >= SHORT_MOVE_MM
-        if k == len(lengths) or (long_move and reference is not None
-                                 and abs(widths[k] - reference) > WIDTH_STEP * reference):
-            length = lengths[start:k].sum()
-            if k > start and length > 0:
-                width = volumes[start:k].sum() / (length * height_mm)
-                paths.append(Toolpath(xy[start:k + 1], z_mm, feature, tool, width, height_mm,
-                                      speed_mm_s))
-            start, reference = k, None
-        if k < len(lengths) and long_move and reference is None:
-            reference = widths[k]
+    for first, last in zip(starts, [*starts[1:], len(lengths)], strict=True):
+        length = lengths[first:last].sum()
+        if length > 0:
+            width = volumes[first:last].sum() / (length * height_mm)
+            paths.append(Toolpath(xy[first:last + 1], z_mm, feature, tool, width, height_mm,
+                                  speed_mm_s))
     return paths

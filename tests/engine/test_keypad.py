@@ -155,9 +155,11 @@ def test_the_body_is_prusaslicers_own(engine_job: EngineJob, tmp_path: Path) -> 
                          engine_job.mesh, {k: mine for k, (_, mine) in KINDS.items()})
     total, their_total = sum(ours.values()), sum(own.values())
     assert their_total > 30_000  # mm³: keypad-4's body is some 40 cm³
-    assert total == pytest.approx(their_total, rel=0.03)
+    # Our E is PrusaSlicer's to its rounding (and moves under 0.05 mm merged): issue 19 asks
+    # for 3 %, keypad-4 agrees to 0.01 %.
+    assert total == pytest.approx(their_total, rel=0.01)
     for kind in KINDS:
-        assert ours[kind] / total == pytest.approx(own[kind] / their_total, rel=0.03)
+        assert ours[kind] / total == pytest.approx(own[kind] / their_total, rel=0.01)
 
 
 def test_a_missing_engine_is_one_line_naming_the_package(tmp_path: Path,
