@@ -23,7 +23,14 @@ from tpslice.gcode import format as fmt
 from tpslice.gcode.heads import HeadEvent, HeadSettings, schedule_heads
 from tpslice.gcode.j1s import END_MARKER, HeaderFacts, header_lines, template_context
 from tpslice.gcode.thumbnail import render_thumbnail
-from tpslice.model.toolpath import Feature, Layer, PrintPlan, Toolpath, drop_close_points
+from tpslice.model.toolpath import (
+    Approach,
+    Feature,
+    Layer,
+    PrintPlan,
+    Toolpath,
+    drop_close_points,
+)
 from tpslice.parallel import parallel_map
 from tpslice.profiles import Profile
 from tpslice.units import feedrate_mm_min, filament_area_mm2
@@ -189,10 +196,9 @@ class _Writer:
         self._move("G0", f" Z{fmt.coord(z_mm)}", self.printer["speed.z_mm_s"], distance)
         self.z = z_mm
 
-    def _move_xy(self, xy: np.ndarray) -> None:
+    def _move_xy(self, xy: np.ndarray, speed_mm_s: float) -> None:
         distance = 0.0 if self.xy is None else float(np.linalg.norm(xy - self.xy))
-        self._move("G0", f" X{fmt.coord(xy[0])} Y{fmt.coord(xy[1])}",
-                   self.printer["speed.travel_mm_s"], distance)
+        self._move("G0", f" X{fmt.coord(xy[0])} Y{fmt.coord(xy[1])}", speed_mm_s, distance)
         self.xy = np.asarray(xy, float)
 
     def _retract(self, length_mm: float) -> None:
@@ -221,21 +227,33 @@ class _Writer:
         self._retract(length_mm)
         self.last_bead = None
 
-    def _travel(self, xy: np.ndarray, z_mm: float) -> None:
+    def _travel_speed(self) -> float:
+        """The body tool travels at the body's J1-class speed, the conductive tool (and
+        either head going to be parked) at the printer's travel speed."""
+        return self.printer["speed.travel_mm_s" if self.conductive(self.tool)
+                            else "speed.body_travel_mm_s"]
+
+    def _travel(self, xy: np.ndarray, z_mm: float,
+                approach: Approach = Approach.BY_LENGTH) -> None:
         distance = np.inf if self.xy is None else float(np.linalg.norm(xy - self.xy))
         if distance < 1e-9:
             self._move_z(z_mm)
             return
         # The conductive tool never crosses a gap with filament in its nozzle, and travels
-        # high enough not to touch another conductor's beads.
-        retracts = (self.conductive(self.tool)
-                    or distance >= self.printer["retraction.min_travel_mm"])
+        # high enough not to touch another conductor's beads. The body tool keeps its
+        # filament inside an island and lifts over conductive beads however short the hop.
+        if self.conductive(self.tool) or approach is Approach.LIFT:
+            retracts = True
+        elif approach is Approach.INSIDE:
+            retracts = False
+        else:
+            retracts = distance >= self.printer["retraction.min_travel_mm"]
         if retracts:
             self._leave_bead(self.printer["retraction.length_mm"])
         hop = (self.printer["retraction.conductive_z_hop_mm"] if self.conductive(self.tool)
                else self.printer["retraction.z_hop_mm"] if retracts else 0.0)
         self._move_z(max(z_mm + hop, self.z if self.z is not None else z_mm))
-        self._move_xy(xy)
+        self._move_xy(xy, self._travel_speed())
         self.last_bead = None
         self._move_z(z_mm)
 
@@ -245,7 +263,7 @@ class _Writer:
             raise ValueError(f"toolpath for T{path.extruder} while T{self.tool} is active")
         drawn = drawn if drawn is not None else _draw(path, self.area_mm2)
         self.checkpoints.append((self.time_s, len(self.lines)))
-        self._travel(path.points_mm[0], path.z_mm)
+        self._travel(path.points_mm[0], path.z_mm, path.approach)
         self._unretract()
         if path.feature != self.feature:
             self.lines.append(f";TYPE:{path.feature.value}")
@@ -311,7 +329,7 @@ class _Writer:
         self._move_z(max(lifted, self.z if self.z is not None else lifted))
         park = self.plan.park_xy_mm.get(self.tool)
         if park is not None:
-            self._move_xy(np.asarray(park, float))
+            self._move_xy(np.asarray(park, float), self.printer["speed.travel_mm_s"])
         self.emit(f"M107 P{self.tool}", "its fan off while parked")
         self.head_events.append(HeadEvent("off", self.tool, self.time_s, len(self.lines)))
 

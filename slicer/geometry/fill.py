@@ -90,7 +90,7 @@ def rectilinear_lines(region: BaseGeometry, spacing_mm: float,
     pieces = [np.asarray(g.coords) for g in shapely.get_parts(clipped)
               if isinstance(g, shapely.LineString) and g.length > 1e-6]
     direction = np.array([np.cos(np.radians(angle_deg)), np.sin(np.radians(angle_deg))])
-    normal = _normal(angle_deg)
+    normal = line_normal(angle_deg)
     pieces.sort(key=lambda p: (round((float(p[0] @ normal) - ys[0]) / spacing_mm),
                                float(min(p[0] @ direction, p[-1] @ direction))))
     ordered = []
@@ -100,7 +100,7 @@ def rectilinear_lines(region: BaseGeometry, spacing_mm: float,
     return ordered
 
 
-def _normal(angle_deg: float) -> np.ndarray:
+def line_normal(angle_deg: float) -> np.ndarray:
     """(2,) unit normal of lines at ``angle_deg``: a point's offset across them is ``p @ n``."""
     return np.array([-np.sin(np.radians(angle_deg)), np.cos(np.radians(angle_deg))])
 
@@ -128,7 +128,7 @@ def join_zigzag(lines: list[np.ndarray], region: BaseGeometry, spacing_mm: float
         return []
     allowed = shapely.prepared.prep(region.buffer(1e-6))
     max_link = 2.5 * spacing_mm
-    normal = _normal(angle_deg)
+    normal = line_normal(angle_deg)
     offsets = [float(line[0] @ normal) for line in lines]
     first_y = min(offsets)
     chains: list[list[np.ndarray]] = []

@@ -36,6 +36,19 @@ class Feature(StrEnum):
     SKIRT = "SKIRT"
 
 
+class Approach(StrEnum):
+    """How the body tool travels to a toolpath (the conductive tool always wipes, retracts
+    and lifts)."""
+
+    #: Retract and lift when the travel is at least ``retraction.min_travel_mm`` long.
+    BY_LENGTH = "by-length"
+    #: The travel stays inside one island's body region and crosses no conductive bead:
+    #: filament stays in the nozzle, which stays at the layer.
+    INSIDE = "inside"
+    #: The travel passes over conductive beads or solids: retract and lift, however short.
+    LIFT = "lift"
+
+
 @dataclass(frozen=True, eq=False)
 class Toolpath:
     """One continuous extrusion.
@@ -56,6 +69,11 @@ class Toolpath:
         Print speed.
     closed
         True when the path is a loop; the last point then repeats the first.
+    island
+        Index of the body island (a connected piece of the layer's body region) it belongs
+        to, −1 for a path outside any (tube PLA, conductive paths, towers, purge lines).
+    approach
+        How the body tool travels to it from the path printed before it.
     """
 
     points_mm: np.ndarray
@@ -66,6 +84,8 @@ class Toolpath:
     height_mm: float
     speed_mm_s: float
     closed: bool = False
+    island: int = -1
+    approach: Approach = Approach.BY_LENGTH
 
     def __post_init__(self) -> None:
         points = np.array(self.points_mm, dtype=float)
@@ -130,7 +150,7 @@ def drop_close_points(points: np.ndarray, min_step_mm: float) -> np.ndarray:
 
 def _replace_points(path: Toolpath, points: np.ndarray) -> Toolpath:
     return Toolpath(points, path.z_mm, path.feature, path.extruder, path.width_mm,
-                    path.height_mm, path.speed_mm_s, path.closed)
+                    path.height_mm, path.speed_mm_s, path.closed, path.island, path.approach)
 
 
 @dataclass(frozen=True)

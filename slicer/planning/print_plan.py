@@ -31,6 +31,9 @@ from tpslice.planning.slicing import EMPTY
 from tpslice.planning.speeds import Speeds, plan_speeds
 from tpslice.profiles import Profile
 
+#: A travel this close to a conductive area's edge runs along it, not across it, mm.
+EDGE_TOLERANCE_MM = 0.05
+
 
 def plan_print(slices: Slices, traces: tuple[ResistorTrace, ...], printer: Profile,
                body: Profile, trace: Profile, title: str = "") -> PrintPlan:
@@ -47,14 +50,31 @@ def plan_print(slices: Slices, traces: tuple[ResistorTrace, ...], printer: Profi
     title
         Comment for the G-code.
     """
-    return _assemble(slices, layer_toolpaths(slices, traces, printer, body, trace), printer,
-                     body, trace, title)
+    plans = _layer_plans(slices, traces, printer, body, trace)
+    return _assemble(slices, [plan.paths for plan in plans], printer, body, trace, title,
+                     _travel_zones(plans))
 
 
 def layer_toolpaths(slices: Slices, traces: tuple[ResistorTrace, ...], printer: Profile,
                     body: Profile, trace: Profile) -> list[list[Toolpath]]:
     """Each layer's toolpaths, unordered, up to the last layer that has any (the parameters
     as `plan_print`'s)."""
+    return [plan.paths for plan in _layer_plans(slices, traces, printer, body, trace)]
+
+
+@dataclass(frozen=True, eq=False)
+class _LayerPlan:
+    """One layer's toolpaths (unordered), its body region and its conductive areas (the
+    solids and the trace beads), mm."""
+
+    paths: list[Toolpath]
+    body_region: BaseGeometry
+    conductive: BaseGeometry
+
+
+def _layer_plans(slices: Slices, traces: tuple[ResistorTrace, ...], printer: Profile,
+                 body: Profile, trace: Profile) -> list[_LayerPlan]:
+    """`_LayerPlan` of each layer up to the last one that prints anything."""
     geometry = TraceGeometry.from_profiles(printer, trace)
     work = _LayerWork(slices, geometry, plan_speeds(printer, body, trace),
                       interiors(slices.sections, printer["body.bottom_layers"],
@@ -63,10 +83,23 @@ def layer_toolpaths(slices: Slices, traces: tuple[ResistorTrace, ...], printer: 
                       trace["line.width_mm"], printer["body.wall_count"],
                       printer["body.infill_pattern"], printer["body.infill_percent"] / 100)
     # Layers are independent given the traces: planned on every CPU, in order.
-    layer_paths = parallel_map(functools.partial(_layer_toolpaths, work), range(slices.count))
-    while layer_paths and not layer_paths[-1]:
-        layer_paths.pop()
-    return layer_paths
+    plans = parallel_map(functools.partial(_layer_toolpaths, work), range(slices.count))
+    while plans and not plans[-1].paths:
+        plans.pop()
+    return plans
+
+
+def _travel_zones(plans: list[_LayerPlan]) -> list[tuple[BaseGeometry, BaseGeometry]]:
+    """Per layer, where the body tool may travel without retracting (its body region less
+    the conductive areas) and the conductive areas of the layer and the one below, which it
+    lifts over (`tpslice.planning.body.islands`); a travel along their edge (a wall laid
+    against a conductive solid) does not cross them."""
+    zones = []
+    for index, plan in enumerate(plans):
+        below = plans[index - 1].conductive if index > 0 else EMPTY
+        keep_off = _union([plan.conductive, below]).buffer(-EDGE_TOLERANCE_MM)
+        zones.append((plan.body_region.difference(keep_off), keep_off))
+    return zones
 
 
 @dataclass(frozen=True, eq=False)
@@ -85,8 +118,8 @@ class _LayerWork:
     density: float
 
 
-def _layer_toolpaths(work: _LayerWork, layer: int) -> list[Toolpath]:
-    """One layer's toolpaths, in any order."""
+def _layer_toolpaths(work: _LayerWork, layer: int) -> _LayerPlan:
+    """One layer's toolpaths, in any order, with its body region and conductive areas."""
     slices, geometry, speeds = work.slices, work.geometry, work.speeds
     h, body_width = slices.layer_height_mm, work.body_width
     z_top, z_mid = (layer + 1) * h, slices.z_middle(layer)
@@ -127,13 +160,15 @@ def _layer_toolpaths(work: _LayerWork, layer: int) -> list[Toolpath]:
               for line in lines]
     # Leads cross from the tubes into the touchpoint solids: the body keeps clear of them.
     body_region = section.difference(shapely.union_all([solid, tubes, bead_area]))
-    paths += body_paths(body_region, work.interior[layer], layer, z_top, h, work.walls,
+    above = slices.sections[layer + 1] if layer + 1 < slices.count else EMPTY
+    paths += body_paths(body_region, work.interior[layer], above, layer, z_top, h, work.walls,
                         body_width, speeds, first, work.pattern, work.density)
-    return paths
+    return _LayerPlan(paths, body_region, occupied)
 
 
 def _assemble(slices: Slices, layer_paths: list[list[Toolpath]], printer: Profile,
-              body: Profile, trace: Profile, title: str) -> PrintPlan:
+              body: Profile, trace: Profile, title: str,
+              travel_zones: list[tuple[BaseGeometry, BaseGeometry]]) -> PrintPlan:
     """The plan of the layers' toolpaths: each layer ordered, with prime towers when both
     tools print, and the purge lines."""
     h = slices.layer_height_mm
@@ -144,7 +179,7 @@ def _assemble(slices: Slices, layer_paths: list[list[Toolpath]], printer: Profil
     towers = place_towers(bounds, printer, tuple(used)) if len(used) > 1 else {}
     layers = assemble_layers(layer_paths, [(i + 1) * h for i in range(count)], [h] * count,
                              towers, materials, PRIME_SPEED_MM_S,
-                             printer["prime_tower.prime_volume_mm3"])
+                             printer["prime_tower.prime_volume_mm3"], travel_zones)
     start = first_tool(layer_paths)
     order = [t for t in used if t != start] + [start]
     return PrintPlan(layers, purge_lines(printer, materials, order, h),

@@ -16,11 +16,14 @@ import shapely
 from shapely.geometry import MultiLineString
 from shapely.geometry.base import BaseGeometry
 
-from tpslice.geometry.fill import join_zigzag, rectilinear_lines
+from tpslice.geometry.fill import join_zigzag, line_normal, rectilinear_lines
+from tpslice.planning.body.connect import connect_along_boundary
 
 #: Area of the gyroid surface in a cubic cell of side a, divided by a².
 _GYROID_AREA_PER_CELL = 3.0915
 _GRID_PER_PERIOD = 16
+#: Longest link of connected gyroid along the region's boundary, in gyroid periods.
+LINK_PERIODS = 2.0
 
 
 def gyroid_period_mm(line_width_mm: float, density: float) -> float:
@@ -72,12 +75,54 @@ def gyroid_lines(region: BaseGeometry, z_mm: float, line_width_mm: float,
     return out
 
 
-def skin_lines(region: BaseGeometry, line_width_mm: float, angle_deg: float
-               ) -> list[np.ndarray]:
-    """100 % rectilinear lines whose beads touch, joined into zigzags, inside ``region``
-    (the area inside the walls; beads stay inside it)."""
+def connected_gyroid(region: BaseGeometry, z_mm: float, line_width_mm: float,
+                     density: float) -> list[np.ndarray]:
+    """`gyroid_lines` joined along the region's boundary into a few long paths (links at
+    most `LINK_PERIODS` gyroid periods long; the parameters as `gyroid_lines`')."""
+    pieces = gyroid_lines(region, z_mm, line_width_mm, density)
+    period = gyroid_period_mm(line_width_mm, min(density, 1.0))
+    return connect_along_boundary(pieces, region, LINK_PERIODS * period)
+
+
+def skin_lines(region: BaseGeometry, line_width_mm: float, angle_deg: float,
+               monotonic: bool = False) -> list[np.ndarray]:
+    """100 % rectilinear lines whose beads touch, inside ``region`` (the area inside the
+    walls; beads stay inside it), joined into zigzags where the join stays inside.
+
+    ``monotonic`` (for a top surface, where it shows) keeps every line after its neighbour
+    on the side the fill starts from, joining only lines that follow one another; otherwise
+    the zigzags run along each side of a hole in turn (less travel)."""
     inner = region.buffer(-line_width_mm / 2, join_style="mitre")
     if inner.is_empty:
         return []
     lines = rectilinear_lines(inner, line_width_mm, angle_deg)
+    if monotonic:
+        return _monotonic_zigzag(lines, inner, line_width_mm, angle_deg)
     return join_zigzag(lines, inner, line_width_mm, angle_deg)
+
+
+def _monotonic_zigzag(lines: list[np.ndarray], region: BaseGeometry, spacing_mm: float,
+                      angle_deg: float) -> list[np.ndarray]:
+    """Lines in scan order (as `rectilinear_lines` sorts them), each turned to start at the
+    end nearer the last one's end and joined to it when it lies on the next scan line, the
+    join is short and stays inside ``region``."""
+    if not lines:
+        return []
+    allowed = region.buffer(1e-6)
+    shapely.prepare(allowed)
+    normal = line_normal(angle_deg)
+    scan = np.round((np.array([line[0] @ normal for line in lines])
+                     - float(lines[0][0] @ normal)) / spacing_mm).astype(int)
+    chains: list[list[np.ndarray]] = [[lines[0]]]
+    for k in range(1, len(lines)):
+        tail = chains[-1][-1][-1]
+        line = lines[k]
+        if np.hypot(*(line[-1] - tail)) < np.hypot(*(line[0] - tail)):
+            line = line[::-1]
+        joins = (scan[k] == scan[k - 1] + 1 and np.hypot(*(line[0] - tail)) <= 2.5 * spacing_mm
+                 and allowed.covers(shapely.LineString([tail, line[0]])))
+        if joins:
+            chains[-1].append(line)
+        else:
+            chains.append([line])
+    return [np.vstack(chain) for chain in chains]

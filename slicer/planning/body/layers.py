@@ -10,8 +10,10 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 
 import numpy as np
+from shapely.geometry.base import BaseGeometry
 
-from tpslice.model.toolpath import Feature, Layer, Toolpath
+from tpslice.model.toolpath import BODY_TOOL, Feature, Layer, Toolpath
+from tpslice.planning.body.islands import mark_approaches, order_islands
 from tpslice.planning.body.ordering import order_by_travel, tool_sequence
 from tpslice.planning.body.prime_tower import PrimeTower, tower_toolpaths
 from tpslice.profiles import Profile
@@ -28,7 +30,9 @@ def first_tool(layer_paths: Sequence[Sequence[Toolpath]]) -> int:
 def assemble_layers(layer_paths: Sequence[Sequence[Toolpath]], layer_z_mm: Sequence[float],
                     layer_height_mm: Sequence[float], towers: Mapping[int, PrimeTower],
                     materials: Mapping[int, Profile], prime_speed_mm_s: float,
-                    prime_volume_mm3: float) -> tuple[Layer, ...]:
+                    prime_volume_mm3: float,
+                    travel_zones: Sequence[tuple[BaseGeometry, BaseGeometry]] | None = None
+                    ) -> tuple[Layer, ...]:
     """Order every layer and add the prime towers.
 
     Parameters
@@ -46,6 +50,9 @@ def assemble_layers(layer_paths: Sequence[Sequence[Toolpath]], layer_z_mm: Seque
         Tower speed.
     prime_volume_mm3
         What a tower layer holds.
+    travel_zones
+        Per layer, where the body tool travels without retracting and the conductive
+        areas it lifts over (`mark_approaches`); None: every travel retracts by its length.
 
     Returns
     -------
@@ -76,10 +83,21 @@ def assemble_layers(layer_paths: Sequence[Sequence[Toolpath]], layer_z_mm: Seque
                            if t not in switched_in[index] and index <= last_prime[t]]
             prefix = [p for prime in primes for p in prime]
             start = prefix[-1].points_mm[-1] if prefix else position
-            ordered += prefix + order_by_travel(group, start)
+            ordered += prefix + _order_group(tool, group, start, travel_zones, index)
             position = ordered[-1].points_mm[-1] if ordered else position
         layers.append(Layer(index, layer_z_mm[index], layer_height_mm[index], tuple(ordered)))
     return tuple(layers)
+
+
+def _order_group(tool: int, group: list[Toolpath], start: np.ndarray | None,
+                 travel_zones: Sequence[tuple[BaseGeometry, BaseGeometry]] | None,
+                 index: int) -> list[Toolpath]:
+    """One tool's paths of a layer in print order: the body's island by island, with the
+    way it travels to each where the layer's zones are known."""
+    if tool != BODY_TOOL or not any(p.island >= 0 for p in group):
+        return order_by_travel(group, start)
+    ordered = order_islands(group, start)
+    return mark_approaches(ordered, *travel_zones[index]) if travel_zones else ordered
 
 
 def _tool_order(layer_paths: Sequence[Sequence[Toolpath]]

@@ -1,14 +1,15 @@
-"""The body's toolpaths in a layer's region: walls, then top and bottom skins where the model
-is not solid far enough above and below, and sparse infill inside."""
+"""The body's toolpaths in a layer's region, island by island: walls, then top and bottom
+skins where the model is not solid far enough above and below, and sparse infill inside."""
 
 from __future__ import annotations
 
 import shapely
 from shapely.geometry.base import BaseGeometry
 
-from tpslice.geometry.fill import rectilinear_lines
+from tpslice.geometry.fill import polygons_of, rectilinear_lines
 from tpslice.model.toolpath import BODY_TOOL, Feature, Toolpath
-from tpslice.planning.body.infill import gyroid_lines, skin_lines
+from tpslice.planning.body.infill import connected_gyroid, skin_lines
+from tpslice.planning.body.ordering import order_by_travel
 from tpslice.planning.body.perimeters import wall_toolpaths
 from tpslice.planning.slicing import EMPTY
 from tpslice.planning.speeds import Speeds
@@ -27,31 +28,49 @@ def interiors(sections: tuple[BaseGeometry, ...], bottom: int, top: int
     return out
 
 
-def body_paths(region: BaseGeometry, interior: BaseGeometry, layer: int, z_mm: float,
-               height_mm: float, walls: int, width_mm: float, speeds: Speeds, first: bool,
-               pattern: str, density: float) -> list[Toolpath]:
-    """The body's toolpaths (T0) in ``region`` on one layer: ``walls`` walls, then skin
-    outside ``interior`` (`interiors`) and sparse infill of ``pattern`` at ``density``
-    (0–1) inside it; bead ``width_mm`` × ``height_mm``, top at ``z_mm``; on the ``first``
-    layer every speed is capped."""
-    if region.is_empty:
-        return []
-    cap = (lambda v: min(v, speeds.first_layer)) if first else (lambda v: v)
-    paths, remainder = wall_toolpaths(region, walls, z_mm, height_mm, BODY_TOOL, width_mm,
-                                      cap(speeds.wall), cap(speeds.wall))
-    if remainder.is_empty:
-        return paths
-    sparse = remainder.intersection(interior) if not interior.is_empty else EMPTY
-    skin = remainder.difference(sparse) if not sparse.is_empty else remainder
-    angle = 45.0 if layer % 2 == 0 else -45.0
-    paths += [Toolpath(line, z_mm, Feature.SKIN, BODY_TOOL, width_mm, height_mm,
-                       cap(speeds.infill)) for line in skin_lines(skin, width_mm, angle)]
-    if not sparse.is_empty and density > 0:
+def body_paths(region: BaseGeometry, interior: BaseGeometry, above: BaseGeometry, layer: int,
+               z_mm: float, height_mm: float, walls: int, width_mm: float, speeds: Speeds,
+               first: bool, pattern: str, density: float) -> list[Toolpath]:
+    """The body's toolpaths (T0) in ``region`` on one layer, each tagged with the index of
+    its island (a polygon of the region, largest first): ``walls`` walls, then skin outside
+    ``interior`` (`interiors`; monotonic where ``above``, the model's next section, does not
+    cover it: the top surface, printed first) and sparse infill of ``pattern`` at
+    ``density`` (0–1) inside it; bead ``width_mm`` × ``height_mm``, top at ``z_mm``; on the
+    ``first`` layer every speed is capped at the body's first-layer speed."""
+    cap = (lambda v: min(v, speeds.body_first_layer)) if first else (lambda v: v)
+    paths: list[Toolpath] = []
+    for island, part in enumerate(polygons_of(region)):
+        walls_of, remainder = wall_toolpaths(part, walls, z_mm, height_mm, BODY_TOOL, width_mm,
+                                             cap(speeds.outer_wall), cap(speeds.inner_wall))
+        paths += [_in_island(p, island) for p in walls_of]
+        if remainder.is_empty:
+            continue
+        sparse = remainder.intersection(interior) if not interior.is_empty else EMPTY
+        skin = remainder.difference(sparse) if not sparse.is_empty else remainder
+        angle = 45.0 if layer % 2 == 0 else -45.0
+        top = skin.difference(above) if not above.is_empty else skin
+        skins = [Toolpath(line, z_mm, Feature.SKIN, BODY_TOOL, width_mm, height_mm,
+                          cap(speeds.skin), island=island)
+                 for line in skin_lines(top, width_mm, angle, monotonic=True)]
+        if not top.equals(skin):
+            # Inner skins go nearest first from the top surface's end (they keep this order).
+            inner = [Toolpath(line, z_mm, Feature.SKIN, BODY_TOOL, width_mm, height_mm,
+                              cap(speeds.skin), island=island)
+                     for line in skin_lines(skin.intersection(above), width_mm, angle)]
+            skins += order_by_travel(inner, skins[-1].points_mm[-1] if skins else None)
+        paths += skins
+        if sparse.is_empty or density <= 0:
+            continue
         if pattern == "gyroid":
-            lines = gyroid_lines(sparse, z_mm, width_mm, density)
+            lines = connected_gyroid(sparse, z_mm, width_mm, density)
         else:
             inner = sparse.buffer(-width_mm / 2)
             lines = rectilinear_lines(inner, width_mm / density * 2, angle)
         paths += [Toolpath(line, z_mm, Feature.FILL, BODY_TOOL, width_mm, height_mm,
-                           cap(speeds.infill)) for line in lines]
+                           cap(speeds.sparse_infill), island=island) for line in lines]
     return paths
+
+
+def _in_island(path: Toolpath, island: int) -> Toolpath:
+    return Toolpath(path.points_mm, path.z_mm, path.feature, path.extruder, path.width_mm,
+                    path.height_mm, path.speed_mm_s, path.closed, island)
