@@ -23,6 +23,7 @@ from tpslice.gcode import format as fmt
 from tpslice.gcode.heads import HeadEvent, HeadSettings, schedule_heads
 from tpslice.gcode.j1s import END_MARKER, HeaderFacts, header_lines, template_context
 from tpslice.gcode.thumbnail import render_thumbnail
+from tpslice.gcode.timing import move_time_s, paths_time_s
 from tpslice.model.toolpath import (
     Approach,
     Feature,
@@ -50,7 +51,8 @@ class RenderedGcode:
     text
         The whole file, ``\\n`` line ends, ending in a newline.
     estimated_time_s
-        Print-time estimate (moves at their feed rates, plus heating and tool changes).
+        Print-time estimate (moves accelerating and slowing in corners,
+        `tpslice.gcode.timing`; plus heating and tool changes).
     tool_changes
         Switches between tools after the start code.
     filament_mm
@@ -84,10 +86,10 @@ def render_gcode(plan: PrintPlan, printer: Profile,
     RenderedGcode
     """
     writer = _Writer(plan, printer, materials)
-    area = writer.area_mm2
+    area, motion = writer.area_mm2, writer.print_motion
     # Each path's moves are formatted in parallel (most of the writing); the rest, which
     # carries state from path to path (tool, feed, retraction, position), runs in order.
-    drawn = parallel_map(lambda layer: [_draw(path, area) for path in layer.toolpaths],
+    drawn = parallel_map(lambda layer: _draw_all(layer.toolpaths, area, motion),
                          list(plan.layers))
     writer.start()
     for layer, paths in zip(plan.layers, drawn, strict=True):
@@ -115,6 +117,8 @@ class _Drawn:
         Length of the moves, mm.
     filament_mm
         Filament they push, mm.
+    time_s
+        How long they take (`tpslice.gcode.timing.path_time_s`), s.
     """
 
     first: str
@@ -123,18 +127,30 @@ class _Drawn:
     longest_chars: int
     length_mm: float
     filament_mm: float
+    time_s: float
 
 
-def _draw(path: Toolpath, filament_area_mm2: float) -> _Drawn:
-    """Format one path's moves (E is the bead volume over the filament's cross-section)."""
-    points = drop_close_points(path.points_mm, MIN_MOVE_MM)
+def _draw_all(paths: tuple[Toolpath, ...] | list[Toolpath], filament_area_mm2: float,
+              motion: tuple[float, float]) -> list[_Drawn]:
+    """Format each path's moves (E is the bead volume over the filament's cross-section) and
+    time them at ``motion``: (print acceleration mm/s², corner velocity mm/s)."""
+    points = [drop_close_points(path.points_mm, MIN_MOVE_MM) for path in paths]
+    times = paths_time_s(points, [path.speed_mm_s for path in paths], *motion)
+    return [_draw(path, kept, filament_area_mm2, float(time_s))
+            for path, kept, time_s in zip(paths, points, times, strict=True)]
+
+
+def _draw(path: Toolpath, points: np.ndarray, filament_area_mm2: float,
+          time_s: float) -> _Drawn:
+    """Format one path's moves along ``points`` (its own, the closest left out) that take
+    ``time_s``."""
     lengths = np.hypot(*np.diff(points, axis=0).T)
     targets = points[1:]
     e_values = lengths * (path.width_mm * path.height_mm / filament_area_mm2)
     lines = ["G1" + words for words in fmt.moves(targets[:, 0], targets[:, 1], e_values)]
     return _Drawn(lines[0] if lines else "", "\n".join(lines[1:]),
                   max(len(lines) - 1, 0), max(map(len, lines), default=0),
-                  float(lengths.sum()), float(e_values.sum()))
+                  float(lengths.sum()), float(e_values.sum()), time_s)
 
 
 class _Writer:
@@ -145,6 +161,8 @@ class _Writer:
         self.used = plan.extruders_used
         self.context = template_context(printer, materials, self.used)
         self.area_mm2 = filament_area_mm2(printer["extruder.filament_diameter_mm"])
+        self.corner_mm_s = printer["motion.corner_velocity_mm_s"]
+        self.print_motion = (printer["motion.print_acceleration_mm_s2"], self.corner_mm_s)
         self.lines: list[str] = []
         # Entries of ``lines`` that hold a path's moves as one text of many lines.
         self.blocks: dict[int, _Drawn] = {}
@@ -182,18 +200,25 @@ class _Writer:
                 self.lines.append(line.rstrip())
 
     # -- motion -------------------------------------------------------------------------------
-    def _move(self, letter: str, words: str, speed_mm_s: float, distance_mm: float) -> None:
+    def _move(self, letter: str, words: str, speed_mm_s: float, distance_mm: float,
+              acceleration_key: str | None = "motion.travel_acceleration_mm_s2") -> None:
+        """Emit a move and add its time: a trapezoid at the acceleration under
+        ``acceleration_key`` (None: at its feed rate throughout, as Z moves are timed)."""
         feed = feedrate_mm_min(speed_mm_s)
         feed_word = "" if self.feed == feed else f" F{fmt.feedrate(feed)}"
         self.feed = feed
         self.emit(f"{letter}{words}{feed_word}")
-        self.time_s += distance_mm / speed_mm_s
+        if acceleration_key is None:
+            self.time_s += distance_mm / speed_mm_s
+        else:
+            self.time_s += move_time_s(distance_mm, speed_mm_s, self.printer[acceleration_key],
+                                       self.corner_mm_s)
 
     def _move_z(self, z_mm: float) -> None:
         if self.z is not None and abs(z_mm - self.z) < 1e-9:
             return
         distance = abs(z_mm - self.z) if self.z is not None else z_mm
-        self._move("G0", f" Z{fmt.coord(z_mm)}", self.printer["speed.z_mm_s"], distance)
+        self._move("G0", f" Z{fmt.coord(z_mm)}", self.printer["speed.z_mm_s"], distance, None)
         self.z = z_mm
 
     def _move_xy(self, xy: np.ndarray, speed_mm_s: float) -> None:
@@ -206,7 +231,8 @@ class _Writer:
         amount = length_mm - self.retracted_mm[self.tool]
         if amount > 1e-9:
             self._move("G1", f" E{fmt.extrusion(-amount)}",
-                       self.printer["retraction.speed_mm_s"], amount)
+                       self.printer["retraction.speed_mm_s"], amount,
+                       "motion.retract_acceleration_mm_s2")
             self.retracted_mm[self.tool] = length_mm
 
     def _unretract(self) -> None:
@@ -214,7 +240,8 @@ class _Writer:
         amount = self.retracted_mm[self.tool]
         if amount > 1e-9:
             self._move("G1", f" E{fmt.extrusion(amount)}",
-                       self.printer["retraction.speed_mm_s"], amount)
+                       self.printer["retraction.speed_mm_s"], amount,
+                       "motion.retract_acceleration_mm_s2")
             self.retracted_mm[self.tool] = 0.0
 
     def _leave_bead(self, length_mm: float) -> None:
@@ -261,7 +288,8 @@ class _Writer:
         """Travel to a path and print it (``drawn``: its moves, when formatted already)."""
         if path.extruder != self.tool:
             raise ValueError(f"toolpath for T{path.extruder} while T{self.tool} is active")
-        drawn = drawn if drawn is not None else _draw(path, self.area_mm2)
+        drawn = drawn if drawn is not None else _draw_all([path], self.area_mm2,
+                                                          self.print_motion)[0]
         self.checkpoints.append((self.time_s, len(self.lines)))
         self._travel(path.points_mm[0], path.z_mm, path.approach)
         self._unretract()
@@ -281,7 +309,7 @@ class _Writer:
             if drawn.rest:
                 self.blocks[len(self.lines)] = drawn
                 self.lines.append(drawn.rest)
-        self.time_s += drawn.length_mm / path.speed_mm_s
+        self.time_s += drawn.time_s
         self.filament_mm[path.extruder] += drawn.filament_mm
         self.xy = points[-1]
         self.last_bead = points

@@ -9,7 +9,7 @@ from tests.conftest import run_cli
 from tests.parse import parse_gcode
 from tpslice.errors import ProfileError
 from tpslice.gcode.writer import render_gcode
-from tpslice.model.toolpath import Feature, Layer, PrintPlan, Toolpath
+from tpslice.model.toolpath import Approach, Feature, Layer, PrintPlan, Toolpath
 from tpslice.profiles import load_profile
 from tpslice.units import filament_area_mm2
 
@@ -120,6 +120,37 @@ def test_long_travel_retracts_and_hops_short_travel_does_not() -> None:
     assert lines[long + 2].startswith("G1 E0.80000")
 
 
+def test_the_body_tool_keeps_its_filament_inside_an_island_and_lifts_over_beads() -> None:
+    inside = _line(70, 90, 80, 90)
+    lifted = _line(80, 90.5, 70, 90.5)
+    text = _render([[_line(50, 50, 60, 50),
+                     Toolpath(inside.points_mm, 0.24, Feature.FILL, 0, 0.45, 0.24, 30.0,
+                              approach=Approach.INSIDE),
+                     Toolpath(lifted.points_mm, 0.24, Feature.FILL, 0, 0.45, 0.24, 30.0,
+                              approach=Approach.LIFT)]])
+    lines = text.splitlines()
+    # 44 mm inside an island: no retraction, no hop, at the body's travel speed (240 mm/s).
+    long = next(i for i, line in enumerate(lines) if line.startswith("G0 X70.000 Y90.000"))
+    assert lines[long] == "G0 X70.000 Y90.000 F14400"
+    assert lines[long - 1].startswith("G1 X60.000 Y50.000 E")
+    assert lines[long + 1].startswith("G1 X80.000 Y90.000 E")
+    # 0.5 mm over a conductive bead: retracted and lifted all the same.
+    short = next(i for i, line in enumerate(lines) if line.startswith("G0 X80.000 Y90.500"))
+    assert lines[short - 2].startswith("G1 E-0.80000") and lines[short - 1] == "G0 Z0.640 F600"
+    assert lines[short + 1] == "G0 Z0.240 F600" and lines[short + 2].startswith("G1 E0.80000")
+
+
+def test_the_conductive_tool_lifts_whatever_the_approach_says() -> None:
+    path = _line(60, 50.5, 50, 50.5, tool=1)
+    text = _render([[_line(50, 50, 60, 50, tool=1),
+                     Toolpath(path.points_mm, 0.24, Feature.TRACE, 1, 0.45, 0.24, 30.0,
+                              approach=Approach.INSIDE)]])
+    lines = text.splitlines()
+    hop = next(i for i, line in enumerate(lines) if line.startswith("G0 X60.000 Y50.500"))
+    assert lines[hop - 1].startswith("G0 Z1.240") and lines[hop - 2].startswith("G1 X")
+    assert " E-" in lines[hop - 2]  # the wipe retracts while moving back along the bead
+
+
 def test_feature_comment_at_each_change() -> None:
     text = _render([[_line(50, 50, 60, 50, feature=Feature.WALL_OUTER),
                      _line(60, 50, 60, 60, feature=Feature.WALL_OUTER),
@@ -134,7 +165,8 @@ def test_estimated_time_counts_moves_heating_and_tool_changes() -> None:
                                                               speed=10.0)]])
     t1 = int(parse_gcode(one).header["Estimated Print Time"])
     t2 = int(parse_gcode(two).header["Estimated Print Time"])
-    assert 300 + 10 <= t1 <= 300 + 12   # heat-up plus 100 mm at 10 mm/s and a little travel
+    # Heat-up plus 100 mm at 10 mm/s (the corner velocity: no ramps) and a little travel.
+    assert 300 + 10 <= t1 <= 300 + 12
     # A tool change (5 s, a 1.2 s settle at a hot head, lifts and moves) and 100 mm more.
     assert t2 - t1 == pytest.approx(5 + 1.2 + 10, abs=2)
 

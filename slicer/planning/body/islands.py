@@ -133,9 +133,10 @@ def _keep_order(stage: list[Toolpath], position: np.ndarray) -> list[Toolpath]:
     return list(stage)
 
 
-def mark_approaches(ordered: Sequence[Toolpath], inside: BaseGeometry,
-                    keep_off: BaseGeometry) -> list[Toolpath]:
-    """The body tool's paths with the way it travels to each (the first keeps its own).
+def mark_approaches(ordered: Sequence[Toolpath], inside: BaseGeometry, keep_off: BaseGeometry,
+                    start_xy: np.ndarray | None = None) -> list[Toolpath]:
+    """The body tool's paths with the way it travels to each (the first keeps its own when
+    where the nozzle comes from, ``start_xy``, is not known).
 
     Parameters
     ----------
@@ -146,22 +147,26 @@ def mark_approaches(ordered: Sequence[Toolpath], inside: BaseGeometry,
         ``keep_off``, mm.
     keep_off
         Conductive beads and solids of the layer and the layer below, mm.
+    start_xy
+        (2,) where the nozzle is before the first path, or None.
 
     Returns
     -------
     list of Toolpath
     """
-    if len(ordered) < 2:
+    known = start_xy is not None
+    if len(ordered) < 2 - known:
         return list(ordered)
-    starts = np.array([p.points_mm[0] for p in ordered[1:]])
-    ends = np.array([p.points_mm[-1] for p in ordered[:-1]])
+    starts = np.array([p.points_mm[0] for p in ordered[1 - known:]])
+    ends = np.array(([np.asarray(start_xy, float)] if known else [])
+                    + [p.points_mm[-1] for p in ordered[:-1]])
     travel = shapely.linestrings(np.stack([ends, starts], axis=1))
     shapely.prepare(inside)
     shapely.prepare(keep_off)
     lift = shapely.intersects(keep_off, travel)
     stays = shapely.covers(inside, travel) & ~lift
-    out = [ordered[0]]
-    for path, lifted, stayed in zip(ordered[1:], lift, stays, strict=True):
+    out = [] if known else [ordered[0]]
+    for path, lifted, stayed in zip(ordered[1 - known:], lift, stays, strict=True):
         approach = Approach.LIFT if lifted else Approach.INSIDE if stayed else Approach.BY_LENGTH
         out.append(dataclasses.replace(path, approach=approach))
     return out

@@ -97,7 +97,7 @@ def _order_group(tool: int, group: list[Toolpath], start: np.ndarray | None,
     if tool != BODY_TOOL or not any(p.island >= 0 for p in group):
         return order_by_travel(group, start)
     ordered = order_islands(group, start)
-    return mark_approaches(ordered, *travel_zones[index]) if travel_zones else ordered
+    return mark_approaches(ordered, *travel_zones[index], start) if travel_zones else ordered
 
 
 def _tool_order(layer_paths: Sequence[Sequence[Toolpath]]

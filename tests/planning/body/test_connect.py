@@ -1,0 +1,51 @@
+"""Connected gyroid: the clipped pieces joined along the region's boundary."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import shapely
+from shapely.geometry import Point, box
+
+from tpslice.planning.body.connect import connect_along_boundary
+from tpslice.planning.body.infill import (
+    LINK_PERIODS,
+    connected_gyroid,
+    gyroid_lines,
+    gyroid_period_mm,
+)
+
+#: A 60 mm square with two conduit holes.
+REGION = box(0, 0, 60, 60).difference(Point(20, 20).buffer(3)).difference(
+    Point(40, 35).buffer(3))
+
+
+@pytest.mark.parametrize(("z_mm", "most"), [(2.4, 2), (2.64, 3), (5.0, 1)])
+def test_the_gyroid_of_a_region_is_a_few_paths_holding_every_piece(z_mm: float,
+                                                                   most: int) -> None:
+    pieces = gyroid_lines(REGION, z_mm, 0.45, 0.2)
+    paths = connected_gyroid(REGION, z_mm, 0.45, 0.2)
+    assert len(pieces) >= 30 and len(paths) <= most
+    joined = shapely.MultiLineString([shapely.LineString(p) for p in paths])
+    allowed = REGION.buffer(1e-6)
+    assert all(allowed.covers(shapely.LineString(p)) for p in paths)
+    for piece in pieces:  # every piece is in a path, whole
+        assert joined.buffer(1e-6).covers(shapely.LineString(piece))
+    # The links are boundary stretches of at most two periods each.
+    extra = joined.length - sum(shapely.LineString(p).length for p in pieces)
+    links = len(pieces) - len(paths)
+    assert 0 < extra <= links * LINK_PERIODS * gyroid_period_mm(0.45, 0.2)
+
+
+def test_ends_are_joined_only_to_neighbours_along_the_boundary_and_never_in_a_loop() -> None:
+    square = box(0, 0, 10, 10)
+    # Three vertical lines: ends on the bottom and top edges, 3 mm apart along them.
+    pieces = [np.array([[x, 0.0], [x, 10.0]]) for x in (2.0, 5.0, 8.0)]
+    paths = connect_along_boundary(pieces, square, 3.5)
+    assert len(paths) == 1
+    path = paths[0]
+    # A serpentine: up one line, 3 mm along an edge, down the next, along, up the last.
+    assert path[0].tolist() in ([2.0, 0.0], [8.0, 0.0], [2.0, 10.0], [8.0, 10.0])
+    assert shapely.LineString(path).length == pytest.approx(3 * 10 + 2 * 3)
+    # Links longer than allowed are not made.
+    assert len(connect_along_boundary(pieces, square, 2.9)) == 3

@@ -1,0 +1,88 @@
+"""The body's order island by island, its walls inner to outer, and how it travels."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import shapely
+from shapely.geometry import Point, box
+
+from tpslice.model.toolpath import Approach, Feature, Toolpath
+from tpslice.planning.body.islands import mark_approaches, order_islands
+from tpslice.planning.body.region import body_paths
+from tpslice.planning.slicing import EMPTY
+from tpslice.planning.speeds import Speeds
+
+SPEEDS = Speeds(40, 60, 25, 15, 20, 100, 150, 100, 200, 35)
+#: Two islands: a square with a round hole (a conduit's tube) and a bar beside it.
+REGION = box(0, 0, 20, 20).difference(Point(10, 10).buffer(3)).union(box(30, 0, 50, 8))
+
+
+def _plan(layer: int = 10, interior=None) -> list[Toolpath]:
+    interior = REGION if interior is None else interior
+    return body_paths(REGION, interior, REGION, layer, 2.64, 0.24, 2, 0.45, SPEEDS, False,
+                      "gyroid", 0.2)
+
+
+def test_each_island_is_printed_whole_walls_first_outer_after_inner_then_infill() -> None:
+    paths = _plan()
+    rng = np.random.default_rng(1)
+    shuffled = [paths[k] for k in rng.permutation(len(paths))]
+    ordered = order_islands(shuffled, np.array([60.0, 0.0]))
+    assert len(ordered) == len(paths)
+    islands = [p.island for p in ordered]
+    # The bar is nearest the start: it goes first, and each island's paths are together.
+    assert islands == sorted(islands, reverse=True) and islands[0] == 1
+    for island in (0, 1):
+        mine = [p for p in ordered if p.island == island]
+        features = [p.feature for p in mine]
+        last_wall = max(k for k, f in enumerate(features)
+                        if f in (Feature.WALL_INNER, Feature.WALL_OUTER))
+        assert all(f is Feature.FILL for f in features[last_wall + 1:])
+        assert features.count(Feature.FILL) >= 1
+        # Every outer wall after each inner wall beside it (0.45 mm in).
+        for k, outer in enumerate(mine):
+            if outer.feature is not Feature.WALL_OUTER:
+                continue
+            ring = shapely.LinearRing(outer.points_mm)
+            beside = [j for j, p in enumerate(mine) if p.feature is Feature.WALL_INNER
+                      and ring.distance(shapely.LinearRing(p.points_mm)) < 0.5]
+            assert beside and max(beside) < k
+    # Island 0 has two edges (outline, hole): its walls go edge by edge.
+    walls = [p.feature for p in ordered if p.island == 0 and p.feature is not Feature.FILL]
+    assert walls == [Feature.WALL_INNER, Feature.WALL_OUTER] * 2
+
+
+def test_the_top_skin_is_monotonic_and_keeps_its_order() -> None:
+    paths = _plan(interior=EMPTY)  # all skin; ``above`` is the region: internal skin
+    top = body_paths(REGION, EMPTY, EMPTY, 10, 2.64, 0.24, 2, 0.45, SPEEDS, False, "gyroid",
+                     0.2)
+    skins = [p for p in order_islands(top, np.array([0.0, 0.0])) if p.feature is Feature.SKIN
+             and p.island == 0]
+    normal = np.array([-np.sin(np.radians(45)), np.cos(np.radians(45))])
+    offsets = [np.concatenate([p.points_mm @ normal]) for p in skins]
+    # Around the hole the lines of both sides alternate: every path's first scan line is
+    # at or past the last one's, in one direction.
+    firsts = [o[0] for o in offsets]
+    steps = np.diff(firsts)
+    assert (steps >= -1e-6).all() or (steps <= 1e-6).all()
+    assert len(skins) > len([p for p in paths if p.feature is Feature.SKIN and p.island == 0])
+
+
+def test_travel_keeps_filament_inside_and_lifts_over_conductive_areas() -> None:
+    paths = order_islands(_plan(), np.array([60.0, 0.0]))
+    keep_off = box(2.0, 2.0, 3.0, 18.0)  # a conductive bead of the layer below
+    marked = mark_approaches(paths, REGION.difference(keep_off), keep_off)
+    assert [p.points_mm.tolist() for p in marked] == [p.points_mm.tolist() for p in paths]
+    for before, path in itertools.pairwise(marked):
+        travel = shapely.LineString([before.points_mm[-1], path.points_mm[0]])
+        crosses = travel.intersects(keep_off)
+        assert path.approach is (Approach.LIFT if crosses else Approach.INSIDE
+                                 if REGION.covers(travel) else Approach.BY_LENGTH)
+    # Bar: walls, its gyroid in one path; square: two edges' walls, the gyroid in two
+    # paths, the second reached across the bead; from the bar to the square: by length.
+    assert [(p.island, p.approach) for p in marked] == [
+        (1, Approach.BY_LENGTH), (1, Approach.INSIDE), (1, Approach.INSIDE),
+        (0, Approach.BY_LENGTH), (0, Approach.INSIDE), (0, Approach.INSIDE),
+        (0, Approach.INSIDE), (0, Approach.INSIDE), (0, Approach.LIFT)]
