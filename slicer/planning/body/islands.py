@@ -80,30 +80,37 @@ def _units(paths: Sequence[Toolpath]) -> list[list[list[Toolpath]]]:
 
 def _order_walls(walls: list[Toolpath], position: np.ndarray) -> list[Toolpath]:
     """An island's walls, edge by edge: the inner walls along one edge of the island (its
-    outline or a hole's), then that edge's outer wall; the nearest edge next."""
+    outline or a hole's) and any other inner wall beside that edge's outer wall, then the
+    outer wall; the nearest edge next."""
     outer = [p for p in walls if p.feature is Feature.WALL_OUTER]
     inner = [p for p in walls if p.feature is Feature.WALL_INNER]
     if not outer:
         return order_by_travel(inner, position)
     rings = np.array([shapely.LinearRing(p.points_mm) for p in outer])
-    edge_of = [int(np.argmin(shapely.distance(rings, shapely.points(p.points_mm[0]))))
-               for p in inner]
-    groups = [[p for p, e in zip(inner, edge_of, strict=True) if e == k] + [outer[k]]
-              for k in range(len(outer))]
-    entries = [_entry_points(group[:-1] or group) for group in groups]
+    inner_rings = np.array([shapely.LinearRing(p.points_mm) for p in inner])
+    # Inner wall j goes with the edge it is nearest; before outer wall k come all inner
+    # walls within one and a half beads of it (a hole near the outline: both edges').
+    gaps = (shapely.distance(rings[:, None], inner_rings[None, :]) if len(inner)
+            else np.zeros((len(outer), 0)))
+    edge_of = np.argmin(gaps, axis=0) if len(inner) else np.zeros(0, dtype=int)
+    beside = gaps < 1.5 * np.array([p.width_mm for p in outer])[:, None]
+    entries = [_entry_points([inner[j] for j in np.flatnonzero(edge_of == k)] or [outer[k]])
+               for k in range(len(outer))]
     owner = np.concatenate([np.full(len(e), k) for k, e in enumerate(entries)])
     points = np.vstack(entries)
-    alive = np.ones(len(groups), dtype=bool)
+    alive = np.ones(len(outer), dtype=bool)
+    printed = np.zeros(len(inner), dtype=bool)
     ordered: list[Toolpath] = []
-    for _ in range(len(groups)):
+    for _ in range(len(outer)):
         distance = np.hypot(points[:, 0] - position[0], points[:, 1] - position[1])
         distance[~alive[owner]] = np.inf
         chosen = int(owner[int(np.argmin(distance))])
         alive[chosen] = False
-        group = groups[chosen]
-        done = order_by_travel(group[:-1], position) if len(group) > 1 else []
+        first = np.flatnonzero(((edge_of == chosen) | beside[chosen]) & ~printed)
+        printed[first] = True
+        done = order_by_travel([inner[j] for j in first], position) if len(first) else []
         start = done[-1].points_mm[-1] if done else position
-        ordered += done + order_by_travel(group[-1:], start)
+        ordered += done + order_by_travel([outer[chosen]], start)
         position = ordered[-1].points_mm[-1]
     return ordered
 
