@@ -3,7 +3,7 @@
 Run from the repository's root: ``python benchmarks/body.py [WORD…] [--keep DIR]`` (only the
 examples whose name holds one of the WORDs, if any are given; ``--keep`` leaves the body STL,
 our body-only G-code and PrusaSlicer's in DIR). For each example it slices the model
-with the shipped profiles and counts, in the whole file, the body tool's retractions (the
+with this tree's shipped profiles and counts, in the whole file, the body tool's retractions (the
 travel ones, not the switches') and travel; then it writes the body's paths alone (every
 island path: walls, skins, infill; not the PLA around the traces, the towers or the
 switches) as a file of their own and takes its estimate less the start's heat-up, its
@@ -70,11 +70,14 @@ def ours(name: str, folder: Path) -> dict:
     import tpslice.pipeline as pipeline
     from tpslice.gcode.writer import render_gcode
     from tpslice.model.toolpath import BODY_TOOL, CONDUCTIVE_TOOL, Layer, PrintPlan
-    from tpslice.profiles import load_profile
+    from tpslice.profiles.loader import load_profile_file
 
-    printer = load_profile("snapmaker-j1s", "printer")
-    body, trace = load_profile("pla", "material"), load_profile("protopasta-cdp", "material")
-    board = load_profile("arduino-uno-r4", "board")
+    # This tree's profiles, whatever an installed package or the user's folder holds.
+    shipped = ROOT / "profiles"
+    printer = load_profile_file(shipped / "printers" / "snapmaker-j1s.toml")
+    body = load_profile_file(shipped / "materials" / "pla.toml")
+    trace = load_profile_file(shipped / "materials" / "protopasta-cdp.toml")
+    board = load_profile_file(shipped / "boards" / "arduino-uno-r4.toml")
     captured = {}
     plan_print = pipeline.plan_print
 
