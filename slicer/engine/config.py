@@ -47,7 +47,8 @@ def profile_values(printer: Profile, body: Profile) -> dict[str, str]:
     """What our printer and body-material profiles say, as PrusaSlicer keys."""
     speeds = plan_speeds(printer, body, body)
     width = _number(body["line.width_mm"])
-    wall, infill = _number(speeds.wall), _number(speeds.infill)
+    outer, inner, skin = (_number(speeds.outer_wall), _number(speeds.inner_wall),
+                          _number(speeds.skin))
     values = {
         "perimeters": str(printer["body.wall_count"]),
         "top_solid_layers": str(printer["body.top_layers"]),
@@ -63,12 +64,13 @@ def profile_values(printer: Profile, body: Profile) -> dict[str, str]:
         "deretract_speed": _number(printer["retraction.speed_mm_s"]),
         "retract_before_travel": _number(printer["retraction.min_travel_mm"]),
         "retract_lift": _number(printer["retraction.z_hop_mm"]),
-        "travel_speed": _number(printer["speed.travel_mm_s"]),
+        "travel_speed": _number(printer["speed.body_travel_mm_s"]),
         "travel_speed_z": _number(printer["speed.z_mm_s"]),
-        "first_layer_speed": _number(speeds.first_layer),
-        "external_perimeter_speed": wall, "perimeter_speed": wall,
-        "small_perimeter_speed": wall, "bridge_speed": wall, "gap_fill_speed": wall,
-        "infill_speed": infill, "solid_infill_speed": infill, "top_solid_infill_speed": infill,
+        "first_layer_speed": _number(speeds.body_first_layer),
+        "external_perimeter_speed": outer, "perimeter_speed": inner,
+        "small_perimeter_speed": outer, "bridge_speed": skin, "gap_fill_speed": skin,
+        "infill_speed": _number(speeds.sparse_infill), "solid_infill_speed": skin,
+        "top_solid_infill_speed": skin,
     }
     for kind in ("", "external_perimeter_", "perimeter_", "infill_", "solid_infill_",
                  "top_infill_", "first_layer_"):
