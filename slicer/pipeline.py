@@ -44,6 +44,7 @@ from tpslice.io.points import Points, Wiring, read_points
 from tpslice.model.toolpath import BODY_TOOL, CONDUCTIVE_TOOL
 from tpslice.model.trace_geometry import TraceGeometry
 from tpslice.parallel import parallel_map
+from tpslice.planning.body.overhangs import Overhang, overhang_areas, overhang_groups
 from tpslice.planning.conductive import SweptSolid
 from tpslice.planning.print_plan import plan_print
 from tpslice.planning.resistor.conductor import TraceError
@@ -197,6 +198,8 @@ class PrintRun:
     traces: tuple[ResistorTrace, ...]
     gcode: RenderedGcode
     report: dict[str, Any]
+    #: The body's overhangs past ``body.overhang_angle_deg``, bottom to top.
+    overhangs: tuple[Overhang, ...] = ()
 
 
 def run_print(model_path: Path, points_path: Path, printer: Profile, body: Profile,
@@ -225,11 +228,19 @@ def run_print(model_path: Path, points_path: Path, printer: Profile, body: Profi
     title = f"tpslice {prepared.model.path.name} {len(prepared.points.touchpoints)} touchpoints"
     with step("planning the layers"):
         plan = plan_print(designed.slices, traces, printer, body, trace, title)
+        overhangs = _overhangs(designed.slices, printer["body.overhang_angle_deg"])
     with step("writing the G-code"):
         gcode = render_gcode(plan, printer, {BODY_TOOL: body, CONDUCTIVE_TOOL: trace})
     report = _print_report(prepared, design, cuts, len(plan.layers), gcode)
     design_run = DesignRun(prepared.model, prepared.points, prepared.template, design, report)
-    return PrintRun(design_run, traces, gcode, report)
+    return PrintRun(design_run, traces, gcode, report, overhangs)
+
+
+def _overhangs(slices: Slices, angle_deg: float) -> tuple[Overhang, ...]:
+    """The model's overhangs past ``angle_deg`` from vertical."""
+    h = slices.layer_height_mm
+    areas = overhang_areas(slices.sections, h, angle_deg)
+    return tuple(overhang_groups(slices.sections, areas, h, angle_deg))
 
 
 @dataclass(frozen=True, eq=False)

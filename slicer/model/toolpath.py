@@ -27,6 +27,10 @@ class Feature(StrEnum):
     WALL_INNER = "WALL-INNER"
     FILL = "FILL"
     SKIN = "SKIN"
+    # Skin laid over sparse infill or air (`tpslice.planning.body.bridges`).
+    BRIDGE = "BRIDGE"
+    # PLA under the body's overhangs (`tpslice.planning.body.supports`).
+    SUPPORT = "SUPPORT"
     TRACE = "TRACE"
     VIA = "VIA"
     CONDUCTOR = "CONDUCTOR"

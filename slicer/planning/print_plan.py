@@ -20,10 +20,18 @@ from shapely.geometry.base import BaseGeometry
 from tpslice.model.toolpath import BODY_TOOL, CONDUCTIVE_TOOL, Feature, PrintPlan, Toolpath
 from tpslice.model.trace_geometry import TraceGeometry
 from tpslice.parallel import parallel_map
+from tpslice.planning.body.bridges import BridgeSettings, solid_below
 from tpslice.planning.body.gap_fill import MAX_GAP_LINE_MM, channel_fill, gap_midlines
 from tpslice.planning.body.layers import assemble_layers, first_tool, purge_lines
+from tpslice.planning.body.overhangs import overhang_areas
 from tpslice.planning.body.prime_tower import PRIME_SPEED_MM_S, place_towers
 from tpslice.planning.body.region import body_paths, interiors
+from tpslice.planning.body.supports import (
+    SupportSettings,
+    conductive_keep_out,
+    support_columns,
+    support_toolpaths,
+)
 from tpslice.planning.conductive import conductive_toolpaths, union_of_sections
 from tpslice.planning.resistor.trace import ResistorTrace
 from tpslice.planning.slices import Slices
@@ -56,12 +64,15 @@ def layer_toolpaths(slices: Slices, traces: tuple[ResistorTrace, ...], printer: 
     """Each layer's toolpaths, unordered, up to the last layer that has any (the parameters
     as `plan_print`'s)."""
     geometry = TraceGeometry.from_profiles(printer, trace)
+    beads = _trace_beads(traces, geometry)
     work = _LayerWork(slices, geometry, plan_speeds(printer, body, trace),
                       interiors(slices.sections, printer["body.bottom_layers"],
                                 printer["body.top_layers"]),
-                      _trace_beads(traces, geometry), body["line.width_mm"],
+                      beads, body["line.width_mm"],
                       trace["line.width_mm"], printer["body.wall_count"],
-                      printer["body.infill_pattern"], printer["body.infill_percent"] / 100)
+                      printer["body.infill_pattern"], printer["body.infill_percent"] / 100,
+                      BridgeSettings.from_profiles(printer, body),
+                      _supports(slices, beads, geometry, printer, body))
     # Layers are independent given the traces: planned on every CPU, in order.
     layer_paths = parallel_map(functools.partial(_layer_toolpaths, work), range(slices.count))
     while layer_paths and not layer_paths[-1]:
@@ -83,6 +94,9 @@ class _LayerWork:
     walls: int
     pattern: str
     density: float
+    bridges: BridgeSettings
+    #: Per layer, the area supports print, and how (None without supports).
+    supports: tuple[list[BaseGeometry], SupportSettings] | None
 
 
 def _layer_toolpaths(work: _LayerWork, layer: int) -> list[Toolpath]:
@@ -127,9 +141,43 @@ def _layer_toolpaths(work: _LayerWork, layer: int) -> list[Toolpath]:
               for line in lines]
     # Leads cross from the tubes into the touchpoint solids: the body keeps clear of them.
     body_region = section.difference(shapely.union_all([solid, tubes, bead_area]))
+    bridges = ((functools.partial(_solid_below, work, layer - 1), work.bridges) if layer
+               else None)
     paths += body_paths(body_region, work.interior[layer], layer, z_top, h, work.walls,
-                        body_width, speeds, first, work.pattern, work.density)
+                        body_width, speeds, first, work.pattern, work.density, bridges)
+    if work.supports is not None:
+        columns, settings = work.supports
+        paths += support_toolpaths(columns[layer], layer, z_top, h, body_width,
+                                   speed(speeds.infill), settings.spacing_mm)
     return paths
+
+
+def _solid_below(work: _LayerWork, layer: int) -> BaseGeometry:
+    """What ``layer`` prints solid (`solid_below`): the body's walls and skins, the
+    conductive solids and the tubes."""
+    slices = work.slices
+    filled = _union([slices.printed_solid(s, layer) for s in slices.solids.conductive]
+                    + [union_of_sections(slices.solids.resistors, slices.z_middle(layer))])
+    return solid_below(slices.sections[layer], work.interior[layer], filled, work.walls,
+                       work.body_width)
+
+
+def _supports(slices: Slices, beads: dict[int, list[tuple[Feature, np.ndarray]]],
+              geometry: TraceGeometry, printer: Profile, body: Profile
+              ) -> tuple[list[BaseGeometry], SupportSettings] | None:
+    """Per layer, the area supports print, when the printer's ``body.supports`` is on."""
+    if not printer["body.supports"]:
+        return None
+    settings = SupportSettings.from_profile(printer)
+    keep_out = parallel_map(
+        lambda layer: conductive_keep_out(slices, [p for _, p in beads.get(layer, [])],
+                                          geometry.width_mm, settings.clearance_mm, layer),
+        range(slices.count))
+    overhangs = overhang_areas(slices.sections, slices.layer_height_mm,
+                               printer["body.overhang_angle_deg"])
+    columns = support_columns(slices.sections, overhangs, keep_out, settings,
+                              body["line.width_mm"])
+    return columns, settings
 
 
 def _assemble(slices: Slices, layer_paths: list[list[Toolpath]], printer: Profile,

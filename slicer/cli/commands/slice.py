@@ -49,6 +49,9 @@ def add_parser(commands: Any, common: argparse.ArgumentParser) -> None:
     slice_.add_argument("--field", action="store_true",
                         help="also field-solve each printed resistor (physics, not the "
                              "planner's model; about a minute per 100 kΩ) into the report")
+    slice_.add_argument("--supports", action="store_true",
+                        help="print PLA grid supports under the body's overhangs (profile "
+                             "key printer body.supports)")
     add_set_option(slice_)
     add_profile_options(slice_)
     slice_.set_defaults(handler=_slice)
@@ -72,6 +75,8 @@ def _slice(args: argparse.Namespace, progress: Progress) -> int:
                   {"the model": args.model, "the points file": args.points})
     from tpslice.pipeline import run_design, run_print  # slow to import: after the checks
 
+    if args.supports:
+        args.set = [*args.set, "printer.body.supports=true"]
     printer, body, trace, board = load_run_profiles_with_overrides(args)
     if args.design_only:
         run = run_design(args.model, args.points, printer, trace, board, args.wiring,
@@ -86,6 +91,10 @@ def _slice(args: argparse.Namespace, progress: Progress) -> int:
         run = result.design_run
         outputs = {args.output: result.gcode.text}
         traces = result.traces
+        for overhang in result.overhangs:
+            warning = overhang.warning(printer["body.overhang_angle_deg"],
+                                       printer["body.supports"])
+            print(f"tpslice: warning: {warning}", file=sys.stderr)
         if args.field:
             from tpslice.verify.field_check import add_field_ohms
 
