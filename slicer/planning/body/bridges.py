@@ -81,18 +81,21 @@ def bridge_area(skin: BaseGeometry, below: BaseGeometry, width_mm: float) -> Bas
     return bare.buffer(width_mm, join_style="mitre").intersection(skin)
 
 
-def bridge_lines(area: BaseGeometry, below: BaseGeometry, settings: BridgeSettings
-                 ) -> list[np.ndarray]:
+def bridge_lines(area: BaseGeometry, below: BaseGeometry, settings: BridgeSettings,
+                 height_mm: float) -> list[np.ndarray]:
     """Bridge polylines filling ``area`` (`bridge_area`), one direction per island.
 
     Parameters
     ----------
     area
-        Where the bridge beads go, printer mm (beads stay inside).
+        Where the bridge beads go, printer mm (beads stay inside, as wide as the toolpath
+        says: `BridgeSettings.width_mm`, so that read back they touch nothing beside them).
     below
         What the layer below prints solid: the lines' anchors.
     settings
         Bead and spacing.
+    height_mm
+        Layer height, mm.
 
     Returns
     -------
@@ -103,7 +106,7 @@ def bridge_lines(area: BaseGeometry, below: BaseGeometry, settings: BridgeSettin
     anchors = below.buffer(spacing)
     out: list[np.ndarray] = []
     for island in shapely.get_parts(area):
-        inner = island.buffer(-settings.bead_diameter_mm / 2, join_style="mitre")
+        inner = island.buffer(-settings.width_mm(height_mm) / 2, join_style="mitre")
         if inner.is_empty:
             continue
         angle = bridge_angle(inner, anchors, spacing)

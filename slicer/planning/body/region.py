@@ -57,7 +57,7 @@ def body_paths(region: BaseGeometry, interior: BaseGeometry, layer: int, z_mm: f
             skin = skin.difference(bridged)
             paths += [Toolpath(line, z_mm, Feature.BRIDGE, BODY_TOOL,
                                settings.width_mm(height_mm), height_mm, settings.speed_mm_s)
-                      for line in bridge_lines(bridged, below, settings)]
+                      for line in bridge_lines(bridged, below, settings, height_mm)]
     paths += [Toolpath(line, z_mm, Feature.SKIN, BODY_TOOL, width_mm, height_mm,
                        cap(speeds.infill)) for line in skin_lines(skin, width_mm, angle)]
     if not sparse.is_empty and density > 0:

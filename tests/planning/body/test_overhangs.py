@@ -98,7 +98,7 @@ def test_skin_over_sparse_infill_is_bridged_across_its_short_span() -> None:
     assert settings.width_mm(0.24) == pytest.approx(math.pi * 0.04 / 0.24)
     inner = area.buffer(-0.2, join_style="mitre")
     assert bridge_angle(inner, below.buffer(0.45), 0.45) == 90.0
-    lines = bridge_lines(area, below, settings)
+    lines = bridge_lines(area, below, settings, 0.24)
     steps = np.vstack([np.diff(line, axis=0) for line in lines])
     long = steps[np.hypot(*steps.T) > 1.0]
     assert len(long) >= 40 / 0.45 - 2
