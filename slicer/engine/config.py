@@ -68,7 +68,9 @@ def profile_values(printer: Profile, body: Profile) -> dict[str, str]:
         "travel_speed_z": _number(printer["speed.z_mm_s"]),
         "first_layer_speed": _number(speeds.body_first_layer),
         "external_perimeter_speed": outer, "perimeter_speed": inner,
-        "small_perimeter_speed": outer, "bridge_speed": skin, "gap_fill_speed": skin,
+        "small_perimeter_speed": outer, "gap_fill_speed": skin,
+        "bridge_speed": _number(printer["body.bridge_speed_mm_s"]),
+        "bridge_flow_ratio": _number(printer["body.bridge_flow_ratio"]),
         "infill_speed": _number(speeds.sparse_infill), "solid_infill_speed": skin,
         "top_solid_infill_speed": skin,
     }

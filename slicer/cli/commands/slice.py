@@ -55,6 +55,9 @@ def add_parser(commands: Any, common: argparse.ArgumentParser) -> None:
     slice_.add_argument("--body-config", type=Path, metavar="FILE.ini",
                         help="your own PrusaSlicer settings for the body (with --body-engine "
                              "prusaslicer); keys the merge needs are overridden")
+    slice_.add_argument("--supports", action="store_true",
+                        help="print PLA grid supports under the body's overhangs (profile "
+                             "key printer body.supports)")
     add_set_option(slice_)
     add_profile_options(slice_)
     slice_.set_defaults(handler=_slice)
@@ -81,6 +84,8 @@ def _slice(args: argparse.Namespace, progress: Progress) -> int:
     if args.body_engine is not None:
         # Said once, as a --set after the user's (the later one wins).
         args.set = [*args.set, f"printer.body.engine={args.body_engine}"]
+    if args.supports:
+        args.set = [*args.set, "printer.body.supports=true"]
     printer, body, trace, board = load_run_profiles_with_overrides(args)
     body_config = _body_config(args, printer, body)
     if args.design_only:
@@ -96,6 +101,10 @@ def _slice(args: argparse.Namespace, progress: Progress) -> int:
         run = result.design_run
         outputs = {args.output: result.gcode.text}
         traces = result.traces
+        for overhang in result.overhangs:
+            warning = overhang.warning(printer["body.overhang_angle_deg"],
+                                       printer["body.supports"])
+            print(f"tpslice: warning: {warning}", file=sys.stderr)
         if args.field:
             from tpslice.verify.field_check import add_field_ohms
 
