@@ -185,3 +185,14 @@ def test_a_body_config_needs_the_engine(tmp_path: Path) -> None:
         f"tpslice: error: --body-config {mine} holds PrusaSlicer settings: add --body-engine "
         "prusaslicer (the body engine is builtin)"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["mine.ini"]
+
+
+def test_supports_need_the_built_in_body(tmp_path: Path) -> None:
+    status, stderr = _main("-o", str(tmp_path / "out.gcode"), "--body-engine", "prusaslicer",
+                           "--supports")
+    assert status == 2
+    assert stderr.splitlines() == [
+        "tpslice: error: --supports (printer body.supports) builds supports for the built-in "
+        "body only (PrusaSlicer's would fill the circuit's tubes): drop --supports or use "
+        "--body-engine builtin"]
+    assert list(tmp_path.iterdir()) == []

@@ -138,6 +138,10 @@ def _body_config(args: argparse.Namespace, printer: Any, body: Any) -> dict[str,
                          f"{printer['body.engine']})")
     if not uses_engine:
         return None
+    if printer["body.supports"]:
+        raise InputError("--supports (printer body.supports) builds supports for the built-in "
+                         "body only (PrusaSlicer's would fill the circuit's tubes): drop "
+                         "--supports or use --body-engine builtin")
     find_engine(printer["body.engine_path"])
     user = read_user_config(args.body_config) if args.body_config is not None else None
     overridden = engine_config(printer, body, user).overridden
