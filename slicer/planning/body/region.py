@@ -3,6 +3,7 @@ skins where the model is not solid far enough above and below, and sparse infill
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 
 import shapely
@@ -48,7 +49,8 @@ def body_paths(region: BaseGeometry, interior: BaseGeometry, above: BaseGeometry
     bead ``width_mm`` × ``height_mm``, top at ``z_mm``; on the ``first`` layer every speed is
     capped at the body's first-layer speed."""
     cap = (lambda v: min(v, speeds.body_first_layer)) if first else (lambda v: v)
-    below = _Lazy(bridges[0]) if bridges is not None else None
+    # What the layer below prints solid is found once, and only if some island has skin.
+    below = functools.cache(bridges[0]) if bridges is not None else None
     paths: list[Toolpath] = []
     for island, part in enumerate(polygons_of(region)):
         walls_of, remainder = wall_toolpaths(part, walls, z_mm, height_mm, BODY_TOOL, width_mm,
@@ -102,16 +104,3 @@ def _skin_paths(skin: BaseGeometry, above: BaseGeometry, island: int, z_mm: floa
                  for line in skin_lines(skin.intersection(above), width_mm, angle)]
         skins += order_by_travel(inner, skins[-1].points_mm[-1] if skins else None)
     return skins
-
-
-class _Lazy:
-    """A value made by ``make`` the first time it is asked for."""
-
-    def __init__(self, make: Callable[[], BaseGeometry]) -> None:
-        self.make = make
-        self.value: BaseGeometry | None = None
-
-    def __call__(self) -> BaseGeometry:
-        if self.value is None:
-            self.value = self.make()
-        return self.value
