@@ -59,7 +59,6 @@ def _measure(args: tuple[str, str, str | None], queue: multiprocessing.Queue) ->
 
 
 def _run(model_path: str, points_path: str, wiring: str | None) -> tuple:
-    from tpslice.electrical.circuit import transient_functions
     from tpslice.io.mesh import load_model
     from tpslice.io.points import read_points
     from tpslice.pipeline import run_design
@@ -67,8 +66,6 @@ def _run(model_path: str, points_path: str, wiring: str | None) -> tuple:
 
     printer, trace = load_profile("snapmaker-j1s"), load_profile("protopasta-cdp")
     board = load_profile("arduino-uno-r4")
-    for w in ("single", "double"):
-        transient_functions(w)  # once per process; not the template's cost
     times: dict[str, float] = {}
     started = time.perf_counter()
     model = load_model(Path(model_path), printer)

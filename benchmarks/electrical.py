@@ -2,8 +2,7 @@
 
 - the paper's single-wire grid search for N = 16 (target ≤ 50 ms; the paper's implementation
   takes 0.6–2.7 s per call with a symbolic solver),
-- a whole design (grid search plus the per-conduit optimisation) for N = 4, 9, 16, both wirings,
-- the one-off symbolic derivation of the transients.
+- a whole design (grid search plus the per-conduit optimisation) for N = 4, 9, 16, both wirings.
 """
 
 from __future__ import annotations
@@ -12,7 +11,7 @@ import statistics
 import time
 
 from tpslice.electrical.choose import design_circuit
-from tpslice.electrical.circuit import WIRINGS, transient_functions
+from tpslice.electrical.circuit import WIRINGS
 from tpslice.electrical.design import CircuitRequest, ConduitRequest, DesignParams
 from tpslice.electrical.search import single_wire_grid
 from tpslice.profiles import load_profile
@@ -29,11 +28,6 @@ def _request(wiring: str, n: int, max_ohm: float) -> CircuitRequest:
 
 
 def main() -> None:
-    started = time.perf_counter()
-    for wiring in WIRINGS:
-        transient_functions(wiring)
-    print(f"symbolic derivation (once per process): {time.perf_counter() - started:.2f} s")
-
     params = DesignParams.from_board(load_profile("arduino-uno-r4"))
     runs = []
     for _ in range(30):

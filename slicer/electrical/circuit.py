@@ -1,10 +1,13 @@
-"""Exact RC transients of a touched object, derived once with sympy, evaluated with numpy.
+"""Exact RC transients of a touched object in closed form, evaluated with numpy.
 
 A touch puts the finger's capacitance c between touchpoint p and ground. The rest of the
 circuit is resistive, so the receive pin follows a single exponential from v(0⁺) to v(∞) with
 time constant c·R_th (R_th: the resistance the capacitor sees with the source shorted). The
-three quantities are found symbolically from the node equations of each wiring, including the
-receive pin's input resistance r_in, and lambdified.
+three quantities were found symbolically (sympy) from the node equations of each wiring,
+including the receive pin's input resistance r_in; the closed forms below are sympy's own
+printing of them, so they evaluate bit for bit as its lambdified functions did, without the
+seconds a symbolic solve takes in every process. ``tests/electrical/test_transients.py``
+derives them again and checks that.
 
 Wirings (resistances r_1 … r_N, touchpoint p behind R_till(p) = r_1 + … + r_p):
 
@@ -19,13 +22,11 @@ exactly with c (the log factor does not depend on c).
 
 from __future__ import annotations
 
-import functools
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-import sympy as sp
 
 Wiring = Literal["single", "double"]
 WIRINGS: tuple[Wiring, ...] = ("single", "double")
@@ -75,44 +76,62 @@ class Response:
     tau_s: np.ndarray
 
 
-@functools.cache
+def _single_initial(v_in, v_th, r_a, r_b, r_in, c):
+    return r_b*r_in*v_in/(r_a*r_b + r_a*r_in + r_b*r_in)
+
+
+def _single_final(v_in, v_th, r_a, r_b, r_in, c):
+    return r_in*v_in/(r_a + r_in)
+
+
+def _single_r_th(v_in, v_th, r_a, r_b, r_in, c):
+    return (r_a*r_b + r_a*r_in + r_b*r_in)/(r_a + r_in)
+
+
+def _single_crossing(v_in, v_th, r_a, r_b, r_in, c):
+    return -c*(r_a*r_b + r_a*r_in + r_b*r_in)*np.log(-r_a*r_b*v_th/(r_in**2*v_in) - r_a*v_th/(r_in*v_in) + r_b/r_in - 2*r_b*v_th/(r_in*v_in) + 1 - v_th/v_in + r_b/r_a - r_b*v_th/(r_a*v_in))/(r_a + r_in)  # noqa: E501
+
+
+def _single_response(v_in, v_th, r_a, r_b, r_in, c, t):
+    return r_in*v_in/(r_a + r_in) + (r_b*r_in*v_in/(r_a*r_b + r_a*r_in + r_b*r_in) - r_in*v_in/(r_a + r_in))*np.exp(-t*(r_a + r_in)/(c*(r_a*r_b + r_a*r_in + r_b*r_in)))  # noqa: E501
+
+
+def _double_initial(v_in, v_th, r_a, r_b, r_in, c):
+    return 0
+
+
+def _double_final(v_in, v_th, r_a, r_b, r_in, c):
+    return r_in*v_in/(r_a + r_b + r_in)
+
+
+def _double_r_th(v_in, v_th, r_a, r_b, r_in, c):
+    return (r_a*r_b + r_a*r_in)/(r_a + r_b + r_in)
+
+
+def _double_crossing(v_in, v_th, r_a, r_b, r_in, c):
+    return -c*(r_a*r_b + r_a*r_in)*np.log((r_in*v_in - r_in*v_th - v_th*(r_a + r_b))/(r_in*v_in))/(r_a + r_b + r_in)  # noqa: E501
+
+
+def _double_response(v_in, v_th, r_a, r_b, r_in, c, t):
+    return r_in*v_in/(r_a + r_b + r_in) - r_in*v_in*np.exp(-t*(r_a + r_b + r_in)/(c*(r_a*r_b + r_a*r_in)))/(r_a + r_b + r_in)  # noqa: E501
+
+
+_TRANSIENTS: dict[Wiring, dict[str, Callable[..., np.ndarray]]] = {
+    "single": {"initial": _single_initial, "final": _single_final, "r_th": _single_r_th,
+               "crossing": _single_crossing, "response": _single_response},
+    "double": {"initial": _double_initial, "final": _double_final, "r_th": _double_r_th,
+               "crossing": _double_crossing, "response": _double_response},
+}
+
+
 def transient_functions(wiring: Wiring) -> dict[str, Callable[..., np.ndarray]]:
-    """Symbolic v(0⁺), v(∞), R_th and crossing time of one wiring, lambdified for numpy.
+    """v(0⁺), v(∞), R_th and crossing time of one wiring, as numpy functions.
 
     Each of ``initial``, ``final``, ``r_th`` and ``crossing`` takes ``(v_in, v_th, r_a, r_b,
-    r_in, c)``; ``response`` takes those and the time t (s) and gives the receive-pin voltage.
+    r_in, c)`` (V, V, Ω, Ω, Ω, F; scalars or broadcasting arrays) and gives V, V, Ω and s;
+    ``response`` takes those and the time t (s) and gives the receive-pin voltage, V.
     """
-    v_in, v_th, r_a, r_b, r_in, c, t = sp.symbols("v_in v_th r_a r_b r_in c t", positive=True)
-    v_p, v_q = sp.symbols("v_p v_q")  # touched node, receive node
-    if wiring == "double":
-        # v_in -r_a- p -r_b- q -r_in- 0 ; the capacitor at p.
-        currents_into_p = [(v_in - v_p) / r_a, (v_q - v_p) / r_b]
-        currents_into_q = [(v_p - v_q) / r_b, -v_q / r_in]
-    else:
-        # v_in -r_a- q -r_b- p ; q -r_in- 0 ; the capacitor at p.
-        currents_into_p = [(v_q - v_p) / r_b]
-        currents_into_q = [(v_in - v_q) / r_a, (v_p - v_q) / r_b, -v_q / r_in]
-    kcl_q = sp.Eq(sum(currents_into_q), 0)
-    # t → ∞: the capacitor carries no current.
-    final = sp.solve([sp.Eq(sum(currents_into_p), 0), kcl_q], [v_p, v_q], dict=True)[0][v_q]
-    # t = 0⁺: the uncharged capacitor holds its node at 0 V.
-    initial = sp.solve([kcl_q.subs(v_p, 0)], [v_q], dict=True)[0][v_q]
-    # R_th: 1 A into p with the source at 0 V gives v_p = R_th.
-    zeroed = {v_in: 0}
-    r_th = sp.solve([sp.Eq(sum(i.subs(zeroed) for i in currents_into_p) + 1, 0),
-                     kcl_q.subs(zeroed)], [v_p, v_q], dict=True)[0][v_p]
-    response = final + (initial - final) * sp.exp(-t / (c * r_th))
-    # v(t) = v_th is linear in x = exp(−t/(c·R_th)): solving for x, not t, is exact and
-    # spares sympy's transcendental solver (a third of a second per wiring).
-    x = sp.Symbol("x", positive=True)
-    decay = sp.solve(sp.Eq(final + (initial - final) * x, v_th), x)[0]
-    crossing = -c * r_th * sp.log(decay)
-    args = (v_in, v_th, r_a, r_b, r_in, c)
-    functions = {name: sp.lambdify(args, expr, "numpy") for name, expr in
-                 (("initial", initial), ("final", final), ("r_th", r_th),
-                  ("crossing", crossing))}
-    functions["response"] = sp.lambdify((*args, t), response, "numpy")
-    return functions
+    return _TRANSIENTS[wiring]
 
 
 def split_resistances(wiring: Wiring, resistances_ohm: np.ndarray, lead_ohm: float = 0.0,
