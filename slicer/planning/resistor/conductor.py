@@ -67,8 +67,8 @@ def visit_points(visit: Visit, chords: tuple[Chord, ...] | list[Chord] | None = 
     parts = []
     if visit.lead_in is not None:
         parts.append(visit.lead_in[:-1])
-    for chord in chords:
-        parts.append(np.vstack([chord.start, chord.end]))
+    if chords:
+        parts.append(chord_points(chords))
     if visit.lead_out is not None:
         parts.append(visit.lead_out[1:])
     points = np.vstack(parts)
@@ -83,17 +83,21 @@ def visit_length(visit: Visit, chords: list[Chord], width_mm: float) -> float:
     return effective_length_mm(visit_points(visit, chords), width_mm)
 
 
+def chord_points(chords: tuple[Chord, ...] | list[Chord]) -> np.ndarray:
+    """(2·n, 2) every chord's start and end, in order, printer mm."""
+    return np.array([point for c in chords for point in (c.start, c.end)], dtype=float)
+
+
 def chords_length(chords: list[Chord]) -> float:
     """Length of the chords and the links between them, mm."""
-    points = np.vstack([np.vstack([c.start, c.end]) for c in chords])
-    return polyline_length(points)
+    return polyline_length(chord_points(chords))
 
 
 def chords_line(chords: list[Chord]) -> BaseGeometry | None:
     """The chords and their links as one line (None for no chords)."""
     if not chords:
         return None
-    points = np.vstack([np.vstack([c.start, c.end]) for c in chords])
+    points = chord_points(chords)
     if len(points) < 2 or np.allclose(points, points[0]):
         return shapely.Point(points[0])
     return shapely.LineString(points)

@@ -144,7 +144,8 @@ def _trim_links(chords: tuple[Chord, ...], amount_mm: float, bead_mm: float
         inward = (a.start - a.end) / length  # back along chord k, which is forward on k + 1
         moved[k][1] = moved[k][1] + shift * inward
         moved[k + 1][0] = moved[k + 1][0] + shift * inward
-    return tuple(replace(c, start=m[0], end=m[1]) for c, m in zip(chords, moved, strict=True))
+    return tuple(Chord(m[0], m[1], c.keep_start, c.keep_end)
+                 for c, m in zip(chords, moved, strict=True))
 
 
 def _trim_one_side(chord: Chord, amount_mm: float, bead_mm: float) -> Chord:

@@ -3,8 +3,6 @@ and the links squared so that none meets its chord at an acute corner."""
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 import numpy as np
 
 from tpslice.planning.resistor.chords import Frame
@@ -32,12 +30,13 @@ def square_links(chords: list[Chord], frame: Frame) -> list[Chord]:
             target = u_b + (MAX_LINK_SLANT_MM if high_side else -MAX_LINK_SLANT_MM)
             if a.keep_end or not _keeps_direction(frame.u(a.start), u_a, target):
                 continue
-            out[k] = replace(a, end=a.end + (target - u_a) * axis)
+            out[k] = Chord(a.start, a.end + (target - u_a) * axis, a.keep_start, a.keep_end)
         else:
             target = u_a + (MAX_LINK_SLANT_MM if high_side else -MAX_LINK_SLANT_MM)
             if b.keep_start or not _keeps_direction(frame.u(b.end), u_b, target):
                 continue
-            out[k + 1] = replace(b, start=b.start + (target - u_b) * axis)
+            out[k + 1] = Chord(b.start + (target - u_b) * axis, b.end, b.keep_start,
+                               b.keep_end)
     return out
 
 
