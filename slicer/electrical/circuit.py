@@ -189,7 +189,7 @@ def touch_response(wiring: Wiring, resistances_ohm: np.ndarray, constants: Const
     c = constants.capacitance_f if capacitance_f is None else np.asarray(capacitance_f)
     args = (constants.supply_v, constants.threshold_v, r_a, r_b,
             constants.input_resistance_ohm, c)
-    initial = np.broadcast_to(f["initial"](*args), r_a.shape).astype(float)
+    initial = _initial_v(f, args, r_a.shape)
     final = np.broadcast_to(f["final"](*args), r_a.shape).astype(float)
     tau = np.asarray(f["r_th"](*args)) * c
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -197,6 +197,22 @@ def touch_response(wiring: Wiring, resistances_ohm: np.ndarray, constants: Const
     delay = np.where(initial >= constants.threshold_v, 0.0,
                      np.where(final <= constants.threshold_v, np.inf, crossing))
     return Response(delay, initial, final, np.broadcast_to(tau, r_a.shape))
+
+
+
+def initial_voltage(wiring: Wiring, resistances_ohm: np.ndarray, constants: Constants,
+                    lead_ohm: float = 0.0, tail_ohm: float = 0.0) -> np.ndarray:
+    """v_p(0⁺) of `touch_response` alone (the same values), (..., N), V: what a search that
+    only bounds it needs, without the crossing times."""
+    r_a, r_b = split_resistances(wiring, resistances_ohm, lead_ohm, tail_ohm)
+    args = (constants.supply_v, constants.threshold_v, r_a, r_b,
+            constants.input_resistance_ohm, constants.capacitance_f)
+    return _initial_v(transient_functions(wiring), args, r_a.shape)
+
+
+def _initial_v(functions: dict[str, Callable[..., np.ndarray]], args: tuple,
+               shape: tuple[int, ...]) -> np.ndarray:
+    return np.broadcast_to(functions["initial"](*args), shape).astype(float)
 
 
 def approximate_delays_s(wiring: Wiring, resistances_ohm: np.ndarray,

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tpslice.electrical.circuit import Constants, touch_response
+from tpslice.electrical.circuit import Constants, initial_voltage, touch_response
 
 
 @dataclass(frozen=True)
@@ -159,8 +159,7 @@ def minimum_single_wire_r(n: int, constants: Constants, limits: SearchLimits,
             return minimum_gap_s(d) >= limits.min_gap_s
 
         def initial_ok(r: np.ndarray) -> np.ndarray:
-            v0 = touch_response("single", equal_chain(r1, r, n), constants,
-                                lead_ohm=lead_ohm).initial_v
+            v0 = initial_voltage("single", equal_chain(r1, r, n), constants, lead_ohm=lead_ohm)
             return np.all(v0 <= limits.initial_limit_v, axis=-1)
 
         # The largest r that keeps v_p(0) in bounds (bisect for the first r that breaks it);

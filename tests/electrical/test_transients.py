@@ -6,7 +6,14 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from tpslice.electrical.circuit import WIRINGS, Wiring, transient_functions
+from tpslice.electrical.circuit import (
+    WIRINGS,
+    Constants,
+    Wiring,
+    initial_voltage,
+    touch_response,
+    transient_functions,
+)
 
 NAMES = ("initial", "final", "r_th", "crossing", "response")
 
@@ -61,3 +68,18 @@ def test_closed_forms_give_the_derivations_bits(wiring: Wiring) -> None:
             # Not a constant by accident: the voltages lie between 0 and the supply.
             if name in ("final", "response"):
                 assert np.all((got > 0) & (got < args[0]))
+
+
+@pytest.mark.parametrize("wiring", WIRINGS)
+def test_initial_voltage_is_touch_responses(wiring: Wiring) -> None:
+    rng = np.random.default_rng(7)
+    chains = 10 ** rng.uniform(3, 7, (25, 5))
+    constants = Constants()
+    alone = initial_voltage(wiring, chains, constants, lead_ohm=1.5e3, tail_ohm=2e3)
+    whole = touch_response(wiring, chains, constants, lead_ohm=1.5e3, tail_ohm=2e3).initial_v
+    assert alone.shape == (25, 5)
+    assert np.array_equal(alone, whole)
+    if wiring == "single":  # behind r_1, the touched node's share of the supply
+        assert np.all((alone > 0) & (alone < constants.supply_v))
+    else:  # the uncharged capacitor holds the chain's far end at 0 V
+        assert np.all(alone == 0.0)
