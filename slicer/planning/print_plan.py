@@ -99,6 +99,8 @@ class _LayerPlan:
 def _layer_plans(slices: Slices, traces: tuple[ResistorTrace, ...], printer: Profile,
                  body: Profile, trace: Profile, builtin_body: bool) -> list[_LayerPlan]:
     """`_LayerPlan` of each layer up to the last one that prints anything."""
+    # Every layer (and the supports) asks for the conductive solids' sections: cut once.
+    slices.keep_printed(slices.solids.conductive)
     geometry = TraceGeometry.from_profiles(printer, trace)
     beads = _trace_beads(traces, geometry)
     work = _LayerWork(slices, geometry, plan_speeds(printer, body, trace),

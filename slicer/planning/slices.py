@@ -9,10 +9,13 @@ print plan (`tpslice.planning.print_plan`).
 from __future__ import annotations
 
 import functools
+import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 from shapely.geometry.base import BaseGeometry
 
+from tpslice.parallel import parallel_map
 from tpslice.planning.conductive import CircuitSolids, SweptSolid, circuit_solids
 from tpslice.planning.slicing import EMPTY, layer_count, layer_middles_mm, mesh_sections
 from tpslice.profiles import Profile
@@ -72,6 +75,22 @@ class Slices:
                 cache[key] = (solid.section(z).intersection(self.sections[layer])
                               if low < z < high else EMPTY)
         return cache[key]
+
+    def keep_printed(self, solids: Sequence[SweptSolid]) -> None:
+        """Cut every printed section (`printed_solid`) of ``solids`` not kept yet, spread
+        over the CPUs, and keep them here: forked workers then inherit them rather than
+        each cutting the same ones again."""
+        h = self.layer_height_mm
+        missing = []
+        for solid in solids:
+            low, high = solid.z_range()
+            # Every layer whose middle may lie inside the solid (the others print nothing).
+            for layer in range(max(0, math.floor(low / h)), min(self.count, math.ceil(high / h))):
+                if (id(solid), layer) not in self._solid_cache:
+                    missing.append((solid, layer))
+        cut = parallel_map(lambda job: self.printed_solid(*job), missing)
+        for (solid, layer), section in zip(missing, cut, strict=True):
+            self._solid_cache[(id(solid), layer)] = section
 
 
 def slice_model(template: CircuitTemplate, printer: Profile,

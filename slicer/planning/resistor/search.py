@@ -151,6 +151,9 @@ def plan_traces(slices: Slices, geometry: TraceGeometry,
                 for conduit in slices.solids.resistors}
     spaces = {key: conduit_space(slices, conduit, geometry)
               for key, conduit in conduits.items() if key not in cache}
+    # The leads of every trial reach into the end solids: their sections are cut once.
+    slices.keep_printed(list(dict.fromkeys(slices.solids.point(name) for key in spaces
+                                           for name in conduits[key].ends)))
 
     def regions_of(key: bytes) -> dict[int, BaseGeometry]:
         first, last = spaces[key].layers

@@ -1,0 +1,60 @@
+"""The conductive solids' printed sections, cut once (in workers) and kept for every stage."""
+
+from __future__ import annotations
+
+import functools
+from pathlib import Path
+
+import pytest
+import shapely
+
+from tpslice.parallel import JOBS_VARIABLE
+from tpslice.pipeline import run_design
+from tpslice.planning.conductive import SweptSolid
+from tpslice.planning.slices import slice_model
+from tpslice.profiles import load_profile
+from tpslice.routing.template import CircuitTemplate
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@functools.cache
+def _keypad_template() -> CircuitTemplate:
+    """The keypad-4 example's routed template (designed once tests run)."""
+    example = ROOT / "examples" / "keypad-4"
+    return run_design(example / "model.stl", example / "points.json",
+                      load_profile("snapmaker-j1s"), load_profile("protopasta-cdp"),
+                      load_profile("arduino-uno-r4")).template
+
+
+@pytest.mark.parametrize("jobs", ["2", "1"])
+def test_kept_printed_sections_are_the_ones_printed_solid_cuts(
+        jobs: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv(JOBS_VARIABLE, jobs)
+    printer = load_profile("snapmaker-j1s")
+    template = _keypad_template()
+    kept = slice_model(template, printer)
+    fresh = slice_model(template, printer, kept.sections)
+    solids = kept.solids.conductive
+    kept.keep_printed(solids)
+
+    def no_cutting(*args: object) -> None:
+        raise AssertionError("cut again")
+
+    # Everything asked of the kept slices now comes from what was kept, bit for bit what
+    # cutting it here gives (in these slices' own solids, which are the same balls and tubes).
+    monkeypatch.setattr(SweptSolid, "section", no_cutting)
+    answers = [[kept.printed_solid(solid, layer) for layer in range(kept.count)]
+               for solid in solids]
+    monkeypatch.undo()
+    printed = 0
+    for solid, fresh_solid, row in zip(solids, fresh.solids.conductive, answers, strict=True):
+        assert solid.name == fresh_solid.name
+        for layer, section in enumerate(row):
+            expected = fresh.printed_solid(fresh_solid, layer)
+            assert shapely.to_wkb(section) == shapely.to_wkb(expected), (solid.name, layer)
+            printed += not section.is_empty
+    # Every touchpoint ball prints on several layers.
+    assert printed >= 4 * 5
+    assert all(any(not s.is_empty for s in row)
+               for solid, row in zip(solids, answers, strict=True) if solid.kind == "touchpoint")
