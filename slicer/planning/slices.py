@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from shapely.geometry.base import BaseGeometry
@@ -55,7 +55,7 @@ class Slices:
 
     def section(self, solid: SweptSolid, z_mm: float, grow_mm: float) -> BaseGeometry:
         """A solid's section grown by ``grow_mm`` (cached: conduits share their neighbours')."""
-        key = (id(solid), round(z_mm, 6), round(grow_mm, 6))
+        key = _section_key(solid, z_mm, grow_mm)
         cache = self._solid_cache
         if key not in cache:
             low, high = solid.z_range(grow_mm)
@@ -76,21 +76,38 @@ class Slices:
                               if low < z < high else EMPTY)
         return cache[key]
 
+    def keep_sections(self, wanted: Sequence[tuple[SweptSolid, float, float]]) -> None:
+        """Cut every `section` (solid, z, grow) in ``wanted`` not kept yet, spread over the
+        CPUs, and keep them here: forked workers then inherit them rather than each cutting
+        the same ones again (neighbouring conduits ask for each other's)."""
+        missing: dict[tuple, tuple] = {}
+        for job in wanted:
+            missing.setdefault(_section_key(*job), job)
+        self._keep(missing, lambda job: self.section(*job))
+
     def keep_printed(self, solids: Sequence[SweptSolid]) -> None:
         """Cut every printed section (`printed_solid`) of ``solids`` not kept yet, spread
-        over the CPUs, and keep them here: forked workers then inherit them rather than
-        each cutting the same ones again."""
+        over the CPUs, and keep them here (as `keep_sections`)."""
         h = self.layer_height_mm
-        missing = []
+        missing = {}
         for solid in solids:
             low, high = solid.z_range()
             # Every layer whose middle may lie inside the solid (the others print nothing).
             for layer in range(max(0, math.floor(low / h)), min(self.count, math.ceil(high / h))):
-                if (id(solid), layer) not in self._solid_cache:
-                    missing.append((solid, layer))
-        cut = parallel_map(lambda job: self.printed_solid(*job), missing)
-        for (solid, layer), section in zip(missing, cut, strict=True):
-            self._solid_cache[(id(solid), layer)] = section
+                missing[(id(solid), layer)] = (solid, layer)
+        self._keep(missing, lambda job: self.printed_solid(*job))
+
+    def _keep(self, jobs: dict[tuple, tuple], cut: Callable[[tuple], BaseGeometry]) -> None:
+        """Cache ``cut(job)`` under each key of ``jobs`` not cached yet, cut in workers."""
+        missing = [(key, job) for key, job in jobs.items() if key not in self._solid_cache]
+        sections = parallel_map(lambda item: cut(item[1]), missing)
+        for (key, _), section in zip(missing, sections, strict=True):
+            self._solid_cache[key] = section
+
+
+def _section_key(solid: SweptSolid, z_mm: float, grow_mm: float) -> tuple:
+    """The cache key of a grown solid's section (heights equal to 1 nm are one)."""
+    return (id(solid), round(z_mm, 6), round(grow_mm, 6))
 
 
 def slice_model(template: CircuitTemplate, printer: Profile,

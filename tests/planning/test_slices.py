@@ -58,3 +58,27 @@ def test_kept_printed_sections_are_the_ones_printed_solid_cuts(
     assert printed >= 4 * 5
     assert all(any(not s.is_empty for s in row)
                for solid, row in zip(solids, answers, strict=True) if solid.kind == "touchpoint")
+
+
+def test_kept_grown_sections_are_the_ones_section_cuts(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv(JOBS_VARIABLE, "2")
+    printer = load_profile("snapmaker-j1s")
+    template = _keypad_template()
+    kept = slice_model(template, printer)
+    fresh = slice_model(template, printer, kept.sections)
+    h = kept.layer_height_mm
+    heights = [round(k * h, 6) for k in range(0, kept.count, 3)]
+    wanted = [(solid, z, 0.3) for solid in kept.solids.conduits for z in heights]
+    # Asked twice (neighbouring conduits ask for each other's): cut once.
+    kept.keep_sections(wanted + wanted[:5])
+
+    def no_cutting(*args: object) -> None:
+        raise AssertionError("cut again")
+
+    monkeypatch.setattr(SweptSolid, "section", no_cutting)
+    answers = [kept.section(solid, z, grow) for solid, z, grow in wanted]
+    monkeypatch.undo()
+    index = {solid.name: solid for solid in fresh.solids.conduits}
+    expected = [fresh.section(index[solid.name], z, grow) for solid, z, grow in wanted]
+    assert [shapely.to_wkb(a) for a in answers] == [shapely.to_wkb(e) for e in expected]
+    assert sum(not a.is_empty for a in answers) >= len(kept.solids.conduits) * 3

@@ -18,10 +18,16 @@ from shapely.geometry.base import BaseGeometry
 from tpslice.errors import InputError
 from tpslice.model.trace_geometry import TraceGeometry
 from tpslice.parallel import parallel_map
+from tpslice.planning.conductive import SweptSolid
 from tpslice.planning.resistor.chords import Frame, level_sampler
 from tpslice.planning.resistor.conductor import TraceError
 from tpslice.planning.resistor.leads import EndSolids, SolidTarget
-from tpslice.planning.resistor.space import ConduitSpace, conduit_key, conduit_space
+from tpslice.planning.resistor.space import (
+    ConduitSpace,
+    conduit_key,
+    conduit_space,
+    region_parts,
+)
 from tpslice.planning.resistor.stretches import STRETCH_MM, monotone_runs, stretches
 from tpslice.planning.resistor.thread import thread
 from tpslice.planning.resistor.trace import ResistorTrace
@@ -133,6 +139,29 @@ def _known(regions: dict[int, BaseGeometry], region: Callable[[int], BaseGeometr
     return lambda j: regions[j] if j in regions else region(j)
 
 
+def _keep_regions(slices: Slices, geometry: TraceGeometry, conduits: dict[bytes, SweptSolid],
+                  spaces: dict[bytes, ConduitSpace]) -> None:
+    """Give each of ``spaces`` (by conduit key) its levels' regions, made once, so the
+    phases, threaded in other workers, need not section anything again; the end solids'
+    sections that leads reach for, and the levels' sections of neighbouring solids (which
+    neighbouring conduits share), are cut once before the regions are made of them."""
+    slices.keep_printed(list(dict.fromkeys(slices.solids.point(name) for key in spaces
+                                           for name in conduits[key].ends)))
+    parts = {key: region_parts(slices, conduits[key], geometry) for key in spaces}
+    levels = [(key, j) for key in spaces
+              for j in range(spaces[key].layers[0], spaces[key].layers[1] + 1)]
+    inner = parallel_map(lambda level: parts[level[0]].inner(level[1]), levels)
+    slices.keep_sections([job for (key, j), inside in zip(levels, inner, strict=True)
+                          if not inside.is_empty for job in parts[key].forbidding(j)])
+    made = parallel_map(lambda item: parts[item[0][0]].allowed(item[1], item[0][1]),
+                        list(zip(levels, inner, strict=True)))
+    regions: dict[bytes, dict[int, BaseGeometry]] = {key: {} for key in spaces}
+    for (key, j), region in zip(levels, made, strict=True):
+        regions[key][j] = region
+    for key in spaces:
+        spaces[key] = replace(spaces[key], region=_known(regions[key], spaces[key].region))
+
+
 def plan_traces(slices: Slices, geometry: TraceGeometry,
                 cache: dict[bytes, ResistorTrace] | None = None) -> tuple[ResistorTrace, ...]:
     """The longest conductor found in every resistor conduit, in series order (uncut).
@@ -151,18 +180,7 @@ def plan_traces(slices: Slices, geometry: TraceGeometry,
                 for conduit in slices.solids.resistors}
     spaces = {key: conduit_space(slices, conduit, geometry)
               for key, conduit in conduits.items() if key not in cache}
-    # The leads of every trial reach into the end solids: their sections are cut once.
-    slices.keep_printed(list(dict.fromkeys(slices.solids.point(name) for key in spaces
-                                           for name in conduits[key].ends)))
-
-    def regions_of(key: bytes) -> dict[int, BaseGeometry]:
-        first, last = spaces[key].layers
-        return {j: spaces[key].region(j) for j in range(first, last + 1)}
-
-    # Each conduit's regions once (they share the sections of their neighbours), so the
-    # phases, threaded in other workers, need not section anything again.
-    for key, regions in zip(list(spaces), parallel_map(regions_of, list(spaces)), strict=True):
-        spaces[key] = replace(spaces[key], region=_known(regions, spaces[key].region))
+    _keep_regions(slices, geometry, conduits, spaces)
 
     def thread_job(job: tuple[bytes, int, tuple[float, ...]]) -> Trial:
         key, phase, angles = job

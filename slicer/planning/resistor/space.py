@@ -67,25 +67,62 @@ def conduit_key(slices: Slices, conduit: SweptSolid, geometry: TraceGeometry) ->
     return digest.digest()
 
 
-def conduit_space(slices: Slices, conduit: SweptSolid, geometry: TraceGeometry) -> ConduitSpace:
-    """Where the trace of one resistor conduit may run (see `ConduitSpace`)."""
+@dataclass(frozen=True, eq=False)
+class RegionParts:
+    """How a conduit's `ConduitSpace.region` is made, in steps that can run apart.
+
+    Attributes
+    ----------
+    inner
+        ``inner(j)``: the conduit's section inset by the gap through level ``j``'s layers.
+    forbidding
+        ``forbidding(j)``: the (solid, z, grow) sections (`Slices.section`) of the solids
+        near the conduit that level ``j`` keeps clear of.
+    allowed
+        ``allowed(inner, j)``: the region from level ``j``'s ``inner`` and those sections.
+    """
+
+    inner: Callable[[int], BaseGeometry]
+    forbidding: Callable[[int], list[tuple[SweptSolid, float, float]]]
+    allowed: Callable[[BaseGeometry, int], BaseGeometry]
+
+    def region(self, j: int) -> BaseGeometry:
+        """Where the trace centreline may run on level ``j`` (see `ConduitSpace`)."""
+        return self.allowed(self.inner(j), j)
+
+
+def region_parts(slices: Slices, conduit: SweptSolid, geometry: TraceGeometry) -> RegionParts:
+    """The steps of one resistor conduit's region per level (see `RegionParts`)."""
     h, gap, width = geometry.layer_height_mm, geometry.insulation_gap_mm, geometry.width_mm
     near = _near_solids(slices, conduit, gap)
 
-    def region(j: int) -> BaseGeometry:
+    def inner(j: int) -> BaseGeometry:
         z_low, z_high = j * h, (j + geometry.layers) * h
-        inner = conduit.section(z_low + 1e-6, -gap).intersection(
+        return conduit.section(z_low + 1e-6, -gap).intersection(
             conduit.section(z_high - 1e-6, -gap))
-        if inner.is_empty:
-            return EMPTY
+
+    def forbidding(j: int) -> list[tuple[SweptSolid, float, float]]:
+        z_low, z_high = j * h, (j + geometry.layers) * h
         heights = [round(z_low - gap, 6), *(round((j + k) * h, 6)
                                             for k in range(geometry.layers + 1)),
                    round(z_high + gap, 6)]
-        forbidden = [slices.section(solid, z, gap) for solid in near for z in heights]
+        return [(solid, z, gap) for solid in near for z in heights]
+
+    def allowed(inside: BaseGeometry, j: int) -> BaseGeometry:
+        if inside.is_empty:
+            return EMPTY
+        forbidden = [slices.section(*job) for job in forbidding(j)]
         forbidden = [f for f in forbidden if not f.is_empty]
-        allowed = inner.difference(shapely.union_all(forbidden)) if forbidden else inner
+        allowed = inside.difference(shapely.union_all(forbidden)) if forbidden else inside
         return allowed.buffer(-width / 2)
 
+    return RegionParts(inner, forbidding, allowed)
+
+
+def conduit_space(slices: Slices, conduit: SweptSolid, geometry: TraceGeometry) -> ConduitSpace:
+    """Where the trace of one resistor conduit may run (see `ConduitSpace`)."""
+    h = geometry.layer_height_mm
+    region = region_parts(slices, conduit, geometry).region
     start, end = (slices.solids.point(name) for name in conduit.ends)
     low, high = conduit.z_range()
     first = max(0, math.floor(low / h))
