@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import os
 from collections.abc import Iterator
 from datetime import timedelta
 from pathlib import Path
@@ -15,6 +16,7 @@ from hypothesis import HealthCheck, settings
 from tests.parse import parse_gcode
 from tpslice.cli import main
 from tpslice.gcode.reader import ParsedGcode
+from tpslice.parallel import JOBS_VARIABLE, available_jobs
 
 SMALL_COUPONS = ["--horizontal", "20,30", "--vertical", "2,3", "--samples", "2",
                  "--serpentine-samples", "0"]
@@ -33,10 +35,17 @@ settings.load_profile("ci")
 @pytest.fixture(autouse=True, scope="session")
 def isolated_session_config(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
     """An empty user config directory for the whole session, so session- and module-scoped
-    fixtures (set up before any test's own `isolated_config`) are isolated too."""
+    fixtures (set up before any test's own `isolated_config`) are isolated too.
+
+    The slicer's own workers share the CPUs with the other test workers: each test worker
+    gets its share (forking more workers than CPUs only adds their start and their results'
+    way back)."""
     with pytest.MonkeyPatch.context() as patch:
         config = tmp_path_factory.mktemp("session-config")
         patch.setenv("TPSLICE_CONFIG_DIR", str(config))
+        if JOBS_VARIABLE not in os.environ:
+            test_workers = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
+            patch.setenv(JOBS_VARIABLE, str(max(1, available_jobs() // test_workers)))
         yield config
 
 

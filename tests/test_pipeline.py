@@ -287,8 +287,9 @@ def test_the_same_command_gives_byte_identical_output(job: Job, tmp_path: Path,
                                                      monkeypatch: pytest.MonkeyPatch) -> None:
     if job.model.parent.name != "keypad-4":
         pytest.skip("checked on one example")
-    # Again, and in one process this time: the workers must not change a byte.
-    monkeypatch.setenv(JOBS_VARIABLE, "1")
+    # Again, with two workers this time (the suite gives each test worker its share of the
+    # CPUs, often one): how many workers ran must not change a byte.
+    monkeypatch.setenv(JOBS_VARIABLE, "2")
     out = tmp_path / "again.gcode"
     assert run_cli(str(job.model), str(job.model.parent / "points.json"), "-o", str(out),
                    "-q") == 0
