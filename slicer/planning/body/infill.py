@@ -2,8 +2,10 @@
 
 Pure geometry: a region and a layer height in, polylines out. The gyroid is the level set
 sin x cos y + sin y cos z + sin z cos x = 0 of the scaled coordinates, contoured per layer with
-contourpy (matplotlib's contouring engine); its period is chosen so that walls of one bead
-width fill the asked fraction of the volume.
+contourpy (matplotlib's contouring engine). Its period follows PrusaSlicer's convention for
+"density" (FillGyroid: the wave spacing is the line spacing over density × 2.44), so that a
+density prints the plastic PrusaSlicer would: 1.2 × the density of the volume, our beads being
+one width wide.
 """
 
 from __future__ import annotations
@@ -19,16 +21,20 @@ from shapely.geometry.base import BaseGeometry
 from tpslice.geometry.fill import join_zigzag, line_normal, rectilinear_lines
 from tpslice.planning.body.connect import connect_along_boundary
 
-#: Area of the gyroid surface in a cubic cell of side a, divided by a².
-_GYROID_AREA_PER_CELL = 3.0915
+#: PrusaSlicer's gyroid density adjustment: its waves are 2π · spacing / (density × this)
+#: apart, for the weight a density is expected to give.
+GYROID_DENSITY_ADJUST = 2.44
 _GRID_PER_PERIOD = 16
 #: Longest link of connected gyroid along the region's boundary, in gyroid periods.
 LINK_PERIODS = 2.0
 
 
 def gyroid_period_mm(line_width_mm: float, density: float) -> float:
-    """Cell size at which gyroid walls one bead wide fill ``density`` of the volume, mm."""
-    return _GYROID_AREA_PER_CELL * line_width_mm / density
+    """Gyroid period for a bead ``line_width_mm`` wide at ``density`` (0–1), mm: PrusaSlicer's
+    for its line spacing, scaled by width over spacing, as its beads hold a spacing's worth of
+    plastic and ours a width's (the same plastic per area: 2π w / (2.44 d), 5.8 mm at
+    0.45 mm and 20 %)."""
+    return 2 * math.pi * line_width_mm / (GYROID_DENSITY_ADJUST * density)
 
 
 def gyroid_lines(region: BaseGeometry, z_mm: float, line_width_mm: float,
@@ -103,26 +109,49 @@ def skin_lines(region: BaseGeometry, line_width_mm: float, angle_deg: float,
 
 def _monotonic_zigzag(lines: list[np.ndarray], region: BaseGeometry, spacing_mm: float,
                       angle_deg: float) -> list[np.ndarray]:
-    """Lines in scan order (as `rectilinear_lines` sorts them), each turned to start at the
-    end nearer the last one's end and joined to it when it lies on the next scan line, the
-    join is short and stays inside ``region``."""
+    """Lines laid monotonically: each after every line of the scan line before that its bead
+    touches (their spans along the lines overlap), so no bead is ever laid between two that
+    stand; among the lines that may go next, the one with the end nearest the nozzle (a
+    hole's two sides are filled one after the other, not crossed for every scan line). A line
+    joins the last one when it lies on the next scan line, the join is short and stays
+    inside ``region``."""
     if not lines:
         return []
     allowed = region.buffer(1e-6)
     shapely.prepare(allowed)
     normal = line_normal(angle_deg)
+    direction = np.array([np.cos(np.radians(angle_deg)), np.sin(np.radians(angle_deg))])
     scan = np.round((np.array([line[0] @ normal for line in lines])
                      - float(lines[0][0] @ normal)) / spacing_mm).astype(int)
-    chains: list[list[np.ndarray]] = [[lines[0]]]
-    for k in range(1, len(lines)):
-        tail = chains[-1][-1][-1]
-        line = lines[k]
-        if np.hypot(*(line[-1] - tail)) < np.hypot(*(line[0] - tail)):
-            line = line[::-1]
-        joins = (scan[k] == scan[k - 1] + 1 and np.hypot(*(line[0] - tail)) <= 2.5 * spacing_mm
-                 and allowed.covers(shapely.LineString([tail, line[0]])))
+    along = np.array([sorted((float(line[0] @ direction), float(line[-1] @ direction)))
+                      for line in lines])
+    waiting = np.zeros(len(lines), dtype=int)
+    after: list[list[int]] = [[] for _ in lines]
+    for k in range(len(lines)):
+        below = np.flatnonzero((scan == scan[k] - 1) & (along[:, 0] < along[k, 1])
+                               & (along[k, 0] < along[:, 1]))
+        waiting[k] = len(below)
+        for j in below:
+            after[j].append(k)
+    ready = [k for k in range(len(lines)) if waiting[k] == 0]
+    ends = np.array([[line[0], line[-1]] for line in lines])
+    chains: list[list[np.ndarray]] = []
+    position, last_scan = lines[0][0], None
+    while ready:
+        gaps = np.hypot(*(ends[ready] - position).transpose(2, 0, 1))
+        pick, end = np.unravel_index(int(np.argmin(gaps)), gaps.shape)
+        k = ready.pop(int(pick))
+        line = lines[k] if end == 0 else lines[k][::-1]
+        joins = (last_scan is not None and scan[k] == last_scan + 1
+                 and gaps[pick, end] <= 2.5 * spacing_mm
+                 and allowed.covers(shapely.LineString([position, line[0]])))
         if joins:
             chains[-1].append(line)
         else:
             chains.append([line])
+        position, last_scan = line[-1], scan[k]
+        for j in after[k]:
+            waiting[j] -= 1
+            if waiting[j] == 0:
+                ready.append(j)
     return [np.vstack(chain) for chain in chains]

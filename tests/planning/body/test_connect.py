@@ -20,7 +20,7 @@ REGION = box(0, 0, 60, 60).difference(Point(20, 20).buffer(3)).difference(
     Point(40, 35).buffer(3))
 
 
-@pytest.mark.parametrize(("z_mm", "most"), [(2.4, 2), (2.64, 3), (5.0, 1)])
+@pytest.mark.parametrize(("z_mm", "most"), [(2.4, 2), (2.64, 3), (5.0, 3)])
 def test_the_gyroid_of_a_region_is_a_few_paths_holding_every_piece(z_mm: float,
                                                                    most: int) -> None:
     pieces = gyroid_lines(REGION, z_mm, 0.45, 0.2)

@@ -54,20 +54,47 @@ def test_each_island_is_printed_whole_walls_first_outer_after_inner_then_infill(
     assert walls == [Feature.WALL_INNER, Feature.WALL_OUTER] * 2
 
 
-def test_the_top_skin_is_monotonic_and_keeps_its_order() -> None:
-    paths = _plan(interior=EMPTY)  # all skin; ``above`` is the region: internal skin
+def _scan_lines(paths: list[Toolpath], angle_deg: float) -> np.ndarray:
+    """(k, 4) scan line index, span start and end along the lines (mm), and print rank of
+    every fill line (a segment along ``angle_deg`` over 1.2 mm long) of the paths in order."""
+    direction = np.array([np.cos(np.radians(angle_deg)), np.sin(np.radians(angle_deg))])
+    normal = np.array([-direction[1], direction[0]])
+    rows = []
+    for path in paths:
+        for a, b in itertools.pairwise(path.points_mm):
+            step = b - a
+            if np.hypot(*step) > 1.2 and abs(abs(step @ direction) - np.hypot(*step)) < 1e-6:
+                spans = sorted((float(a @ direction), float(b @ direction)))
+                rows.append((float(a @ normal), *spans, len(rows)))
+    table = np.array(rows)
+    table[:, 0] = np.round((table[:, 0] - table[:, 0].min()) / 0.45)
+    return table
+
+
+def test_the_top_skin_is_monotonic_and_fills_a_hole_s_sides_one_after_the_other() -> None:
+    inner = body_paths(REGION, EMPTY, REGION, 10, 2.64, 0.24, 2, 0.45, SPEEDS, False,
+                       "gyroid", 0.2)  # ``above`` is the region: internal skin
     top = body_paths(REGION, EMPTY, EMPTY, 10, 2.64, 0.24, 2, 0.45, SPEEDS, False, "gyroid",
                      0.2)
     skins = [p for p in order_islands(top, np.array([0.0, 0.0])) if p.feature is Feature.SKIN
              and p.island == 0]
-    normal = np.array([-np.sin(np.radians(45)), np.cos(np.radians(45))])
-    offsets = [np.concatenate([p.points_mm @ normal]) for p in skins]
-    # Around the hole the lines of both sides alternate: every path's first scan line is
-    # at or past the last one's, in one direction.
-    firsts = [o[0] for o in offsets]
-    steps = np.diff(firsts)
-    assert (steps >= -1e-6).all() or (steps <= 1e-6).all()
-    assert len(skins) > len([p for p in paths if p.feature is Feature.SKIN and p.island == 0])
+    lines = _scan_lines(skins, 45.0)
+    assert len(lines) > 30
+    # Every line is laid after each line it touches on the scan line on one side (one side
+    # for all of them): never between two beads that stand already.
+    touching = ((lines[:, None, 1] < lines[None, :, 2]) & (lines[None, :, 1] < lines[:, None, 2]))
+    for side in (1, -1):
+        neighbour = touching & (lines[None, :, 0] == lines[:, None, 0] - side)
+        if (lines[None, :, 3] < lines[:, None, 3])[neighbour].all():
+            break
+    else:
+        raise AssertionError("the top skin is not monotonic")
+    # Around the hole (6 mm across) the lines do not cross it for every scan line: the
+    # travel between the skin's paths is a few hole widths, not one per line.
+    travel = sum(np.hypot(*(b.points_mm[0] - a.points_mm[-1]))
+                 for a, b in itertools.pairwise(skins))
+    assert travel < 30.0
+    assert len(skins) > len([p for p in inner if p.feature is Feature.SKIN and p.island == 0])
 
 
 def test_travel_keeps_filament_inside_and_lifts_over_conductive_areas() -> None:
