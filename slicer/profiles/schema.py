@@ -160,8 +160,8 @@ PRINTER_KEYS: tuple[Key, ...] = (
     Key("body.top_layers", int, 4, "Solid layers under every top surface.", 0, 50),
     Key("body.bottom_layers", int, 4, "Solid layers over every bottom surface.", 0, 50),
     Key("body.infill_percent", float, 20.0,
-        "Sparse infill density (the paper: 5–20 %; 0 % adds parasitic capacitance), as "
-        "PrusaSlicer reads it (its gyroid at 20 % fills 24 % of the volume).", 0, 100),
+        "Sparse infill density (the paper: 5–20 %; 0 % adds parasitic capacitance), that "
+        "share of the volume, PrusaSlicer's gyroid spacing for it.", 0, 100),
     Key("body.infill_pattern", str, "gyroid", "Sparse infill pattern.",
         choices=("gyroid", "rectilinear")),
     Key("body.engine", str, "builtin",

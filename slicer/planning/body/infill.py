@@ -3,9 +3,10 @@
 Pure geometry: a region and a layer height in, polylines out. The gyroid is the level set
 sin x cos y + sin y cos z + sin z cos x = 0 of the scaled coordinates, contoured per layer with
 contourpy (matplotlib's contouring engine). Its period follows PrusaSlicer's convention for
-"density" (FillGyroid: the wave spacing is the line spacing over density × 2.44), so that a
-density prints the plastic PrusaSlicer would: 1.2 × the density of the volume, our beads being
-one width wide.
+"density" (FillGyroid: the waves are 2π × the line spacing over density × 2.44 apart), so that
+a density prints the plastic PrusaSlicer's does: about that share of the volume (a layer cuts
+the gyroid surface at a slant, so its sections are shorter than the surface's area per cell
+suggests; the 2.44 makes up for it).
 """
 
 from __future__ import annotations
@@ -32,8 +33,8 @@ LINK_PERIODS = 2.0
 def gyroid_period_mm(line_width_mm: float, density: float) -> float:
     """Gyroid period for a bead ``line_width_mm`` wide at ``density`` (0–1), mm: PrusaSlicer's
     for its line spacing, scaled by width over spacing, as its beads hold a spacing's worth of
-    plastic and ours a width's (the same plastic per area: 2π w / (2.44 d), 5.8 mm at
-    0.45 mm and 20 %)."""
+    plastic and ours a width's (the same plastic per area): 2π w / (2.44 d), 5.8 mm at
+    0.45 mm and 20 %."""
     return 2 * math.pi * line_width_mm / (GYROID_DENSITY_ADJUST * density)
 
 
