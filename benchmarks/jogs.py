@@ -50,8 +50,7 @@ def jog_saved_squares(turn_deg: float, middle_w: float) -> float:
     p2 = p1 + middle * np.array([math.cos(a), math.sin(a)])
     jog = np.array([[0.0, 0.0], p1, p2, p2 + np.array([arm, 0.0])])
     straight = np.array([[0.0, 0.0], [2 * arm, 0.0]])
-    # A sharp jog's arms pass each other: its terminals are split between them.
-    added = field_mm(jog, p2[1] / 2 if turn_deg > 90 else None) - field_mm(straight, None)
+    added = field_mm(jog, p2[1] / 2) - field_mm(straight, None)
     return (middle - added) / W
 
 

@@ -51,10 +51,10 @@ def _network_mm(points: np.ndarray) -> float:
 
 
 def _ends(points: np.ndarray, centres: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The first arm's first mm and the last arm's last mm (split at half the jog's rise
-    where a sharp jog's arms pass each other, as `benchmarks/jogs.py` does)."""
+    """The first arm's first mm and the last arm's last mm (split at half the jog's rise,
+    where a sharp jog's arms pass each other)."""
     x, y = centres[:, 0], centres[:, 1]
-    if len(points) < 4 or points[2, 0] >= points[1, 0]:  # straight on, or arms apart
+    if points[-1, 1] == points[0, 1]:  # straight on
         return x <= points[0, 0] + 1.0, x >= points[-1, 0] - 1.0
     split = (points[0, 1] + points[-1, 1]) / 2
     return ((x <= points[0, 0] + 1.0) & (y <= split), (x >= points[-1, 0] - 1.0) & (y >= split))
