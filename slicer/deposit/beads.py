@@ -16,7 +16,7 @@ import numpy as np
 import shapely
 from scipy.spatial import cKDTree
 
-from tpslice.deposit.corners import SIDE_SHARE, bend_takes_mm
+from tpslice.deposit.corners import corner_saving_mm
 from tpslice.deposit.separation import footprints_apart
 from tpslice.gcode.reader import Extrusions
 from tpslice.profiles import Profile
@@ -68,9 +68,6 @@ class Elements:
         Distinct z of the layers, ascending, mm.
     shape
         (k,) index of its footprint among the distinct ones (copies share one polygon).
-    jog_bead
-        (m,) per bead (indexed by `bead`): True where it is in the middle of a jog, whose
-        bends' rule counts how current cuts across it (`tpslice.deposit.corners`).
     """
 
     start_mm: np.ndarray
@@ -88,7 +85,6 @@ class Elements:
     footprints: np.ndarray
     layer_z_mm: np.ndarray
     shape: np.ndarray
-    jog_bead: np.ndarray
 
     def __len__(self) -> int:
         return len(self.z_mm)
@@ -212,13 +208,13 @@ def bead_elements(start_mm: np.ndarray, end_mm: np.ndarray, z_mm: np.ndarray,
     height = np.asarray(height_mm, float)[owner]
     starts_chain = (index == 0) & ~follows[owner]
     ends_a_chain = (index == pieces[owner] - 1) & ends_chain[owner]
-    conducting, jog_bead = _conducting_mm(end - start, length, np.asarray(width_mm, float),
-                                          follows, pieces, owner, index, corner_scale)
+    conducting = _conducting_mm(end - start, length, np.asarray(width_mm, float), follows,
+                                pieces, owner, index, corner_scale)
     lines = shapely.linestrings(np.stack([el_start, el_end], axis=1))
     footprints, shape = _footprints(lines, el_start, el_end, width, starts_chain, ends_a_chain)
     return Elements(el_start, el_end, z[owner], width, height, layer[owner], rows[owner],
                     owner, length[owner], chain_of_move[owner], along, conducting, footprints,
-                    layer_z, shape, jog_bead)
+                    layer_z, shape)
 
 
 def _footprints(lines: np.ndarray, start: np.ndarray, end: np.ndarray, width: np.ndarray,
@@ -241,21 +237,33 @@ def _footprints(lines: np.ndarray, start: np.ndarray, end: np.ndarray, width: np
 
 def _conducting_mm(steps: np.ndarray, length: np.ndarray, width: np.ndarray,
                    follows: np.ndarray, pieces: np.ndarray, owner: np.ndarray,
-                   index: np.ndarray, corner_scale: float = 1.0
-                   ) -> tuple[np.ndarray, np.ndarray]:
-    """Each element's length less its share of the bends (see `Elements.conducting_mm`), and
-    which beads are a jog's middle.
+                   index: np.ndarray, corner_scale: float = 1.0) -> np.ndarray:
+    """Each element's length less its share of the bends (see `Elements.conducting_mm`).
 
-    What the bends take off each bead's start and end (`tpslice.deposit.corners.bend_takes_mm`)
-    comes off the elements nearest the bend, at most `SIDE_SHARE` of an element at each end.
+    A bend takes at most half of each bead beside it; half of what it takes comes off each
+    of the two, from the elements nearest the bend (at most half an element's length each).
     """
-    off_start, off_end, jog_bead = bend_takes_mm(steps, width, follows, corner_scale)
+    off_end = np.zeros(len(length))      # taken off each bead at its end, mm
+    off_start = np.zeros(len(length))
+    joined = np.flatnonzero(follows)
+    if len(joined):
+        saving = np.minimum(corner_scale * corner_saving_mm(
+                                turning_angles_rad_pairs(steps, joined), width[joined - 1]),
+                            np.minimum(length[joined - 1], length[joined]) / 2)
+        off_end[joined - 1] = saving / 2
+        off_start[joined] = saving / 2
     piece = length[owner] / pieces[owner]
     from_end = pieces[owner] - 1 - index
-    most = SIDE_SHARE * piece
-    taken = (np.clip(off_start[owner] - index * most, 0.0, most)
-             + np.clip(off_end[owner] - from_end * most, 0.0, most))
-    return piece - taken, jog_bead
+    taken = (np.clip(off_start[owner] - index * piece / 2, 0.0, piece / 2)
+             + np.clip(off_end[owner] - from_end * piece / 2, 0.0, piece / 2))
+    return piece - taken
+
+
+def turning_angles_rad_pairs(steps: np.ndarray, following: np.ndarray) -> np.ndarray:
+    """Turn from move ``following − 1`` to move ``following`` (rows of (m, 2) ``steps``)."""
+    a, b = steps[following - 1], steps[following]
+    cross = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return np.abs(np.arctan2(cross, np.einsum("ij,ij->i", a, b)))
 
 
 def near_pairs(elements: Elements, first: np.ndarray, second: np.ndarray, reach_mm: float
@@ -444,8 +452,6 @@ def contacts(elements: Elements, xy_ohm_mm: float, z_ohm_mm: float) -> Contacts:
     direction_of = (e.end_mm - e.start_mm) / np.maximum(length, 1e-12)[:, None]
     # Along-bead resistance of half an element, per Ω·mm.
     half = e.conducting_mm / (2 * e.width_mm * e.height_mm)
-    # Beads that are not a jog's middle, counted up to each bead.
-    plain = np.cumsum(~e.jog_bead)
     found_a, found_b, found_g = [], [], []
     overlaps: dict[int, float] = {}
     for rank, members in enumerate(groups):
@@ -459,9 +465,6 @@ def contacts(elements: Elements, xy_ohm_mm: float, z_ohm_mm: float) -> Contacts:
         # round is at least a bead width longer than the way across (a hairpin, not a curve).
         across_mm = np.hypot(*(centre[a] - centre[b]).T)
         bend = same_chain & ~series & (np.abs(e.bead[a] - e.bead[b]) <= 1)
-        # Across a jog, the jog's rule already counts the shortcut between its arms.
-        low, high = np.minimum(e.bead[a], e.bead[b]), np.maximum(e.bead[a], e.bead[b])
-        bend |= same_chain & (high - low >= 2) & (plain[high - 1] == plain[low])
         close_along = (same_chain & ~series
                        & (np.abs(e.along_mm[a] - e.along_mm[b]) - across_mm
                           < np.maximum(e.width_mm[a], e.width_mm[b])))

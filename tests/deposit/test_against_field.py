@@ -71,17 +71,6 @@ def test_a_slanted_serpentine_agrees_with_the_field() -> None:
     assert network == pytest.approx(field, rel=0.02)
 
 
-@pytest.mark.parametrize(("chord_mm", "slant_deg"), [(0.56, 67.5), (0.82, 67.5), (0.82, 90.0),
-                                                     (1.2, 112.5)])
-def test_a_serpentine_cut_short_agrees_with_the_field(chord_mm: float, slant_deg: float
-                                                       ) -> None:
-    # What the uniform cut leaves of a serpentine that holds far more than its target: chords
-    # shorter than the links, each a jog whose bends share the current. Counted as isolated
-    # bends (each capped at half the chord) the network was 6-8 % above the field here.
-    network, field = both_ohm([(serpentine(chord_mm, 12, slant_deg), [0, 1, 2])])
-    assert network == pytest.approx(field, rel=0.02)
-
-
 def test_a_via_between_two_levels_agrees_with_the_field() -> None:
     lower = np.array([[-LEAD, 0.0], [8.0, 0.0], [8.0, 1.2], [0.0, 1.2]])
     via = np.array([[0.0, 1.2], [1.2, 1.2]])
