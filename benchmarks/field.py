@@ -20,11 +20,12 @@ ROOT = Path(__file__).resolve().parents[1]
 SHARED = ROOT.parent / "shared" / "models"
 
 
-def cases() -> list[tuple[str, Path, Path, str]]:
-    """(name, model, points, wiring) of every example and reference model present."""
-    found = [(name, ROOT / "examples" / name / "model.stl",
-              ROOT / "examples" / name / "points.json", "single")
-             for name in ("keypad-4", "pebble", "dome")]
+def cases() -> list[tuple[str, Path, Path, str | None]]:
+    """(name, model, points, wiring) of every example (in the wiring its points file names)
+    and reference model present."""
+    found: list[tuple[str, Path, Path, str | None]] = [
+        (name, ROOT / "examples" / name / "model.stl", ROOT / "examples" / name / "points.json",
+         None) for name in ("keypad-4", "pebble", "dome")]
     if SHARED.exists():
         found += [(f"{name}-{wiring}", SHARED / f"{name}.stl",
                    SHARED / f"selection_{name}.json", wiring)
@@ -37,9 +38,9 @@ def slice_cases(folder: Path) -> list[Path]:
     made = []
     for name, model, points, wiring in cases():
         out = folder / f"{name}.gcode"
+        wiring_option = ["--wiring", wiring] if wiring else []
         subprocess.run([sys.executable, "-m", "tpslice", str(model), str(points), "-o",
-                        str(out), "--wiring", wiring, "-q"], check=True,
-                       stdout=subprocess.DEVNULL)
+                        str(out), *wiring_option, "-q"], check=True, stdout=subprocess.DEVNULL)
         made.append(out)
     return made
 
