@@ -16,13 +16,21 @@ import numpy as np
 import shapely
 from scipy.spatial import cKDTree
 
-from tpslice.deposit.corners import corner_saving_mm
+from tpslice.deposit.corners import SIDE_SHARE, bend_takes_mm
 from tpslice.deposit.separation import footprints_apart
 from tpslice.gcode.reader import Extrusions
 from tpslice.profiles import Profile
 
 #: Longest element a bead is cut into, mm.
 ELEMENT_MM = 0.5
+#: Share of its overlap's conductance that a partial overlap between layers keeps (two
+#: footprints that are not copies, sharing less than `PARTIAL_OVERLAP` of the smaller: where a
+#: via stands on a chord, or a level's end laps onto the next). The current crowds into the
+#: overlap's near edge over a transfer length of about h·√(ρ_z / 2ρ_xy) ≈ 0.4 mm, shorter than
+#: an element; field solves of lap joints (0.2–3.2 mm) and vias (`tests/deposit/
+#: test_against_field.py`) put it at 0.9: the network was 1.5–2.8 % low at vias without it.
+PARTIAL_Z_SHARE = 0.9
+PARTIAL_OVERLAP = 0.95
 #: Beads whose outlines are closer than this touch (coordinates carry 3 decimals), mm.
 TOUCH_MM = 0.02
 #: An element of a bead no longer than this many widths (a via bead) has no direction of its
@@ -68,6 +76,9 @@ class Elements:
         Distinct z of the layers, ascending, mm.
     shape
         (k,) index of its footprint among the distinct ones (copies share one polygon).
+    jog_bead
+        (m,) per bead (indexed by `bead`): True where it is in the middle of a jog, whose
+        bends' rule counts how current cuts across it (`tpslice.deposit.corners`).
     """
 
     start_mm: np.ndarray
@@ -85,6 +96,7 @@ class Elements:
     footprints: np.ndarray
     layer_z_mm: np.ndarray
     shape: np.ndarray
+    jog_bead: np.ndarray
 
     def __len__(self) -> int:
         return len(self.z_mm)
@@ -208,13 +220,13 @@ def bead_elements(start_mm: np.ndarray, end_mm: np.ndarray, z_mm: np.ndarray,
     height = np.asarray(height_mm, float)[owner]
     starts_chain = (index == 0) & ~follows[owner]
     ends_a_chain = (index == pieces[owner] - 1) & ends_chain[owner]
-    conducting = _conducting_mm(end - start, length, np.asarray(width_mm, float), follows,
-                                pieces, owner, index, corner_scale)
+    conducting, jog_bead = _conducting_mm(end - start, length, np.asarray(width_mm, float),
+                                          follows, pieces, owner, index, corner_scale)
     lines = shapely.linestrings(np.stack([el_start, el_end], axis=1))
     footprints, shape = _footprints(lines, el_start, el_end, width, starts_chain, ends_a_chain)
     return Elements(el_start, el_end, z[owner], width, height, layer[owner], rows[owner],
                     owner, length[owner], chain_of_move[owner], along, conducting, footprints,
-                    layer_z, shape)
+                    layer_z, shape, jog_bead)
 
 
 def _footprints(lines: np.ndarray, start: np.ndarray, end: np.ndarray, width: np.ndarray,
@@ -237,33 +249,21 @@ def _footprints(lines: np.ndarray, start: np.ndarray, end: np.ndarray, width: np
 
 def _conducting_mm(steps: np.ndarray, length: np.ndarray, width: np.ndarray,
                    follows: np.ndarray, pieces: np.ndarray, owner: np.ndarray,
-                   index: np.ndarray, corner_scale: float = 1.0) -> np.ndarray:
-    """Each element's length less its share of the bends (see `Elements.conducting_mm`).
+                   index: np.ndarray, corner_scale: float = 1.0
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Each element's length less its share of the bends (see `Elements.conducting_mm`), and
+    which beads are a jog's middle.
 
-    A bend takes at most half of each bead beside it; half of what it takes comes off each
-    of the two, from the elements nearest the bend (at most half an element's length each).
+    What the bends take off each bead's start and end (`tpslice.deposit.corners.bend_takes_mm`)
+    comes off the elements nearest the bend, at most `SIDE_SHARE` of an element at each end.
     """
-    off_end = np.zeros(len(length))      # taken off each bead at its end, mm
-    off_start = np.zeros(len(length))
-    joined = np.flatnonzero(follows)
-    if len(joined):
-        saving = np.minimum(corner_scale * corner_saving_mm(
-                                turning_angles_rad_pairs(steps, joined), width[joined - 1]),
-                            np.minimum(length[joined - 1], length[joined]) / 2)
-        off_end[joined - 1] = saving / 2
-        off_start[joined] = saving / 2
+    off_start, off_end, jog_bead = bend_takes_mm(steps, width, follows, corner_scale)
     piece = length[owner] / pieces[owner]
     from_end = pieces[owner] - 1 - index
-    taken = (np.clip(off_start[owner] - index * piece / 2, 0.0, piece / 2)
-             + np.clip(off_end[owner] - from_end * piece / 2, 0.0, piece / 2))
-    return piece - taken
-
-
-def turning_angles_rad_pairs(steps: np.ndarray, following: np.ndarray) -> np.ndarray:
-    """Turn from move ``following − 1`` to move ``following`` (rows of (m, 2) ``steps``)."""
-    a, b = steps[following - 1], steps[following]
-    cross = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
-    return np.abs(np.arctan2(cross, np.einsum("ij,ij->i", a, b)))
+    most = SIDE_SHARE * piece
+    taken = (np.clip(off_start[owner] - index * most, 0.0, most)
+             + np.clip(off_end[owner] - from_end * most, 0.0, most))
+    return piece - taken, jog_bead
 
 
 def near_pairs(elements: Elements, first: np.ndarray, second: np.ndarray, reach_mm: float
@@ -362,8 +362,9 @@ def stacked(elements: Elements, lower: int, upper: np.ndarray) -> bool:
 
 
 def _overlap_area(e: Elements, a: np.ndarray, b: np.ndarray,
-                  known: dict[int, float] | None = None) -> np.ndarray:
-    """Area shared by the footprints of each pair of elements ``a``, ``b``, mm². A bead
+                  known: dict[int, float] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Area shared by the footprints of each pair of elements ``a``, ``b``, mm², and whether
+    the two footprints are the same (a bead repeated on the next layer). A bead
     repeated on the next layer (most pairs of a trace) is its own overlap, and pairs that
     `footprints_apart` separates share none that counts: only the others need an
     intersection, once per pair of distinct footprints."""
@@ -384,7 +385,7 @@ def _overlap_area(e: Elements, a: np.ndarray, b: np.ndarray,
                      shapely.area(shapely.intersection(first[pick], second[pick])).tolist(),
                      strict=True))
     area[rest] = np.array([known[code] for code in codes.tolist()])[same.ravel()]
-    return area
+    return area, twin
 
 
 def _copy_corner(e: Elements, upper: np.ndarray, lower: np.ndarray, aligned: np.ndarray
@@ -409,9 +410,9 @@ def _between_layers(e: Elements, upper: np.ndarray, lower: np.ndarray, direction
     """Contacts through the overlap of footprints of a layer (``upper``) and the one below
     (``known``: see `_overlap_area`)."""
     ua, lb, _ = near_pairs(e, upper, lower, 0.0)
-    area = _overlap_area(e, ua, lb, known)
+    area, twin = _overlap_area(e, ua, lb, known)
     touching = area > 1e-6
-    ua, lb, area = ua[touching], lb[touching], area[touching]
+    ua, lb, area, twin = ua[touching], lb[touching], area[touching], twin[touching]
     # Where beads are stacked copies, current goes up through the copy; the corner where a
     # bead meets the next one's copy is already counted by the corner rule. Where a level
     # ends on another (a via, the next level), the current also goes up across the corner,
@@ -420,8 +421,10 @@ def _between_layers(e: Elements, upper: np.ndarray, lower: np.ndarray, direction
                | (e.bead_length_mm[ua] <= COMPACT * e.width_mm[ua])
                | (e.bead_length_mm[lb] <= COMPACT * e.width_mm[lb]))
     counted = aligned | ~_copy_corner(e, ua, lb, aligned)
-    ua, lb, area = ua[counted], lb[counted], area[counted]
+    ua, lb, area, twin = ua[counted], lb[counted], area[counted], twin[counted]
     g = area / (z_ohm_mm * (e.height_mm[ua] + e.height_mm[lb]) / 2)
+    whole = np.minimum(shapely.area(e.footprints[ua]), shapely.area(e.footprints[lb]))
+    g[~twin & (area < PARTIAL_OVERLAP * whole)] *= PARTIAL_Z_SHARE
     return np.minimum(ua, lb), np.maximum(ua, lb), g
 
 
@@ -452,6 +455,8 @@ def contacts(elements: Elements, xy_ohm_mm: float, z_ohm_mm: float) -> Contacts:
     direction_of = (e.end_mm - e.start_mm) / np.maximum(length, 1e-12)[:, None]
     # Along-bead resistance of half an element, per Ω·mm.
     half = e.conducting_mm / (2 * e.width_mm * e.height_mm)
+    # Beads that are not a jog's middle, counted up to each bead.
+    plain = np.cumsum(~e.jog_bead)
     found_a, found_b, found_g = [], [], []
     overlaps: dict[int, float] = {}
     for rank, members in enumerate(groups):
@@ -465,6 +470,9 @@ def contacts(elements: Elements, xy_ohm_mm: float, z_ohm_mm: float) -> Contacts:
         # round is at least a bead width longer than the way across (a hairpin, not a curve).
         across_mm = np.hypot(*(centre[a] - centre[b]).T)
         bend = same_chain & ~series & (np.abs(e.bead[a] - e.bead[b]) <= 1)
+        # Across a jog, the jog's rule already counts the shortcut between its arms.
+        low, high = np.minimum(e.bead[a], e.bead[b]), np.maximum(e.bead[a], e.bead[b])
+        bend |= same_chain & (high - low >= 2) & (plain[high - 1] == plain[low])
         close_along = (same_chain & ~series
                        & (np.abs(e.along_mm[a] - e.along_mm[b]) - across_mm
                           < np.maximum(e.width_mm[a], e.width_mm[b])))

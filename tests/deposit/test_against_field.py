@@ -71,12 +71,52 @@ def test_a_slanted_serpentine_agrees_with_the_field() -> None:
     assert network == pytest.approx(field, rel=0.02)
 
 
+@pytest.mark.parametrize(("chord_mm", "slant_deg"), [(0.56, 67.5), (0.82, 67.5), (0.82, 90.0),
+                                                     (1.2, 112.5)])
+def test_a_serpentine_cut_short_agrees_with_the_field(chord_mm: float, slant_deg: float
+                                                       ) -> None:
+    # What the uniform cut leaves of a serpentine that holds far more than its target: chords
+    # shorter than the links, each a jog whose bends share the current. Counted as isolated
+    # bends (each capped at half the chord) the network was 6-8 % above the field here.
+    network, field = both_ohm([(serpentine(chord_mm, 12, slant_deg), [0, 1, 2])])
+    assert network == pytest.approx(field, rel=0.02)
+
+
 def test_a_via_between_two_levels_agrees_with_the_field() -> None:
     lower = np.array([[-LEAD, 0.0], [8.0, 0.0], [8.0, 1.2], [0.0, 1.2]])
     via = np.array([[0.0, 1.2], [1.2, 1.2]])
     upper = np.array([[0.0, 1.2], [0.0, 2.4], [8.0, 2.4], [8.0, 3.6], [12.0, 3.6]])
     network, field = both_ohm([(lower, [0, 1, 2]), (via, [3, 4]), (upper, [5, 6, 7])])
     assert network == pytest.approx(field, rel=0.02)
+
+
+@pytest.mark.parametrize(("overlap_mm", "layers"), [(0.2, 3), (0.4, 3), (0.8, 3), (1.6, 3),
+                                                    (0.4, 2)])
+def test_a_bead_lapping_onto_one_above_agrees_with_the_field(overlap_mm: float, layers: int
+                                                              ) -> None:
+    # One bead ends where the next, a layer up, starts ``overlap_mm`` back: the current
+    # crowds into the near edge of the overlap. Counted at its whole area the network was up
+    # to 2.1 % below the field here.
+    lower = np.array([[-LEAD - 5.0, 0.0], [0.0, 0.0]])
+    upper = np.array([[-overlap_mm, 0.0], [5.0 + LEAD, 0.0]])
+    network, field = both_ohm([(lower, list(range(layers))),
+                               (upper, list(range(layers, 2 * layers)))])
+    assert network == pytest.approx(field, rel=0.015)
+
+
+@pytest.mark.parametrize(("via_mm", "upper_from_mm"), [((-1.2, 0.0), -1.2), ((-0.8, 0.4), 0.0),
+                                                       ((-0.4, 0.8), 0.4), ((-0.4, 2.0), 1.6),
+                                                       ((-1.2, 1.2), 0.0)])
+def test_a_via_over_a_chord_end_agrees_with_the_field(via_mm: tuple[float, float],
+                                                      upper_from_mm: float) -> None:
+    # A via bead over the end of one level's chord, and the next level's chord starting over
+    # it or beyond it (a via may span a gap between levels): up to 2.8 % low without the
+    # share that partial overlaps keep.
+    lower = np.array([[-LEAD - 5.0, 0.0], [0.0, 0.0]])
+    via = np.array([[via_mm[0], 0.0], [via_mm[1], 0.0]])
+    upper = np.array([[upper_from_mm, 0.0], [upper_from_mm + 5.0 + LEAD, 0.0]])
+    network, field = both_ohm([(lower, [0, 1, 2]), (via, [3, 4]), (upper, [5, 6, 7])])
+    assert network == pytest.approx(field, rel=0.015)
 
 
 def _levels(chord_mm: float, turn_deg: float, count: int

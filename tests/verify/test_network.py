@@ -173,8 +173,9 @@ def test_repeated_beads_overlap_by_their_own_footprint_and_others_by_intersectio
     a = np.concatenate([lower, lower])
     b = np.concatenate([lower + len(lower), lower + 2 * len(lower)])
     expected = area(intersection(elements.footprints[a], elements.footprints[b]))
-    got = _overlap_area(elements, a, b)
+    got, twin = _overlap_area(elements, a, b)
     copies, others = np.arange(len(lower)), np.arange(len(lower), len(a))
+    assert twin[copies].all() and not twin[others].any()
     assert np.array_equal(got[copies], area(elements.footprints[lower]))
     assert got[copies] == pytest.approx(expected[copies], rel=1e-12)
     counted = expected[others] > 1e-6
