@@ -16,6 +16,11 @@ if TYPE_CHECKING:
 #: How closely the uniform chord cut is found before the last chord takes the rest, mm.
 _CUT_XTOL_MM = 1e-7
 _EPS = 1e-9
+#: A chord the cut leaves shorter than this many bead widths is taken out altogether: its
+#: links then meet at its middle (slanting at most half of it, as squared links may). A stub
+#: that short is mostly its two bends; a nozzle smears it into its links, and it conducts as
+#: neither a straight bead nor a bend.
+STUB_WIDTHS = 0.7
 
 
 def cut_to(trace: ResistorTrace, target_ohm: float, rho_xy_ohm_per_mm: float,
@@ -67,9 +72,25 @@ def shortest(trace: ResistorTrace) -> ResistorTrace:
 
 def trimmed(trace: ResistorTrace, amount_mm: float) -> ResistorTrace:
     """The conductor with every link between two chords moved ``amount_mm`` inwards."""
-    visits = tuple(replace(v, chords=_trim_links(v.chords, amount_mm, trace.via_bead_mm))
-                   for v in trace.visits)
+    if amount_mm <= 0:
+        return trace
+    stub_mm = STUB_WIDTHS * trace.width_mm
+    visits = tuple(replace(v, chords=_without_stubs(
+        _trim_links(v.chords, amount_mm, trace.via_bead_mm), stub_mm)) for v in trace.visits)
     return replace(trace, visits=visits)
+
+
+def _without_stubs(chords: tuple[Chord, ...], stub_mm: float) -> tuple[Chord, ...]:
+    """The chords with every stub between two others (shorter than ``stub_mm``, neither end
+    protected) shrunk to its middle."""
+    out = list(chords)
+    for k in range(1, len(out) - 1):
+        chord = out[k]
+        if chord.keep_start or chord.keep_end or chord_length(chord) >= stub_mm:
+            continue
+        middle = (chord.start + chord.end) / 2
+        out[k] = Chord(middle, middle.copy())
+    return tuple(out)
 
 
 def shorten_end(trace: ResistorTrace, excess_mm: float) -> ResistorTrace:

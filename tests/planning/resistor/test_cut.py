@@ -12,6 +12,7 @@ import pytest
 from tpslice.deposit.corners import effective_length_mm
 from tpslice.planning.conductive import SweptSolid
 from tpslice.planning.resistor.conductor import Chord, TraceError, Via, Visit
+from tpslice.planning.resistor.cut import STUB_WIDTHS
 from tpslice.planning.resistor.measure import ON_TARGET, cut_to_network, network_ohm
 from tpslice.planning.resistor.trace import ResistorTrace
 
@@ -114,3 +115,32 @@ def test_a_serpentine_is_cut_to_a_network_target_between_two_balls() -> None:
     assert abs(ohm / target - 1) <= ON_TARGET
     assert network_ohm(cut, ends, xy_ohm_mm, z_ohm_mm) == pytest.approx(ohm)
     assert cut.horizontal_mm < 0.85 * trace.horizontal_mm
+
+
+@pytest.mark.parametrize("share", [0.35, 0.5, 0.65, 0.8])
+def test_a_deep_cut_leaves_no_stub_chords_and_still_lands_on_target(share: float) -> None:
+    # Chords of a tapered section (1-6 mm, centred): a uniform cut would leave stubs a fraction
+    # of a width long in the short ones; they are taken out (their links meet at the middle).
+    lengths = [1.0, 1.4, 1.1, 1.6, 1.3, 5.0, 6.0, 1.5, 1.2, 1.8, 1.0, 4.0]
+    chords = []
+    for k, length in enumerate(lengths):
+        ends = [np.array([3.0 - length / 2, k * PITCH]), np.array([3.0 + length / 2, k * PITCH])]
+        start, end = ends if k % 2 == 0 else ends[::-1]
+        chords.append(Chord(start, end, keep_start=k == 0, keep_end=k == len(lengths) - 1))
+    trace = _trace(chords)
+    full = trace.resistance_ohm(RHO_XY, RHO_Z, CONTACT)
+    least = trace.shortest.resistance_ohm(RHO_XY, RHO_Z, CONTACT)
+    target = least + share * (full - least)
+    cut = trace.cut_to(target, RHO_XY, RHO_Z, CONTACT)
+    assert cut.resistance_ohm(RHO_XY, RHO_Z, CONTACT) == pytest.approx(target, rel=1e-9)
+    middle = [np.hypot(*(c.end - c.start)) for c in cut.visits[0].chords[1:-1]]
+    stubs = [m for m in middle if 0.02 < m < 0.7 * WIDTH - 1e-9]
+    # (the last chord that `shorten_end` trims may be shorter: it is one chord, not a run)
+    assert len(stubs) <= 1, middle
+    if share < 0.6:
+        assert sum(m <= 0.02 for m in middle) >= 1, middle
+    # A link slants at most half a stub more than it did (the cut keeps its direction).
+    for (a, b), (c, d) in zip(itertools.pairwise(cut.visits[0].chords),
+                              itertools.pairwise(chords), strict=True):
+        assert abs(a.end[0] - b.start[0]) <= abs(c.end[0] - d.start[0]) + \
+            STUB_WIDTHS * WIDTH / 2 + 1e-6
