@@ -50,7 +50,7 @@ from tpslice.electrical.choose import design_circuit
 from tpslice.electrical.circuit import touch_response
 from tpslice.electrical.design import CircuitRequest, ConduitRequest, DesignParams
 from tpslice.profiles import load_profile
-from tpslice.sensing.calibrate import Calibration, ClassStats, quantum_us
+from tpslice.sensing.calibrate import SETTLE_S, Calibration, class_stats, quantum_us
 from tpslice.sensing.recognize import Recognizer
 
 POINTS = 16
@@ -58,7 +58,10 @@ PARTICIPANTS = 100
 REPEATS = 3
 RATE_HZ = 50
 HOLD_S, GAP_S = 0.8, 0.4
-CALIBRATE_S = 3.5
+#: What ``tpslice sense calibrate`` does by default: touches per point, and the seconds of
+#: each it keeps.
+CALIBRATE_TOUCHES = 3
+CALIBRATE_S = 3.0 - SETTLE_S
 SIGMAS_PF = (0, 1, 2, 3, 4, 5)
 NOMINAL_PF = 100.0
 #: The paper's participants' accuracy with its recogniser (no drift correction).
@@ -141,16 +144,21 @@ def readings(design: Design, world: World, finger_pf: np.ndarray, point: np.ndar
     return noisy + world.latency_error_ticks * world.tick_us
 
 
-def calibration(design: Design, world: World, rng: np.random.Generator) -> Calibration:
-    """A calibration at the nominal finger: one touch of each point (and none), 3.5 s each."""
+def calibration(design: Design, world: World, rng: np.random.Generator,
+                touches: int = CALIBRATE_TOUCHES) -> Calibration:
+    """A calibration at the nominal finger, as ``tpslice sense calibrate`` makes one: no
+    touch, then ``touches`` touches of each point, each `CALIBRATE_S` long (what is kept of
+    the prompt's seconds)."""
     count = round(CALIBRATE_S * RATE_HZ)
     classes = []
     for point in range(-1, POINTS):
-        finger = NOMINAL_PF + rng.normal(0.0, world.jitter_pf) if point >= 0 else 0.0
-        values = readings(design, world, np.full(count, finger), np.full(count, point), rng)
-        classes.append(ClassStats("none" if point < 0 else f"tp{point + 1}",
-                                  float(values.mean()),
-                                  max(float(values.std(ddof=1)), quantum_us(62.5)), count))
+        recorded = []
+        for _ in range(touches if point >= 0 else 1):
+            finger = NOMINAL_PF + rng.normal(0.0, world.jitter_pf) if point >= 0 else 0.0
+            recorded.append(readings(design, world, np.full(count, finger),
+                                     np.full(count, point), rng))
+        classes.append(class_stats("none" if point < 0 else f"tp{point + 1}", recorded,
+                                   quantum_us(62.5)))
     return Calibration(tuple(classes), {"board": "simulated"}, 62.5)
 
 

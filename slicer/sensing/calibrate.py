@@ -2,8 +2,10 @@
 
 For each class the user is prompted (with a countdown), the first `SETTLE_S` after the prompt
 are dropped (the hand is still moving), and the readings of the rest are kept as mean,
-standard deviation and count. On a ``sim://`` port the simulator touches the point each prompt
-asks for, so calibration runs unattended.
+standard deviation and count. Each touchpoint may be touched several times, lifting the
+finger between: no two touches press alike (a couple of percent of the rise), so the mean
+of several touches is nearer the finger's typical touch than one touch is. On a ``sim://``
+port the simulator touches the point each prompt asks for, so calibration runs unattended.
 """
 
 from __future__ import annotations
@@ -26,13 +28,14 @@ from tpslice.sensing.protocol import Reading
 NO_TOUCH = "none"
 #: Seconds dropped after each prompt.
 SETTLE_S = 1.5
-#: Seconds recorded per class by default.
+#: Seconds recorded per class (per touch) by default.
 DEFAULT_SECONDS = 5.0
 #: 2: delays from both edges less the board's latency (protocol 2 firmware).
 CALIBRATION_VERSION = 2
 
-#: prompt(class name, seconds left): called when a class starts and then about every second.
-Prompt = Callable[[str, float], None]
+#: prompt(class name, seconds left, touch number from 1): called when a touch of a class (or
+#: the no-touch recording) starts and then about every second.
+Prompt = Callable[[str, float, int], None]
 
 
 def quantum_us(unit_ns: float) -> float:
@@ -42,12 +45,15 @@ def quantum_us(unit_ns: float) -> float:
 
 @dataclass(frozen=True)
 class ClassStats:
-    """Readings of one class (the no-touch baseline or a touchpoint)."""
+    """Readings of one class (the no-touch baseline or a touchpoint): the mean of its
+    touches' means, the readings' std about their touch's mean, and how many readings and
+    touches."""
 
     name: str
     mean_us: float
     std_us: float
     count: int
+    touches: int = 1
 
 
 @dataclass(frozen=True)
@@ -114,7 +120,8 @@ class Calibration:
                              "with firmware 1, which timed one edge); calibrate again")
         try:
             classes = tuple(ClassStats(str(c["name"]), float(c["mean_us"]), float(c["std_us"]),
-                                       int(c["count"])) for c in data["classes"])
+                                       int(c["count"]), int(c.get("touches", 1)))
+                            for c in data["classes"])
             design = data.get("design")
             if design is not None:
                 design = Design(str(design["report"]), str(design["sha256"]),
@@ -142,6 +149,10 @@ def _check_values(path: Path, calibration: Calibration) -> None:
             raise InputError(f"{path}: class {c.name!r} has mean_us {c.mean_us:g}, std_us "
                              f"{c.std_us:g} and count {c.count} (finite, std above 0, two "
                              "readings at least); calibrate again")
+        if not 1 <= c.touches <= c.count // 2:
+            raise InputError(f"{path}: class {c.name!r} has touches {c.touches} for count "
+                             f"{c.count} (one touch at least, of two readings each at "
+                             "least); calibrate again")
     if not (math.isfinite(calibration.unit_ns) and calibration.unit_ns > 0):
         raise InputError(f"{path}: unit_ns {calibration.unit_ns:g} must be a positive tick "
                          "length; calibrate again")
@@ -174,7 +185,7 @@ def record_delays(device: Device, seconds: float, settle_s: float = 0.0,
 
 def calibrate(device: Device, names: list[str], seconds: float = DEFAULT_SECONDS,
               settle_s: float = SETTLE_S, prompt: Prompt | None = None,
-              design: Design | None = None) -> Calibration:
+              design: Design | None = None, touches: int = 1) -> Calibration:
     """Record the baseline and every touchpoint.
 
     Parameters
@@ -184,11 +195,13 @@ def calibrate(device: Device, names: list[str], seconds: float = DEFAULT_SECONDS
     names
         Touchpoint names in series order (from the design report).
     seconds
-        Time per class, s; the first ``settle_s`` of it are dropped.
+        Time per touch (and for the baseline), s; the first ``settle_s`` of it are dropped.
     prompt
-        Told which class to do now and the time left.
+        Told which class to do now, the time left and which touch of it.
     design
         The design the touchpoints are from, kept with the calibration.
+    touches
+        Touches of each touchpoint, the finger lifted between.
 
     Returns
     -------
@@ -199,30 +212,47 @@ def calibrate(device: Device, names: list[str], seconds: float = DEFAULT_SECONDS
     Raises
     ------
     InputError
-        A class got fewer than two readings (the board is not sending).
+        A touch got fewer than two readings (the board is not sending).
     """
     if seconds <= settle_s:
         raise InputError(f"--seconds {seconds:g} must be longer than the {settle_s:g} s "
                          "dropped after each prompt")
+    if touches < 1:
+        raise InputError(f"--touches {touches}: touch each touchpoint once at least")
     info = device.request_info()
     floor_us = quantum_us(info.unit_ns)
     found = []
     for index, name in enumerate([NO_TOUCH, *names]):
-        if device.simulated:
-            device.send(f"#TOUCH {index}")
-        if prompt:
-            prompt(name, seconds)
-        delays = record_delays(device, seconds, settle_s,
-                               (lambda left, name=name: prompt(name, left)) if prompt else None)
-        if len(delays) < 2:
-            raise InputError(f"{device.url}: only {len(delays)} readings while calibrating "
-                             f"{name!r}; check the wiring and that the board sends readings")
-        found.append(ClassStats(name, round(float(delays.mean()), 4),
-                                round(max(float(delays.std(ddof=1)), floor_us), 4),
-                                len(delays)))
+        recorded = []
+        for touch in range(1, (touches if index else 1) + 1):
+            if device.simulated:
+                device.send(f"#TOUCH {index}")
+            if prompt:
+                prompt(name, seconds, touch)
+            delays = record_delays(device, seconds, settle_s,
+                                   (lambda left, name=name, touch=touch:
+                                    prompt(name, left, touch)) if prompt else None)
+            if len(delays) < 2:
+                raise InputError(f"{device.url}: only {len(delays)} readings while "
+                                 f"calibrating {name!r}; check the wiring and that the board "
+                                 "sends readings")
+            recorded.append(delays)
+        found.append(class_stats(name, recorded, floor_us))
     if device.simulated:
         device.send("#TOUCH 0")
     board = dict(info.fields)
     if device.serial_number:
         board["usb_serial"] = device.serial_number
     return Calibration(tuple(found), board, info.unit_ns, design)
+
+
+def class_stats(name: str, touches: list[np.ndarray], floor_us: float) -> ClassStats:
+    """One class from the delays (µs) of each of its touches (two readings each at least):
+    the mean of the touches' means, and the readings' std about their own touch's mean (at
+    least ``floor_us``), each rounded to 0.1 ns."""
+    means = [float(t.mean()) for t in touches]
+    squares = sum(float(np.sum((t - m) ** 2)) for t, m in zip(touches, means, strict=True))
+    count = sum(len(t) for t in touches)
+    std = math.sqrt(squares / (count - len(touches)))
+    return ClassStats(name, round(float(np.mean(means)), 4), round(max(std, floor_us), 4),
+                      count, len(touches))

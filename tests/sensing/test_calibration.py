@@ -4,6 +4,7 @@ or touched out of turn warned about (exit 1), and ``run`` warning about another 
 from __future__ import annotations
 
 import json
+import math
 import re
 from pathlib import Path
 
@@ -13,7 +14,7 @@ import pytest
 from tests.conftest import run_cli
 from tests.sensing.pty_board import PtyBoard
 from tpslice.errors import InputError
-from tpslice.sensing.calibrate import Calibration, ClassStats, Design, calibrate
+from tpslice.sensing.calibrate import Calibration, ClassStats, Design, calibrate, class_stats
 from tpslice.sensing.checks import calibration_warnings
 from tpslice.sensing.port import Device
 from tpslice.sensing.simulator import board_from_url
@@ -39,6 +40,10 @@ def _class(name: str, mean_us: float, std_us: float = 0.2, count: int = 50) -> d
     ([_class("none", float("nan")), _class("a", 6.0)], "class 'none' has mean_us nan"),
     ([_class("none", 1.0), _class("a", 6.0, count=1)],
      "class 'a' has mean_us 6, std_us 0.2 and count 1"),
+    ([_class("none", 1.0), {**_class("a", 6.0), "touches": 0}],
+     "class 'a' has touches 0 for count 50 (one touch at least"),
+    ([_class("none", 1.0), {**_class("a", 6.0), "touches": 26}],
+     "class 'a' has touches 26 for count 50 (one touch at least, of two readings each"),
 ])
 def test_impossible_classes_are_refused(tmp_path: Path, classes: list[dict],
                                         message: str) -> None:
@@ -46,6 +51,43 @@ def test_impossible_classes_are_refused(tmp_path: Path, classes: list[dict],
     with pytest.raises(InputError) as caught:
         Calibration.read(path)
     assert caught.value.problems[0].startswith(f"{path}: {message}")
+
+
+def test_a_class_of_several_touches_is_their_mean_and_the_spread_within_each() -> None:
+    # Two touches pressing 2 µs apart: the readings spread 0.1 µs about each touch's mean.
+    stats = class_stats("a", [np.array([10.0, 10.2]), np.array([12.0, 12.2, 12.1])], 0.018)
+    assert stats == ClassStats("a", round((10.1 + 12.1) / 2, 4),
+                               round(math.sqrt((0.01 + 0.01 + 0.01 + 0.01) / (5 - 2)), 4), 5, 2)
+    floor = class_stats("b", [np.full(3, 7.0)], 0.018)
+    assert floor == ClassStats("b", 7.0, 0.018, 3, 1)
+
+
+def test_calibrate_prompts_each_touch_and_keeps_their_count(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    report = _report(tmp_path / "out.json", (6.0, 12.0))
+    cal = tmp_path / "cal.json"
+    assert run_cli("sense", "calibrate", "--port", f"sim://{report}?speed=40", "--report",
+                   str(report), "-o", str(cal), "--seconds", "2", "--touches", "2") == 0
+    captured = capsys.readouterr()
+    assert "touch 'p1' (1 of 2)" in captured.err
+    assert "lift, then touch 'p2' again (2 of 2)" in captured.err
+    assert "p2" in captured.out and "2 touches" in captured.out
+    classes = Calibration.read(cal).classes
+    assert [c.touches for c in classes] == [1, 2, 2]
+    assert [round(c.mean_us) for c in classes[1:]] == [6, 12]
+    # Each touch keeps 0.5 of its 2 s: twice as many readings as the no-touch class.
+    assert classes[1].count == pytest.approx(2 * classes[0].count, rel=0.2)
+
+
+def test_calibrate_refuses_no_touches(tmp_path: Path, capsys: pytest.CaptureFixture[str]
+                                      ) -> None:
+    report = _report(tmp_path / "out.json", (6.0, 12.0))
+    cal = tmp_path / "cal.json"
+    assert run_cli("sense", "calibrate", "--port", f"sim://{report}?speed=40", "--report",
+                   str(report), "-o", str(cal), "--touches", "0") == 2
+    assert capsys.readouterr().err.strip() == ("tpslice: error: --touches 0: touch each "
+                                               "touchpoint once at least (default 3)")
+    assert not cal.exists()
 
 
 def test_a_version_1_calibration_is_made_again(tmp_path: Path) -> None:

@@ -142,7 +142,7 @@ def test_calibration_on_a_simulated_board_runs_unattended() -> None:
     device = Device(sim("speed=40&noise=0.2"))
     prompts = []
     result = calibrate(device, ["a", "b", "c", "d"], seconds=3.0,
-                       prompt=lambda name, left: prompts.append((name, left)))
+                       prompt=lambda name, left, touch: prompts.append((name, left)))
     device.close()
     assert [c.name for c in result.classes] == ["none", "a", "b", "c", "d"]
     for stats, delay in zip(result.touchpoints, DELAYS, strict=True):
@@ -256,7 +256,7 @@ def test_calibrate_run_and_snr_through_a_pty_with_an_unplug(tmp_path: Path) -> N
         device = Device(str(pty.path), notify=notices.append, reconnect_s=10)
         names = ["a", "b", "c", "d"]
 
-        def touch(name: str, left: float) -> None:
+        def touch(name: str, left: float, number: int) -> None:
             board.forced = ["none", *names].index(name)  # the user does as told
 
         calibration = calibrate(device, names, seconds=1.0, settle_s=0.3, prompt=touch)

@@ -45,8 +45,13 @@ def add_parser(commands: Any, common: argparse.ArgumentParser) -> None:
                            "(instead of --report)")
     calibrate.add_argument("-o", "--output", type=Path, default=Path("calibration.json"),
                            help="calibration file to write (default calibration.json)")
-    calibrate.add_argument("--seconds", type=float, default=5.0,
-                           help="seconds per touchpoint (default 5; the first 1.5 are dropped)")
+    calibrate.add_argument("--seconds", type=float, default=3.0,
+                           help="seconds per touch, and of no touch (default 3; the first 1.5 "
+                                "are dropped)")
+    calibrate.add_argument("--touches", type=int, default=3,
+                           help="touches of each touchpoint, lifting the finger between "
+                                "(default 3: no two touches press alike, their mean is "
+                                "steadier than one)")
     calibrate.set_defaults(handler=_sense_calibrate)
 
     run = actions.add_parser("run", parents=[common], help="show which touchpoint is touched")
@@ -145,23 +150,30 @@ def _touchpoint_names(args: argparse.Namespace) -> list[str]:
     return [t["name"] for t in read_report(args.report)["touchpoints"]]
 
 
-def _calibrate_with_prompts(args: argparse.Namespace, names: list[str], design: Any) -> Any:
+def _calibrate_with_prompts(args: argparse.Namespace, names: list[str], design: Any,
+                            touches: int = 1) -> Any:
     """Calibrate on the board, telling the user on stderr what to touch (unless -q)."""
     from tpslice.sensing.calibrate import NO_TOUCH, calibrate
 
     device = _device(args)
-    shown: list[str] = []
+    shown: list[tuple[str, int]] = []
 
-    def prompt(name: str, left: float) -> None:
-        what = "hands off the object" if name == NO_TOUCH else f"touch {name!r}"
-        if shown and shown[-1] != name:
+    def prompt(name: str, left: float, touch: int) -> None:
+        if name == NO_TOUCH:
+            what = "hands off the object"
+        elif touches == 1:
+            what = f"touch {name!r}"
+        else:
+            what = (f"touch {name!r}" if touch == 1 else f"lift, then touch {name!r} again") \
+                + f" ({touch} of {touches})"
+        if shown and shown[-1] != (name, touch):
             print(file=sys.stderr)
-        shown.append(name)
+        shown.append((name, touch))
         print(f"\r{what}: {left:2.0f} s ", end="", file=sys.stderr, flush=True)
 
     try:
         return calibrate(device, names, args.seconds, prompt=None if args.quiet else prompt,
-                         design=design)
+                         design=design, touches=touches)
     finally:
         device.close()
         if shown:
@@ -178,11 +190,17 @@ def _sense_calibrate(args: argparse.Namespace, progress: Progress) -> int:
     from tpslice.sensing.checks import calibration_warnings
 
     check_outputs({"-o": args.output}, {"--report": args.report})
+    if args.touches < 1:
+        raise InputError(f"--touches {args.touches}: touch each touchpoint once at least "
+                         "(default 3)")
     names = _touchpoint_names(args)
-    result = _calibrate_with_prompts(args, names, None if args.names else _design(args.report))
+    result = _calibrate_with_prompts(args, names, None if args.names else _design(args.report),
+                                     args.touches)
     result.write(args.output)
     for c in result.classes:
-        print(f"{c.name:<20} {c.mean_us:9.3f} µs ± {c.std_us:.3f} ({c.count} readings)")
+        touched = f", {c.touches} touches" if c.touches > 1 else ""
+        print(f"{c.name:<20} {c.mean_us:9.3f} µs ± {c.std_us:.3f} ({c.count} readings"
+              f"{touched})")
     print(f"wrote {args.output}")
     warnings = calibration_warnings(result)
     _warn(warnings)
