@@ -1,17 +1,16 @@
 """Live touch recognition from calibrated classes.
 
-Each reading goes into a moving average; the class most likely to give that average (each
-class a Gaussian of its own calibrated spread) is a vote; a class is accepted when it has at
-least `ACCEPT` of the recent window's votes, otherwise the previous state holds.
+Each reading goes into a moving average; the class most likely to give that average is a
+vote; a class is accepted when it has at least `ACCEPT` of the recent window's votes,
+otherwise the previous state holds.
 
 Beyond the paper: a different finger capacitance (another hand, humidity) scales how far
 every touch delay rises above the no-touch one, which comes from the pin, wire and object and
-does not scale. So the recogniser tracks a scale of the rise (d − b), learnt only from steady
-readings (the last `AVERAGE` within `STEADY_SIGMAS` of the class's spread of each other, so a
-touch coming or going teaches nothing) of confidently recognised touches that no such drift
-can confuse (their rise stands `SEPARATION` apart from every other's), averaged over some ten
-touches and clamped to ``1 ± clamp``; and a shift of the baseline from steady no-touch
-readings, clamped likewise.
+does not scale. The recogniser keeps a belief about that scale (`ScaleBelief`, clamped to
+``1 ± clamp``) and votes with the scale integrated over it. Each touch teaches the belief
+once, from its first `LEARN` steady readings (the last `AVERAGE` within `STEADY_SIGMAS` of
+the class's spread of each other, so a touch coming or going teaches nothing), whichever
+point it was; steady no-touch readings move a shift of the baseline, clamped likewise.
 ``adaptive=False`` turns both off; `reset` forgets the window (and, asked to, the drift).
 """
 
@@ -23,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from tpslice.sensing.calibrate import NO_TOUCH, Calibration, quantum_us
+from tpslice.sensing.drift import ScaleBelief
 
 #: Share of the window a class needs to be accepted (the paper's 70 %).
 ACCEPT = 0.7
@@ -30,18 +30,11 @@ WINDOW = 10
 AVERAGE = 3
 #: How fast the baseline shift follows steady no-touch readings (per reading).
 FOLLOW = 0.05
-#: Touches of one finger differ by about this share of their rise (pressure, contact area):
-#: the scale is a weighted mean of the steady readings' ratios over about `MEMORY` of them
-#: (some ten touches), so no single touch sets it, with the calibration (scale 1) counting as
-#: `PRIOR` readings of a touch.
+#: Touches of one finger differ by about this share of their rise (pressure, contact area);
+#: a calibration's class mean carries as much over √(its touches).
 TOUCH_SPREAD = 0.02
-MEMORY = 1500
-PRIOR = 20
-#: Only touches whose rise above the baseline stands this much (as a ratio) from every other
-#: touch's teach the scale: a drift of a few percent can flip close classes, not these.
-SEPARATION = 0.12
-#: How much more the anchor touch teaches than any other touch.
-ANCHOR_WEIGHT = 3.0
+#: Steady readings of a touch averaged into what it teaches the scale.
+LEARN = 5
 #: Most the scale (and the baseline shift, as a share of the least rise) may move.
 CLAMP = 0.2
 #: Readings are steady when they are within this many of the class's std of each other.
@@ -75,8 +68,7 @@ class Recognizer:
         Most the scale moves from 1 (0.2: ±20 %).
     anchor
         A touchpoint the user touches first ("touch X to start"): the first touch is taken
-        for it, whatever it reads, and teaches the scale `ANCHOR_WEIGHT` times as much as a
-        touch does (adaptive only).
+        for it, whatever it reads, and teaches the scale as a touch of that point.
     """
 
     def __init__(self, calibration: Calibration, window: int = WINDOW, accept: float = ACCEPT,
@@ -93,33 +85,34 @@ class Recognizer:
         floor_us = quantum_us(calibration.unit_ns)
         self.stds = np.maximum([c.std_us for c in calibration.classes], floor_us)
         self.is_touch = np.array([c.name != NO_TOUCH for c in calibration.classes])
+        self.touch_indices = np.flatnonzero(self.is_touch)
         self.base_index = self.names.index(NO_TOUCH)
         self.base_us = float(self.means[self.base_index])
         self.rises = np.where(self.is_touch, self.means - self.base_us, 0.0)
-        self._rises_list = self.rises.tolist()
         self.window, self.accept, self.adaptive, self.clamp = window, accept, adaptive, clamp
         self.recent: deque[float] = deque(maxlen=average)
         self.votes: deque[int] = deque(maxlen=window)
         self.counts = [0] * len(self.names)  # votes per class in the window
-        self._model: tuple | None = None    # expected delays and Gaussian terms, cached
-        self.teaches = self._teachers()
         self.shift_limit_us = clamp * float(np.min(np.abs(self.rises[self.is_touch])))
+        # Votes: a touch's rise spreads by its own spread about its class. What a touch
+        # teaches: by that and its calibrated mean's (of n touches) too.
+        self.class_spread = np.where(self.is_touch, TOUCH_SPREAD, 0.0)
+        touches = np.array([c.touches for c in calibration.classes])[self.touch_indices]
+        self.belief = ScaleBelief(self.rises[self.touch_indices],
+                                  TOUCH_SPREAD * np.sqrt(1 + 1 / touches),
+                                  clamp if adaptive else 0.0)
+        self._touch_var_us2 = self.stds[self.touch_indices] ** 2
+        self._model: tuple | None = None  # the votes' Gaussians for a mode of the belief
         self.state = self.base_index
-        self.scale = 1.0            # touch rises now / at calibration
         self.baseline_shift = 0.0   # no-touch delay now − at calibration, µs
-        self._scale_weight = self._scale_sum = 0.0  # the scale's weighted mean
+        self._steady_rises: list[float] = []  # of the touch going on, until it teaches
         self.anchor_index = None if anchor is None else self.names.index(anchor)
         self.anchoring = adaptive and anchor is not None  # waiting for the first touch
-        self._forget_drift()
 
-    def _teachers(self) -> np.ndarray:
-        rises = np.abs(self.rises[self.is_touch]) + 1e-12
-        ratios = rises[None, :] / rises[:, None]
-        np.fill_diagonal(ratios, np.inf)
-        apart = np.min(np.abs(np.log(ratios)), axis=1) >= np.log1p(SEPARATION)
-        teaches = np.zeros(len(self.names), bool)
-        teaches[np.flatnonzero(self.is_touch)[apart]] = True
-        return teaches
+    @property
+    def scale(self) -> float:
+        """Touch rises now / at calibration, as the votes use it."""
+        return self.belief.mode()[0]
 
     def expected_us(self) -> np.ndarray:
         """Each class's delay as drift has moved it, µs."""
@@ -131,13 +124,11 @@ class Recognizer:
         self.votes.clear()
         self.counts = [0] * len(self.names)
         self.state = self.base_index
+        self._steady_rises = []
         if forget_drift:
-            self._forget_drift()
-        self._model = None
+            self.belief.forget()
+            self.baseline_shift = 0.0
 
-    def _forget_drift(self) -> None:
-        self.scale, self.baseline_shift = 1.0, 0.0
-        self._scale_weight = self._scale_sum = PRIOR / TOUCH_SPREAD ** 2
 
     def feed(self, delay_us: float) -> State:
         """Take one reading; return the state."""
@@ -152,10 +143,12 @@ class Recognizer:
         self.counts[vote] += 1
         leader = max(range(len(self.counts)), key=self.counts.__getitem__)
         before = self.state
+        if self.adaptive:
+            self._learn(vote, average)
         if self.counts[leader] / self.window >= self.accept:
+            if leader != before and self.is_touch[before]:
+                self._steady_rises = []  # slid to another point: another touch
             self.state = leader
-            if self.adaptive and vote == leader and self._steady(leader):
-                self._follow(leader, average)
             if self.anchoring and before == self.anchor_index and leader == self.base_index:
                 self.anchoring = False  # the anchor touch is over
         confidence = self.counts[self.state] / self.window
@@ -163,21 +156,19 @@ class Recognizer:
         return State(None if name == NO_TOUCH else name, average, float(confidence),
                      self.state != before)
 
-    def _spread_us(self) -> np.ndarray:
-        """Each class's std of one reading at the current scale, µs."""
-        return np.where(self.is_touch, self.stds * self.scale, self.stds)
-
     def _vote(self, average: float) -> int:
         """The class most likely to give ``average`` (of the recent readings)."""
-        # The spreads follow the scale only to a percent (they are estimates anyway).
-        key = (round(self.scale, 2), len(self.recent))
-        if self._model is None or self._model[0] != key:
-            variance = (self._spread_us() ** 2 / len(self.recent)
-                        + (self.rises * self.scale * TOUCH_SPREAD) ** 2)
-            self._model = (key, -0.5 / variance, -0.5 * np.log(variance))
-        _, weight, offset = self._model
-        expected = self.base_us + self.baseline_shift + self.rises * self.scale
-        return int(np.argmax(weight * (average - expected) ** 2 + offset))
+        count = len(self.recent)
+        mode = self.belief.mode()
+        if self._model is None or self._model[0] is not mode or self._model[1] != count:
+            scale, spread = mode
+            rises = self.rises * scale
+            variance = (self.stds ** 2 * np.where(self.is_touch, scale ** 2, 1.0) / count
+                        + (rises * self.class_spread) ** 2 + (self.rises * spread) ** 2)
+            self._model = (mode, count, -0.5 / variance, -0.5 * np.log(variance), rises)
+        _, _, weight, offset, rises = self._model
+        rise = average - self.base_us - self.baseline_shift
+        return int(np.argmax(weight * (rise - rises) ** 2 + offset))
 
     def _steady(self, index: int) -> bool:
         if len(self.recent) < (self.recent.maxlen or 1):
@@ -185,24 +176,22 @@ class Recognizer:
         spread = self.stds[index] * (self.scale if self.is_touch[index] else 1.0)
         return max(self.recent) - min(self.recent) <= STEADY_SIGMAS * spread
 
-    def _follow(self, index: int, average: float) -> None:
-        anchoring = self.anchoring and index == self.anchor_index
-        if self.teaches[index] or anchoring:
-            rise = self._rises_list[index]
-            ratio = (average - self.base_us - self.baseline_shift) / rise
-            # A reading's ratio is as good as its rise is large against its noise, up to
-            # what one touch can tell (TOUCH_SPREAD).
-            weight = rise ** 2 / (float(self.stds[index]) ** 2 / len(self.recent)
-                                  + (TOUCH_SPREAD * rise) ** 2)
-            if anchoring:
-                weight *= ANCHOR_WEIGHT
-            forget = 1.0 - 1.0 / MEMORY
-            self._scale_weight = self._scale_weight * forget + weight
-            self._scale_sum = self._scale_sum * forget + weight * ratio
-            change = self._scale_sum / self._scale_weight - 1.0
-            # Shrunk towards the calibration by what one touch's spread could explain.
-            change *= change ** 2 / (change ** 2 + (TOUCH_SPREAD / 2) ** 2)
-            self.scale = min(max(1.0 + change, 1.0 - self.clamp), 1.0 + self.clamp)
-        elif index == self.base_index:
-            shift = self.baseline_shift + FOLLOW * (average - self.base_us - self.baseline_shift)
-            self.baseline_shift = min(max(shift, -self.shift_limit_us), self.shift_limit_us)
+    def _learn(self, vote: int, average: float) -> None:
+        """Teach the belief from the touch going on, or the baseline from no touch."""
+        if vote == self.base_index:
+            self._steady_rises = []
+            if self.state == self.base_index and self._steady(vote):
+                shift = self.baseline_shift + FOLLOW * (average - self.base_us
+                                                        - self.baseline_shift)
+                self.baseline_shift = min(max(shift, -self.shift_limit_us),
+                                          self.shift_limit_us)
+            return
+        if len(self._steady_rises) >= LEARN or not self._steady(vote):
+            return
+        self._steady_rises.append(average - self.base_us - self.baseline_shift)
+        if len(self._steady_rises) == LEARN:
+            classes = None
+            if self.anchoring:
+                classes = np.flatnonzero(self.touch_indices == self.anchor_index)
+            self.belief.observe(float(np.mean(self._steady_rises)),
+                                self._touch_var_us2 / (LEARN + len(self.recent) - 1), classes)

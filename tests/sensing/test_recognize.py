@@ -1,16 +1,25 @@
-"""The recogniser: a drift scale that learns only from steady readings, stays clamped and
-scales the rise above the baseline; votes by each class's own spread; reset."""
+"""The recogniser: a belief about the drift scale that learns once per touch from steady
+readings, whichever point was touched, stays clamped and scales the rise above the baseline;
+votes by each class's own spread; reset; and the benchmark's world recognised."""
 
 from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+from types import ModuleType
 
 import numpy as np
 import pytest
 
+from tpslice.electrical.circuit import touch_response
+from tpslice.electrical.design import DesignParams
+from tpslice.profiles import load_profile
 from tpslice.sensing.calibrate import Calibration, ClassStats
 from tpslice.sensing.recognize import Recognizer
 
 BASE_US = 5.0
-# Rises 5, 10, 20, 40 µs above a 5 µs baseline: every point teaches (each ≥ 12 % apart).
+# Rises 5, 10, 20, 40 µs above a 5 µs baseline.
 MEANS = {"a": 10.0, "b": 15.0, "c": 25.0, "d": 45.0}
 
 
@@ -24,15 +33,44 @@ def _feed(recognizer: Recognizer, values: np.ndarray) -> list[str | None]:
     return [recognizer.feed(float(v)).touchpoint for v in values]
 
 
+def _touches(recognizer: Recognizer, delays_us: list[float], rng: np.random.Generator,
+             noise_us: float = 0.1) -> list[str | None]:
+    """Touch each delay for 40 readings, releasing for 20 after each; the state at each
+    touch's end."""
+    found = []
+    for delay in delays_us:
+        found.append(_feed(recognizer, delay + rng.normal(0, noise_us, 40))[-1])
+        _feed(recognizer, BASE_US + rng.normal(0, noise_us, 20))
+    return found
+
+
 def test_the_scale_is_of_the_rise_above_the_baseline() -> None:
     recognizer = Recognizer(_calibration())
     rng = np.random.default_rng(1)
     # 'd' touched with 10 % more finger: 5 + 40 × 1.1 = 49 µs (a ratio of the whole delay
     # would be 49 / 45 = 1.089).
-    states = _feed(recognizer, 49.0 + rng.normal(0, 0.1, 1000))
-    assert states[-1] == "d"
-    assert recognizer.scale == pytest.approx(1.1, abs=0.003)
-    assert recognizer.expected_us()[1] == pytest.approx(5.0 + 5.0 * recognizer.scale)
+    assert _touches(recognizer, [49.0] * 6, rng) == ["d"] * 6
+    assert recognizer.scale == pytest.approx(1.1, abs=0.004)
+    assert recognizer.expected_us()[1] - recognizer.baseline_shift == pytest.approx(
+        5.0 + 5.0 * recognizer.scale)
+
+
+def test_points_too_close_to_name_under_drift_teach_the_scale() -> None:
+    # Rises 6 % apart: a 5 % longer touch of 'p2' reads nearer 'p3' at the calibrated
+    # scale; but which rises several touches agree on tells the scale, and then the points.
+    rises = 40.0 * 1.06 ** np.arange(6)
+    classes = [ClassStats("none", BASE_US, 0.1, 100)]
+    classes += [ClassStats(f"p{i}", BASE_US + r, 0.1, 100) for i, r in enumerate(rises)]
+    calibration = Calibration(tuple(classes), {"board": "test"}, 62.5)
+    rng = np.random.default_rng(4)
+    order = rng.permutation(np.repeat(np.arange(6), 4))
+    adaptive = _touches(Recognizer(calibration), list(BASE_US + rises[order] * 1.05), rng)
+    rng = np.random.default_rng(4)
+    fixed = _touches(Recognizer(calibration, adaptive=False),
+                     list(BASE_US + rises[order] * 1.05), rng)
+    truth = [f"p{i}" for i in order]
+    assert sum(a == t for a, t in zip(adaptive[8:], truth[8:], strict=True)) == 16
+    assert sum(f == t for f, t in zip(fixed, truth, strict=True)) <= 6  # only the top
 
 
 def test_the_scale_is_clamped_whatever_it_is_shown() -> None:
@@ -40,7 +78,7 @@ def test_the_scale_is_clamped_whatever_it_is_shown() -> None:
     recognizer = Recognizer(_calibration())
     rng = np.random.default_rng(2)
     for name in ("a", "b", "a", "b"):
-        _feed(recognizer, BASE_US + (MEANS[name] - BASE_US) * 2.58 + rng.normal(0, 0.1, 200))
+        _touches(recognizer, [BASE_US + (MEANS[name] - BASE_US) * 2.58], rng)
         assert recognizer.scale <= 1.2 + 1e-12
     assert recognizer.scale == pytest.approx(1.2)
     narrow = Recognizer(_calibration(), clamp=0.05)
@@ -52,13 +90,22 @@ def test_a_release_teaches_nothing() -> None:
     recognizer = Recognizer(_calibration())
     states = _feed(recognizer, np.full(50, MEANS["d"]))
     assert states[-1] == "d" and recognizer.scale == pytest.approx(1.0)
+    taught = recognizer.belief.log_p.copy()
     # The finger comes off over 60 ms (3 readings): the averages pass through 'c' and 'b'
     # while 'd' still leads the window; none of them is steady, so none teaches.
     ramp = np.concatenate([np.linspace(MEANS["d"], BASE_US, 5)[1:], np.full(30, BASE_US)])
     states = _feed(recognizer, ramp)
     assert states[-1] is None
-    assert recognizer.scale == pytest.approx(1.0, abs=1e-9)
+    assert np.array_equal(recognizer.belief.log_p, taught)
     assert recognizer.baseline_shift == pytest.approx(0.0, abs=1e-9)
+
+
+def test_one_touch_teaches_once_however_long() -> None:
+    once, long = Recognizer(_calibration()), Recognizer(_calibration())
+    _feed(once, np.full(40, 47.0))
+    _feed(long, np.full(4000, 47.0))
+    assert np.array_equal(once.belief.log_p, long.belief.log_p)
+    assert once.scale == pytest.approx(1.05, abs=0.006)
 
 
 def test_each_class_votes_with_its_own_spread() -> None:
@@ -104,3 +151,27 @@ def test_an_anchor_touch_is_taken_for_the_anchor_and_teaches_the_scale() -> None
     assert _feed(unanchored, 44.0 + rng.normal(0, 0.1, 30))[-1] == "d"
     with pytest.raises(ValueError, match="anchor 'x' is not a touchpoint"):
         Recognizer(_calibration(), anchor="x")
+
+
+@pytest.fixture(scope="module")
+def benchmark() -> ModuleType:
+    """benchmarks/sensing.py, the simulated user study."""
+    spec = importlib.util.spec_from_file_location(
+        "sensing_benchmark", Path(__file__).resolve().parents[2] / "benchmarks" / "sensing.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # its dataclasses look their module up
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_benchmark_world_is_recognised_top_down(benchmark: ModuleType) -> None:
+    # The benchmark's uniform circuit: 16 points 120 kΩ apart behind 75 kΩ, double wire.
+    params = DesignParams.from_board(load_profile("arduino-uno-r4"))
+    chain = np.array([75e3, *[120e3] * 15])
+    rises = touch_response("double", chain, params.constants, 300.0, 300.0).delay_s * 1e6
+    design = benchmark.Design("uniform", rises, float(chain.sum() + 600.0))
+    world = benchmark.World()
+    # 6 people × 48 touches from the top of the ladder down, fingers 5 pF (5 %) apart.
+    on = benchmark.accuracy(design, world, 5.0, "on", "top-down", 6)
+    off = benchmark.accuracy(design, world, 5.0, "off", "top-down", 6)
+    assert on >= 0.95 and off <= 0.80
