@@ -21,11 +21,13 @@ STEP = 0.0025
 #: Spread of scales between people (a tenth: a prior that only says ±20 % is far).
 PERSON_SPREAD = 0.1
 #: How far the scale may move from one touch to the next (share, one std).
-DRIFT_PER_TOUCH = 0.003
+DRIFT_PER_TOUCH = 0.0015
 #: A peak of the belief is this much scale either side of its top.
 MODE_WIDTH = 0.03
 #: A peak nearer the calibration's scale is used unless another outweighs it this much.
 ODDS = 10.0
+#: A peak's distance from 1 is shrunk as if it were a measurement this many spreads wide.
+SHRINK = 0.5
 
 
 def _logsumexp(values: np.ndarray, axis: int) -> np.ndarray:
@@ -55,6 +57,7 @@ class ScaleBelief:
         reach = math.ceil(5 * DRIFT_PER_TOUCH / STEP)
         kernel = np.exp(-0.5 * (np.arange(-reach, reach + 1) * STEP / DRIFT_PER_TOUCH) ** 2)
         self._kernel = kernel / kernel.sum()
+        self.version = 0  # counts the changes
         self.forget()
 
     def forget(self) -> None:
@@ -64,17 +67,20 @@ class ScaleBelief:
 
     def _changed(self) -> None:
         self.log_p = self.log_p - _logsumexp(self.log_p, 0)
-        self._mode: tuple[float, float] | None = None
+        self._scale: float | None = None
+        self.version += 1
 
-    def mode(self) -> tuple[float, float]:
-        """The scale to recognise touches with, and the belief's std about it.
+    def scale(self) -> float:
+        """The scale to recognise touches with.
 
         Of the belief's peaks, the nearest the calibration's scale (1) whose weight is at
         least 1 / `ODDS` of the heaviest's: a run of touches that a shift by one point
         explains about as well (touching the close top of a ladder only) does not move
-        the scale. The std is taken within `MODE_WIDTH` of the peak's top.
+        the scale. Its distance from 1 is shrunk by what the belief's spread about the
+        peak (within `MODE_WIDTH`) could explain (`SHRINK`): when nothing has drifted,
+        a correction only adds the noise of the touches it learnt from.
         """
-        if self._mode is None:
+        if self._scale is None:
             p = np.exp(self.log_p - np.max(self.log_p))
             padded = np.concatenate([[-1.0], p, [-1.0]])
             peaks = np.flatnonzero((p >= padded[:-2]) & (p >= padded[2:]))
@@ -83,10 +89,12 @@ class ScaleBelief:
             heavy = peaks[mass >= mass.max() / ODDS]
             top = int(heavy[np.argmin(np.abs(self.grid[heavy] - 1.0))])
             near = np.abs(self.grid - self.grid[top]) <= MODE_WIDTH + 1e-12
-            spread = math.sqrt(float(np.sum(p[near] * (self.grid[near] - self.grid[top]) ** 2)
-                                     / np.sum(p[near])))
-            self._mode = (float(self.grid[top]), spread)
-        return self._mode
+            spread_sq = float(np.sum(p[near] * (self.grid[near] - self.grid[top]) ** 2)
+                              / np.sum(p[near]))
+            change = float(self.grid[top]) - 1.0
+            change *= change ** 2 / (change ** 2 + SHRINK ** 2 * spread_sq + 1e-18)
+            self._scale = 1.0 + change
+        return self._scale
 
     def observe(self, rise_us: float, reading_var_us2: np.ndarray,
                 classes: np.ndarray | None = None) -> None:

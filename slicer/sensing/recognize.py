@@ -102,7 +102,7 @@ class Recognizer:
                                   TOUCH_SPREAD * np.sqrt(1 + 1 / touches),
                                   clamp if adaptive else 0.0)
         self._touch_var_us2 = self.stds[self.touch_indices] ** 2
-        self._model: tuple | None = None  # the votes' Gaussians for a mode of the belief
+        self._model: tuple | None = None  # the votes' Gaussians for a version of the belief
         self.state = self.base_index
         self.baseline_shift = 0.0   # no-touch delay now − at calibration, µs
         self._steady_rises: list[float] = []  # of the touch going on, until it teaches
@@ -112,7 +112,7 @@ class Recognizer:
     @property
     def scale(self) -> float:
         """Touch rises now / at calibration, as the votes use it."""
-        return self.belief.mode()[0]
+        return self.belief.scale()
 
     def expected_us(self) -> np.ndarray:
         """Each class's delay as drift has moved it, µs."""
@@ -159,14 +159,14 @@ class Recognizer:
     def _vote(self, average: float) -> int:
         """The class most likely to give ``average`` (of the recent readings)."""
         count = len(self.recent)
-        mode = self.belief.mode()
-        if self._model is None or self._model[0] is not mode or self._model[1] != count:
-            scale, spread = mode
+        key = (self.belief.version, count)
+        if self._model is None or self._model[0] != key:
+            scale = self.belief.scale()
             rises = self.rises * scale
             variance = (self.stds ** 2 * np.where(self.is_touch, scale ** 2, 1.0) / count
-                        + (rises * self.class_spread) ** 2 + (self.rises * spread) ** 2)
-            self._model = (mode, count, -0.5 / variance, -0.5 * np.log(variance), rises)
-        _, _, weight, offset, rises = self._model
+                        + (rises * self.class_spread) ** 2)
+            self._model = (key, -0.5 / variance, -0.5 * np.log(variance), rises)
+        _, weight, offset, rises = self._model
         rise = average - self.base_us - self.baseline_shift
         return int(np.argmax(weight * (rise - rises) ** 2 + offset))
 

@@ -80,10 +80,10 @@ def test_the_scale_is_clamped_whatever_it_is_shown() -> None:
     for name in ("a", "b", "a", "b"):
         _touches(recognizer, [BASE_US + (MEANS[name] - BASE_US) * 2.58], rng)
         assert recognizer.scale <= 1.2 + 1e-12
-    assert recognizer.scale == pytest.approx(1.2)
+    assert recognizer.scale == pytest.approx(1.2, abs=1e-4)
     narrow = Recognizer(_calibration(), clamp=0.05)
     _feed(narrow, 10.6 + rng.normal(0, 0.1, 300))  # 'a' 12 % longer
-    assert narrow.scale == pytest.approx(1.05)
+    assert narrow.scale == pytest.approx(1.05, abs=1e-3)
 
 
 def test_a_release_teaches_nothing() -> None:
@@ -105,7 +105,12 @@ def test_one_touch_teaches_once_however_long() -> None:
     _feed(once, np.full(40, 47.0))
     _feed(long, np.full(4000, 47.0))
     assert np.array_equal(once.belief.log_p, long.belief.log_p)
-    assert once.scale == pytest.approx(1.05, abs=0.006)
+    # 42 µs over 40: 1.05, a little less for the spread of people's fingers (10 %)
+    # against one touch's (2.8 %): 1 + 0.05 × 0.1² / (0.1² + 0.028²) = 1.046.
+    peak = once.belief.grid[np.argmax(once.belief.log_p)]
+    assert peak == pytest.approx(1.046, abs=0.0025)
+    # The votes' scale is shrunk towards 1 by what the belief's own spread could explain.
+    assert 1.035 < once.scale < peak
 
 
 def test_each_class_votes_with_its_own_spread() -> None:
