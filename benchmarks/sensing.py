@@ -7,11 +7,11 @@ Two genuinely different 16-touchpoint double-wire circuits: ``uniform`` (every c
 120 kΩ: the paper's equal resistors), and ``mixed`` (conduits that hold 75–200 kΩ, as a
 compact object’s do: the per-conduit design, with unequal resistors). Each participant's
 finger is c = 100 + ε pF, ε ~ N(0, σ), for their whole session. A calibration is made once
-per participant at the nominal finger (100 pF: 3.5 s of no touch and of one touch of each
-point, as ``tpslice sense calibrate`` records after dropping 1.5 s), then the participant
-touches every point 3 times, in random order or from the top of the ladder down (0.8 s per
-touch, 0.4 s between, 50 readings per second). A touch counts as recognised when the
-recogniser's state over the second half of it is that touchpoint.
+per participant at the nominal finger (100 pF) as ``tpslice sense calibrate`` makes one by
+default: 1.5 s of no touch, then three touches of each point, 1.5 s kept of each. Then the
+participant touches every point 3 times, in random order or from the top of the ladder down
+(0.8 s per touch, 0.4 s between, 50 readings per second). A touch counts as recognised when
+the recogniser's state over the second half of it is that touchpoint.
 
 What the world adds (`World`, every effect on by default; ``--kind`` turns them all off):
 
@@ -27,8 +27,24 @@ What the world adds (`World`, every effect on by default; ``--kind`` turns them 
 
 The sizes of these effects are estimates, not measurements (no recording of a printed object
 has been made yet): replace `World`'s defaults with measured ones when there are some. The
-per-touch jitter and the walk set a ceiling (about 97.5 % at σ = 0 on ``uniform``) that no
-correction of a person's shift can pass.
+per-touch jitter and the walk set a ceiling (about 99 % at σ = 0 on ``uniform``, 97–98 % on
+``mixed``, whose top points are closer) that no correction of a person's shift can pass.
+
+Figures (``--participants 30``; correction on / off / on and anchored, %):
+
+=====================  ==================  ==================  ==================
+design, order          σ = 0               σ = 2 pF            σ = 5 pF
+=====================  ==================  ==================  ==================
+uniform, random        98.8 / 98.4 / 98.5  98.3 / 91.6 / 98.8  98.4 / 72.9 / 98.8
+uniform, top-down      99.4 / 99.4 / 98.8  96.8 / 93.0 / 98.5  94.9 / 75.4 / 97.8
+mixed, random          97.3 / 96.5 / 96.9  96.3 / 88.8 / 96.7  97.2 / 69.2 / 97.4
+mixed, top-down        98.1 / 98.3 / 96.9  96.0 / 89.6 / 97.2  93.5 / 71.1 / 96.4
+=====================  ==================  ==================  ==================
+
+From the top down, the first pass through the close top points cannot tell a finger a few
+percent lighter from one a few percent heavier touching the next point down (a shift by one
+point explains the run as well): most of what is lost from the top down is lost there, and
+an anchor (``sense run --anchor``) is the cure.
 
 Prints, per design and touch order, the accuracy for σ = 0 … 5 pF with the drift correction
 on and off, and on with an anchor (the participant touches the top point first, ``sense run

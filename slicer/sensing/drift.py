@@ -22,9 +22,9 @@ STEP = 0.0025
 PERSON_SPREAD = 0.1
 #: How far the scale may move from one touch to the next (share, one std).
 DRIFT_PER_TOUCH = 0.0015
-#: A peak of the belief is this much scale either side of its top.
+#: The belief's spread about a peak is taken over this much scale either side of its top.
 MODE_WIDTH = 0.03
-#: A peak nearer the calibration's scale is used unless another outweighs it this much.
+#: A peak nearer the calibration's scale is used unless another is this many times higher.
 ODDS = 10.0
 #: A peak's distance from 1 is shrunk as if it were a measurement this many spreads wide.
 SHRINK = 0.5
@@ -73,8 +73,8 @@ class ScaleBelief:
     def scale(self) -> float:
         """The scale to recognise touches with.
 
-        Of the belief's peaks, the nearest the calibration's scale (1) whose weight is at
-        least 1 / `ODDS` of the heaviest's: a run of touches that a shift by one point
+        Of the belief's peaks, the nearest the calibration's scale (1) whose height is at
+        least 1 / `ODDS` of the highest's: a run of touches that a shift by one point
         explains about as well (touching the close top of a ladder only) does not move
         the scale. Its distance from 1 is shrunk by what the belief's spread about the
         peak (within `MODE_WIDTH`) could explain (`SHRINK`): when nothing has drifted,
@@ -83,10 +83,7 @@ class ScaleBelief:
         if self._scale is None:
             p = np.exp(self.log_p - np.max(self.log_p))
             padded = np.concatenate([[-1.0], p, [-1.0]])
-            peaks = np.flatnonzero((p >= padded[:-2]) & (p >= padded[2:]))
-            width = round(MODE_WIDTH / STEP)
-            mass = np.array([p[max(0, i - width):i + width + 1].sum() for i in peaks])
-            heavy = peaks[mass >= mass.max() / ODDS]
+            heavy = np.flatnonzero((p >= padded[:-2]) & (p >= padded[2:]) & (p >= 1 / ODDS))
             top = int(heavy[np.argmin(np.abs(self.grid[heavy] - 1.0))])
             near = np.abs(self.grid - self.grid[top]) <= MODE_WIDTH + 1e-12
             spread_sq = float(np.sum(p[near] * (self.grid[near] - self.grid[top]) ** 2)

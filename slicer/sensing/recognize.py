@@ -7,10 +7,11 @@ otherwise the previous state holds.
 Beyond the paper: a different finger capacitance (another hand, humidity) scales how far
 every touch delay rises above the no-touch one, which comes from the pin, wire and object and
 does not scale. The recogniser keeps a belief about that scale (`ScaleBelief`, clamped to
-``1 ± clamp``) and votes with the scale integrated over it. Each touch teaches the belief
-once, from its first `LEARN` steady readings (the last `AVERAGE` within `STEADY_SIGMAS` of
-the class's spread of each other, so a touch coming or going teaches nothing), whichever
-point it was; steady no-touch readings move a shift of the baseline, clamped likewise.
+``1 ± clamp``) and votes with the scale the belief gives (`ScaleBelief.scale`). Each touch
+teaches the belief once, from its first `LEARN` steady readings (the last `AVERAGE` within
+`STEADY_SIGMAS` of the class's spread of each other, so a touch coming or going teaches
+nothing), whichever point it was (a slide to another point is another touch); steady
+no-touch readings move a shift of the baseline, clamped likewise.
 ``adaptive=False`` turns both off; `reset` forgets the window (and, asked to, the drift).
 """
 
