@@ -23,18 +23,14 @@ from tpslice.profiles import Profile
 
 #: Longest element a bead is cut into, mm.
 ELEMENT_MM = 0.5
-#: Share of its overlap's conductance that a partial overlap between layers keeps (two
-#: footprints that are not copies, sharing less than `PARTIAL_OVERLAP` of the smaller: where a
-#: via stands on a chord, or a level's end laps onto the next). The current crowds into the
-#: overlap's near edge over a transfer length of about h·√(ρ_z / 2ρ_xy) ≈ 0.4 mm, shorter than
-#: an element; field solves of lap joints (0.2–3.2 mm) and vias (`tests/deposit/
-#: test_against_field.py`) put it at 0.9: the network was 1.5–2.8 % low at vias without it.
+#: Share of its conductance a partial overlap between layers keeps (footprints that are no
+#: copies and share under `PARTIAL_OVERLAP` of the smaller: a via on a chord end, a lap): the
+#: current crowds into ~0.4 mm of it (h·√(ρ_z / 2ρ_xy)). Fitted to field solves of both.
 PARTIAL_Z_SHARE = 0.9
 PARTIAL_OVERLAP = 0.95
 #: Beads whose outlines are closer than this touch (coordinates carry 3 decimals), mm.
 TOUCH_MM = 0.02
-#: An element of a bead no longer than this many widths (a via bead) has no direction of its
-#: own.
+#: An element of a bead no longer than this many widths (a via bead) has no direction.
 COMPACT = 0.51
 #: |cos| of the angle between two beads that counts as running the same way.
 ALIGNED_COS = 0.9
@@ -414,9 +410,8 @@ def _between_layers(e: Elements, upper: np.ndarray, lower: np.ndarray, direction
     touching = area > 1e-6
     ua, lb, area, twin = ua[touching], lb[touching], area[touching], twin[touching]
     # Where beads are stacked copies, current goes up through the copy; the corner where a
-    # bead meets the next one's copy is already counted by the corner rule. Where a level
-    # ends on another (a via, the next level), the current also goes up across the corner,
-    # straight from one bead into the other.
+    # bead meets the next one's copy is counted by the corner rule. Where a level ends on
+    # another (a via, the next level), it also goes up across the corner, bead to bead.
     aligned = (_aligned(direction, ua, lb)
                | (e.bead_length_mm[ua] <= COMPACT * e.width_mm[ua])
                | (e.bead_length_mm[lb] <= COMPACT * e.width_mm[lb]))
