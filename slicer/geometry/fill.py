@@ -10,7 +10,6 @@ import numpy as np
 import shapely
 import shapely.prepared
 from shapely import affinity
-from shapely.geometry import MultiLineString
 from shapely.geometry.base import BaseGeometry
 
 
@@ -85,19 +84,42 @@ def rectilinear_lines(region: BaseGeometry, spacing_mm: float,
     ys = first + spacing_mm * np.arange(count)
     starts = np.column_stack([np.full_like(ys, xmin - 1), ys])
     ends = np.column_stack([np.full_like(ys, xmax + 1), ys])
-    rays = MultiLineString(list(shapely.linestrings(np.stack([starts, ends], axis=1))))
+    rays = shapely.multilinestrings(shapely.linestrings(np.stack([starts, ends], axis=1)))
     clipped = affinity.rotate(rotated.intersection(rays), angle_deg, origin=(0, 0))
-    pieces = [np.asarray(g.coords) for g in shapely.get_parts(clipped)
-              if isinstance(g, shapely.LineString) and g.length > 1e-6]
+    pieces, firsts, lasts = line_pieces(clipped, 1e-6)
+    if not pieces:
+        return []
     direction = np.array([np.cos(np.radians(angle_deg)), np.sin(np.radians(angle_deg))])
-    normal = line_normal(angle_deg)
-    pieces.sort(key=lambda p: (round((float(p[0] @ normal) - ys[0]) / spacing_mm),
-                               float(min(p[0] @ direction, p[-1] @ direction))))
-    ordered = []
-    for index, piece in enumerate(pieces):
-        forward = (piece[-1] - piece[0]) @ direction > 0
-        ordered.append(piece if forward == (index % 2 == 0) else piece[::-1])
-    return ordered
+    # vecdot takes each row's dot product as `p @ v` would (the same rounding).
+    scan = np.round((np.vecdot(firsts, line_normal(angle_deg)) - ys[0]) / spacing_mm)
+    along = np.minimum(np.vecdot(firsts, direction), np.vecdot(lasts, direction))
+    order = np.lexsort((along, scan))
+    forward = np.vecdot(lasts - firsts, direction) > 0
+    return [pieces[k] if forward[k] == (index % 2 == 0) else pieces[k][::-1]
+            for index, k in enumerate(order)]
+
+
+def line_pieces(lines: BaseGeometry, min_length_mm: float
+                ) -> tuple[list[np.ndarray], np.ndarray, np.ndarray]:
+    """The (n, 2) coordinates of each line of ``lines`` (a line or a collection of them and
+    other parts, which are left out) longer than ``min_length_mm``, and (k, 2) their first
+    and last points, mm."""
+    parts = shapely.get_parts(lines)
+    parts = parts[np.isin(shapely.get_type_id(parts), (1, 2))
+                  & (shapely.length(parts) > min_length_mm)]
+    if not len(parts):
+        return [], np.zeros((0, 2)), np.zeros((0, 2))
+    coords = shapely.get_coordinates(parts)
+    ends = np.cumsum(shapely.get_num_coordinates(parts))
+    starts = ends - shapely.get_num_coordinates(parts)
+    return np.split(coords, ends[:-1]), coords[starts], coords[ends - 1]
+
+
+def multiline(lines: list[np.ndarray]) -> shapely.MultiLineString:
+    """The (n_i, 2) polylines as one MultiLineString (built in one call, not line by
+    line)."""
+    index = np.repeat(np.arange(len(lines)), [len(line) for line in lines])
+    return shapely.multilinestrings(shapely.linestrings(np.concatenate(lines), indices=index))
 
 
 def line_normal(angle_deg: float) -> np.ndarray:

@@ -9,6 +9,10 @@ of PrusaSlicer's connected infill).
 
 from __future__ import annotations
 
+import bisect
+import functools
+import itertools
+
 import numpy as np
 import shapely
 from shapely.geometry.base import BaseGeometry
@@ -49,16 +53,17 @@ def _choose_links(ends: np.ndarray, region: BaseGeometry, max_link_mm: float, co
                   ) -> dict[int, tuple[int, np.ndarray]]:
     """End index → (the end it is linked to, the link's (k, 2) points from this end)."""
     candidates = []
-    rings = [shapely.LineString(ring.coords) for polygon in polygons_of(region)
+    rings = [_Ring(shapely.LineString(ring.coords)) for polygon in polygons_of(region)
              for ring in (polygon.exterior, *polygon.interiors)]
     points = shapely.points(ends)
     assigned = np.zeros(len(ends), dtype=bool)
     for ring in rings:
-        near = np.flatnonzero((shapely.distance(ring, points) < ON_BOUNDARY_MM) & ~assigned)
+        near = np.flatnonzero((shapely.distance(ring.line, points) < ON_BOUNDARY_MM)
+                              & ~assigned)
         if len(near) < 2:
             continue
         assigned[near] = True
-        along = shapely.line_locate_point(ring, points[near])
+        along = shapely.line_locate_point(ring.line, points[near])
         order = np.argsort(along)
         near, along = near[order], along[order]
         gaps = (np.roll(along, -1) - along) % ring.length
@@ -87,13 +92,44 @@ def _choose_links(ends: np.ndarray, region: BaseGeometry, max_link_mm: float, co
     return links
 
 
-def _stretch(ring: shapely.LineString, start_mm: float, length_mm: float) -> np.ndarray:
+class _Ring:
+    """A boundary ring as a line, with what `shapely.ops.substring` measures along it."""
+
+    def __init__(self, line: shapely.LineString):
+        self.line = line
+        self.length = line.length
+
+    @functools.cached_property
+    def _vertices(self) -> tuple[np.ndarray, list[float]]:
+        """(n, 2) vertices and the distance along the ring to each, summed as `substring`
+        sums them (the same rounding, so the same vertices fall inside a stretch)."""
+        coords = list(self.line.coords)
+        along, current = [0.0], 0.0
+        for p1, p2 in itertools.pairwise(coords):
+            current += ((p2[0] - p1[0]) ** 2 + (p2[1] - p1[1]) ** 2) ** 0.5
+            along.append(current)
+        return np.array(coords), along
+
+    def substring(self, start_mm: float, end_mm: float) -> np.ndarray:
+        """(k, 2) points of ``substring(line, start_mm, end_mm)``, without its walk over
+        every vertex from the ring's start."""
+        if not 0 <= start_mm < end_mm or start_mm >= self.length:
+            return np.asarray(substring(self.line, start_mm, end_mm).coords)
+        vertices, along = self._vertices
+        first = bisect.bisect_right(along, start_mm)
+        last = min(bisect.bisect_left(along, end_mm), len(along) - 1)
+        ends = shapely.get_coordinates(shapely.line_interpolate_point(self.line,
+                                                                      [start_mm, end_mm]))
+        return np.vstack([ends[:1], vertices[first:last], ends[1:]])
+
+
+def _stretch(ring: _Ring, start_mm: float, length_mm: float) -> np.ndarray:
     """(k, 2) points along a closed ring from ``start_mm`` forward for ``length_mm``."""
     end = start_mm + length_mm
     if end <= ring.length:
-        return np.asarray(substring(ring, start_mm, end).coords)
-    first = np.asarray(substring(ring, start_mm, ring.length).coords)
-    return np.vstack([first, np.asarray(substring(ring, 0.0, end - ring.length).coords)[1:]])
+        return ring.substring(start_mm, end)
+    first = ring.substring(start_mm, ring.length)
+    return np.vstack([first, ring.substring(0.0, end - ring.length)[1:]])
 
 
 def _chain(pieces: list[np.ndarray], links: dict[int, tuple[int, np.ndarray]]

@@ -16,10 +16,15 @@ import math
 import contourpy
 import numpy as np
 import shapely
-from shapely.geometry import MultiLineString
 from shapely.geometry.base import BaseGeometry
 
-from tpslice.geometry.fill import join_zigzag, line_normal, rectilinear_lines
+from tpslice.geometry.fill import (
+    join_zigzag,
+    line_normal,
+    line_pieces,
+    multiline,
+    rectilinear_lines,
+)
 from tpslice.planning.body.connect import connect_along_boundary
 
 #: PrusaSlicer's gyroid density adjustment: its waves are 2π · spacing / (density × this)
@@ -66,20 +71,18 @@ def gyroid_lines(region: BaseGeometry, z_mm: float, line_width_mm: float,
     # A grid anchored at the origin keeps the pattern aligned from layer to layer.
     xs = np.arange(math.floor(xmin / step) - 1, math.ceil(xmax / step) + 2) * step
     ys = np.arange(math.floor(ymin / step) - 1, math.ceil(ymax / step) + 2) * step
-    gx, gy = np.meshgrid(xs * k, ys * k)
     zk = z_mm * k
-    field = (np.sin(gx) * np.cos(gy) + np.sin(gy) * math.cos(zk)
-             + math.sin(zk) * np.cos(gx))
+    # sin and cos of each grid line, not of each node: the same values, a grid's worth fewer.
+    sin_x, cos_x = np.sin(xs * k)[None, :], np.cos(xs * k)[None, :]
+    sin_y, cos_y = np.sin(ys * k)[:, None], np.cos(ys * k)[:, None]
+    field = sin_x * cos_y + sin_y * math.cos(zk) + math.sin(zk) * cos_x
     generator = contourpy.contour_generator(xs, ys, field, line_type="Separate")
     lines = [line for line in generator.lines(0.0) if len(line) >= 2]
     if not lines:
         return []
-    clipped = shapely.intersection(MultiLineString(lines), region)
-    out = []
-    for part in shapely.get_parts(shapely.simplify(clipped, 0.05, preserve_topology=False)):
-        if isinstance(part, shapely.LineString) and part.length > line_width_mm:
-            out.append(np.asarray(part.coords))
-    return out
+    clipped = shapely.intersection(multiline(lines), region)
+    return line_pieces(shapely.simplify(clipped, 0.05, preserve_topology=False),
+                       line_width_mm)[0]
 
 
 def connected_gyroid(region: BaseGeometry, z_mm: float, line_width_mm: float,
