@@ -12,6 +12,7 @@ reach from the previous junction and brake from before the next.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -52,12 +53,18 @@ def trapezoid_time_s(length_mm: np.ndarray, entry_mm_s: np.ndarray, exit_mm_s: n
 
 def move_time_s(length_mm: float, speed_mm_s: float, acceleration_mm_s2: float,
                 corner_mm_s: float) -> float:
-    """Time of one move on its own (it starts and ends at the corner velocity), s."""
+    """Time of one move on its own (it starts and ends at the corner velocity), s: the one
+    move of `trapezoid_time_s` in plain floats (the same operations in the same order, so
+    the same bits; the writer times every travel and retraction with it)."""
     if length_mm <= 0:
         return 0.0
-    ends = min(corner_mm_s, speed_mm_s)
-    return float(trapezoid_time_s(np.array([length_mm]), np.array([ends]), np.array([ends]),
-                                  speed_mm_s, acceleration_mm_s2)[0])
+    a, length, speed = float(acceleration_mm_s2), float(length_mm), float(speed_mm_s)
+    u = min(float(corner_mm_s), speed)
+    peak = math.sqrt(max(a * length + (u * u + u * u) / 2, u * u))
+    if peak <= speed:
+        return (2 * peak - u - u) / a + 0.0
+    ramp_mm = (2 * speed * speed - u * u - u * u) / (2 * a)
+    return (2 * speed - u - u) / a + max(length - ramp_mm, 0.0) / speed
 
 
 def path_time_s(points_mm: np.ndarray, speed_mm_s: float, acceleration_mm_s2: float,

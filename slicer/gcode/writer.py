@@ -13,6 +13,7 @@ the printer's command length.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -20,17 +21,17 @@ import numpy as np
 
 from tpslice.errors import ProfileError
 from tpslice.gcode import format as fmt
+from tpslice.gcode.drawn import DrawnPath, draw_paths
 from tpslice.gcode.heads import HeadEvent, HeadSettings, schedule_heads
 from tpslice.gcode.j1s import END_MARKER, HeaderFacts, header_lines, template_context
 from tpslice.gcode.thumbnail import render_thumbnail
-from tpslice.gcode.timing import move_time_s, paths_time_s
+from tpslice.gcode.timing import move_time_s
 from tpslice.model.toolpath import (
     Approach,
     Feature,
     Layer,
     PrintPlan,
     Toolpath,
-    drop_close_points,
 )
 from tpslice.parallel import parallel_map
 from tpslice.profiles import Profile
@@ -89,68 +90,13 @@ def render_gcode(plan: PrintPlan, printer: Profile,
     area, motion = writer.area_mm2, writer.print_motion
     # Each path's moves are formatted in parallel (most of the writing); the rest, which
     # carries state from path to path (tool, feed, retraction, position), runs in order.
-    drawn = parallel_map(lambda layer: _draw_all(layer.toolpaths, area, motion),
+    drawn = parallel_map(lambda layer: draw_paths(layer.toolpaths, area, motion),
                          list(plan.layers))
     writer.start()
     for layer, paths in zip(plan.layers, drawn, strict=True):
         writer.layer(layer, paths)
     writer.end()
     return writer.finish()
-
-
-@dataclass(frozen=True)
-class _Drawn:
-    """A toolpath's extrusion moves as written.
-
-    Attributes
-    ----------
-    first
-        The first move's line (``"G1 X… Y… E…"``, the feed rate still to add; "" if none).
-    rest
-        The other moves' lines as one text (one string crosses from a worker far faster
-        than a line each; "" if none).
-    rest_lines
-        How many lines ``rest`` holds.
-    longest_chars
-        The longest of its lines.
-    length_mm
-        Length of the moves, mm.
-    filament_mm
-        Filament they push, mm.
-    time_s
-        How long they take (`tpslice.gcode.timing.path_time_s`), s.
-    """
-
-    first: str
-    rest: str
-    rest_lines: int
-    longest_chars: int
-    length_mm: float
-    filament_mm: float
-    time_s: float
-
-
-def _draw_all(paths: tuple[Toolpath, ...] | list[Toolpath], filament_area_mm2: float,
-              motion: tuple[float, float]) -> list[_Drawn]:
-    """Format each path's moves (E is the bead volume over the filament's cross-section) and
-    time them at ``motion``: (print acceleration mm/s², corner velocity mm/s)."""
-    points = [drop_close_points(path.points_mm, MIN_MOVE_MM) for path in paths]
-    times = paths_time_s(points, [path.speed_mm_s for path in paths], *motion)
-    return [_draw(path, kept, filament_area_mm2, float(time_s))
-            for path, kept, time_s in zip(paths, points, times, strict=True)]
-
-
-def _draw(path: Toolpath, points: np.ndarray, filament_area_mm2: float,
-          time_s: float) -> _Drawn:
-    """Format one path's moves along ``points`` (its own, the closest left out) that take
-    ``time_s``."""
-    lengths = np.hypot(*np.diff(points, axis=0).T)
-    targets = points[1:]
-    e_values = lengths * (path.width_mm * path.height_mm / filament_area_mm2)
-    lines = ["G1" + words for words in fmt.moves(targets[:, 0], targets[:, 1], e_values)]
-    return _Drawn(lines[0] if lines else "", "\n".join(lines[1:]),
-                  max(len(lines) - 1, 0), max(map(len, lines), default=0),
-                  float(lengths.sum()), float(e_values.sum()), time_s)
 
 
 class _Writer:
@@ -165,7 +111,7 @@ class _Writer:
         self.print_motion = (printer["motion.print_acceleration_mm_s2"], self.corner_mm_s)
         self.lines: list[str] = []
         # Entries of ``lines`` that hold a path's moves as one text of many lines.
-        self.blocks: dict[int, _Drawn] = {}
+        self.blocks: dict[int, DrawnPath] = {}
         self.xy: np.ndarray | None = None
         self.z: float | None = None
         self.layer_top_mm = 0.0
@@ -222,7 +168,7 @@ class _Writer:
         self.z = z_mm
 
     def _move_xy(self, xy: np.ndarray, speed_mm_s: float) -> None:
-        distance = 0.0 if self.xy is None else float(np.linalg.norm(xy - self.xy))
+        distance = 0.0 if self.xy is None else _distance(xy, self.xy)
         self._move("G0", f" X{fmt.coord(xy[0])} Y{fmt.coord(xy[1])}", speed_mm_s, distance)
         self.xy = np.asarray(xy, float)
 
@@ -262,7 +208,7 @@ class _Writer:
 
     def _travel(self, xy: np.ndarray, z_mm: float,
                 approach: Approach = Approach.BY_LENGTH) -> None:
-        distance = np.inf if self.xy is None else float(np.linalg.norm(xy - self.xy))
+        distance = np.inf if self.xy is None else _distance(xy, self.xy)
         if distance < 1e-9:
             self._move_z(z_mm)
             return
@@ -284,11 +230,11 @@ class _Writer:
         self.last_bead = None
         self._move_z(z_mm)
 
-    def extrude(self, path: Toolpath, drawn: _Drawn | None = None) -> None:
+    def extrude(self, path: Toolpath, drawn: DrawnPath | None = None) -> None:
         """Travel to a path and print it (``drawn``: its moves, when formatted already)."""
         if path.extruder != self.tool:
             raise ValueError(f"toolpath for T{path.extruder} while T{self.tool} is active")
-        drawn = drawn if drawn is not None else _draw_all([path], self.area_mm2,
+        drawn = drawn if drawn is not None else draw_paths([path], self.area_mm2,
                                                           self.print_motion)[0]
         self.checkpoints.append((self.time_s, len(self.lines)))
         self._travel(path.points_mm[0], path.z_mm, path.approach)
@@ -297,7 +243,7 @@ class _Writer:
             self.lines.append(f";TYPE:{path.feature.value}")
             self.feature = path.feature
         # The thumbnail, the work area and the wipe take the path as planned (the moves
-        # only leave out points closer than `MIN_MOVE_MM`; first and last stay).
+        # only leave out points closer than `tpslice.gcode.drawn.MIN_MOVE_MM`; first and last stay).
         points = path.points_mm
         feed = feedrate_mm_min(path.speed_mm_s)
         if drawn.first:
@@ -407,7 +353,7 @@ class _Writer:
         if not purges and self.plan.layers and self.plan.layers[0].toolpaths:
             self._tool_start(self.plan.layers[0].toolpaths[0].extruder)
 
-    def layer(self, layer: Layer, drawn: list[_Drawn]) -> None:
+    def layer(self, layer: Layer, drawn: list[DrawnPath]) -> None:
         self.lines += [f";LAYER:{layer.index}", f";Z:{fmt.coord(layer.z_mm)}",
                        f";HEIGHT:{fmt.coord(layer.height_mm)}"]
         self.layer_top_mm = layer.z_mm
@@ -494,6 +440,8 @@ class _Writer:
                     "shorten the printer profile's gcode templates or park command")
 
 
-#: Moves shorter than this are merged into the next one: at 3 decimals and with E at 5, such
-#: a move's flow is mostly rounding, mm.
-MIN_MOVE_MM = 0.05
+def _distance(a: np.ndarray, b: np.ndarray) -> float:
+    """|a − b| of two (2,) points, mm: what ``np.linalg.norm`` takes (the square root of the
+    dot product), without its checks."""
+    step = np.asarray(a, float) - b
+    return math.sqrt(step.dot(step))

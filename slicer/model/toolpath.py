@@ -141,15 +141,31 @@ def drop_close_points(points: np.ndarray, min_step_mm: float) -> np.ndarray:
             keep.extend(range(i, j + 1))
             i = j + 1
             continue
-        if np.hypot(*(points[i] - points[keep[-1]])) >= min_step_mm:
-            keep.append(i)
-        i += 1
+        far = _first_far(points, keep[-1], i, min_step_mm)
+        if far < 0:
+            break
+        keep.append(far)
+        i = far + 1
     if keep[-1] != n - 1:
         if len(keep) > 1:
             keep[-1] = n - 1
         else:
             keep.append(n - 1)
     return points[keep]
+
+
+def _first_far(points: np.ndarray, kept: int, start: int, min_step_mm: float) -> int:
+    """The first vertex from ``start`` on at least ``min_step_mm`` from vertex ``kept``
+    (−1 for none), looked for in growing blocks."""
+    block = 8
+    while start < len(points):
+        ahead = points[start:start + block] - points[kept]
+        far = np.flatnonzero(np.hypot(ahead[:, 0], ahead[:, 1]) >= min_step_mm)
+        if len(far):
+            return start + int(far[0])
+        start += block
+        block *= 4
+    return -1
 
 
 def _replace_points(path: Toolpath, points: np.ndarray) -> Toolpath:
