@@ -7,6 +7,7 @@ prints, the extruder that prints it, and its bead width, height and speed. Flow 
 
 from __future__ import annotations
 
+import bisect
 from dataclasses import dataclass, field
 from enum import StrEnum
 
@@ -129,15 +130,16 @@ def drop_close_points(points: np.ndarray, min_step_mm: float) -> np.ndarray:
     """An (n, 2) polyline without the vertices closer than ``min_step_mm`` to the last one
     kept; the first and the last point always stay."""
     steps = np.hypot(*np.diff(points, axis=0).T)
-    short = np.flatnonzero(steps < min_step_mm)
-    if len(short) == 0:
+    short = np.flatnonzero(steps < min_step_mm).tolist()
+    if not short:
         return points
+    is_short = (steps < min_step_mm).tolist()
     keep = [0]
     i, n = 1, len(points)
     while i < n:
-        if keep[-1] == i - 1 and steps[i - 1] >= min_step_mm:
+        if keep[-1] == i - 1 and not is_short[i - 1]:
             # From a kept vertex, every vertex up to the next short step is kept.
-            j = short[np.searchsorted(short, i - 1)] if short[-1] >= i - 1 else n - 1
+            j = short[bisect.bisect_left(short, i - 1)] if short[-1] >= i - 1 else n - 1
             keep.extend(range(i, j + 1))
             i = j + 1
             continue
