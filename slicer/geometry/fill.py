@@ -150,30 +150,36 @@ def join_zigzag(lines: list[np.ndarray], region: BaseGeometry, spacing_mm: float
         return []
     allowed = shapely.prepared.prep(region.buffer(1e-6))
     max_link = 2.5 * spacing_mm
-    normal = line_normal(angle_deg)
-    offsets = [float(line[0] @ normal) for line in lines]
+    # Each line's two ends (where it starts as laid, and reversed) and scan line.
+    ends = np.array([[line[0], line[-1]] for line in lines])
+    offsets = np.vecdot(ends[:, 0], line_normal(angle_deg)).tolist()
     first_y = min(offsets)
     chains: list[list[np.ndarray]] = []
     chain_line: list[int] = []
+    tails = np.empty((len(lines), 2))  # where each chain ends
     active: list[int] = []  # chains that end on the previous or the current scan line
-    for line, offset in zip(lines, offsets, strict=True):
+    for index, (line, offset) in enumerate(zip(lines, offsets, strict=True)):
         k = round((offset - first_y) / spacing_mm)
         active = [c for c in active if chain_line[c] >= k - 1]
-        best, best_gap, best_piece = -1, max_link, line
-        for c in active:
-            if chain_line[c] != k - 1:
-                continue
-            tail = chains[c][-1][-1]
-            for piece in (line, line[::-1]):
-                gap = float(np.hypot(*(piece[0] - tail)))
-                if gap <= best_gap and allowed.covers(shapely.LineString([tail, piece[0]])):
-                    best, best_gap, best_piece = c, gap, piece
+        best, best_gap, best_end = -1, max_link, 0
+        before = [c for c in active if chain_line[c] == k - 1]
+        if before:
+            steps = ends[index][None, :, :] - tails[before][:, None, :]
+            gaps = np.hypot(steps[..., 0], steps[..., 1]).tolist()
+            for c, (forward, backward) in zip(before, gaps, strict=True):
+                for end, gap in ((0, forward), (1, backward)):
+                    if gap <= best_gap and allowed.covers(
+                            shapely.LineString([tails[c], ends[index, end]])):
+                        best, best_gap, best_end = c, gap, end
+        piece = line if best_end == 0 else line[::-1]
         if best < 0:
             active.append(len(chains))
-            chains.append([line])
+            tails[len(chains)] = piece[-1]
+            chains.append([piece])
             chain_line.append(k)
         else:
-            chains[best].append(best_piece)
+            chains[best].append(piece)
+            tails[best] = piece[-1]
             chain_line[best] = k
     return [np.vstack(chain) for chain in chains]
 

@@ -103,7 +103,11 @@ def _layer_plans(slices: Slices, traces: tuple[ResistorTrace, ...], printer: Pro
     slices.keep_printed(slices.solids.conductive)
     geometry = TraceGeometry.from_profiles(printer, trace)
     beads = _trace_beads(traces, geometry)
-    work = _LayerWork(slices, geometry, plan_speeds(printer, body, trace),
+    # A layer's tubes are asked for again by the layer above (`_solid_below`): cut once.
+    resistors = slices.solids.resistors
+    tubes = parallel_map(lambda layer: union_of_sections(resistors, slices.z_middle(layer)),
+                         range(slices.count))
+    work = _LayerWork(slices, geometry, plan_speeds(printer, body, trace), tubes,
                       interiors(slices.sections, printer["body.bottom_layers"],
                                 printer["body.top_layers"]),
                       beads, body["line.width_mm"],
@@ -123,12 +127,12 @@ def _travel_zones(plans: list[_LayerPlan]) -> list[tuple[BaseGeometry, BaseGeome
     the conductive areas) and the conductive areas of the layer and the one below, which it
     lifts over (`tpslice.planning.body.islands`); a travel along their edge (a wall laid
     against a conductive solid) does not cross them."""
-    zones = []
-    for index, plan in enumerate(plans):
+    def zones(index: int) -> tuple[BaseGeometry, BaseGeometry]:
         below = plans[index - 1].conductive if index > 0 else EMPTY
-        keep_off = _union([plan.conductive, below]).buffer(-EDGE_TOLERANCE_MM)
-        zones.append((plan.body_region.difference(keep_off), keep_off))
-    return zones
+        keep_off = _union([plans[index].conductive, below]).buffer(-EDGE_TOLERANCE_MM)
+        return plans[index].body_region.difference(keep_off), keep_off
+
+    return parallel_map(zones, range(len(plans)))
 
 
 @dataclass(frozen=True, eq=False)
@@ -138,6 +142,8 @@ class _LayerWork:
     slices: Slices
     geometry: TraceGeometry
     speeds: Speeds
+    #: Per layer, the union of the resistor tubes' sections (not clipped to the model).
+    tubes: list[BaseGeometry]
     interior: list[BaseGeometry]
     beads: dict[int, list[tuple[Feature, np.ndarray]]]
     body_width: float
@@ -155,7 +161,7 @@ def _layer_toolpaths(work: _LayerWork, layer: int) -> _LayerPlan:
     """One layer's toolpaths, in any order, with its body region and conductive areas."""
     slices, geometry, speeds = work.slices, work.geometry, work.speeds
     h, body_width = slices.layer_height_mm, work.body_width
-    z_top, z_mid = (layer + 1) * h, slices.z_middle(layer)
+    z_top = (layer + 1) * h
     section = slices.sections[layer]
     first = layer == 0
 
@@ -179,7 +185,7 @@ def _layer_toolpaths(work: _LayerWork, layer: int) -> _LayerPlan:
                               speed(speeds.trace)))
     bead_area = _union([shapely.buffer(shapely.linestrings(p), geometry.width_mm / 2)
                         for _, p in traced])
-    tubes = union_of_sections(slices.solids.resistors, z_mid).intersection(section)
+    tubes = work.tubes[layer].intersection(section)
     occupied = shapely.union_all([solid, bead_area])
     # T0 prints the tubes solid and fills every gap between chords (`channel_fill`).
     midlines = gap_midlines([p for _, p in traced], geometry.width_mm, MAX_GAP_LINE_MM)
@@ -212,7 +218,7 @@ def _solid_below(work: _LayerWork, layer: int) -> BaseGeometry:
     conductive solids and the tubes."""
     slices = work.slices
     filled = _union([slices.printed_solid(s, layer) for s in slices.solids.conductive]
-                    + [union_of_sections(slices.solids.resistors, slices.z_middle(layer))])
+                    + [work.tubes[layer]])
     return solid_below(slices.sections[layer], work.interior[layer], filled, work.walls,
                        work.body_width)
 
