@@ -58,7 +58,7 @@ def draw_paths(paths: tuple[Toolpath, ...] | list[Toolpath], filament_area_mm2: 
     """Format each path's moves (E is the bead volume over the filament's cross-section;
     moves shorter than `MIN_MOVE_MM` merged into the next) and time them at ``motion``:
     (print acceleration mm/s², corner velocity mm/s). All the paths' moves are measured and
-    formatted in one pass: each value as one path alone would give it."""
+    formatted in one pass (each move's words as one path alone would give them)."""
     if not paths:
         return []
     points = _without_close_points([path.points_mm for path in paths])

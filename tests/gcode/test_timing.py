@@ -63,3 +63,16 @@ def test_many_paths_at_once_time_as_each_alone() -> None:
     together = paths_time_s(paths, speeds, 5000.0, 10.0)
     alone = [path_time_s(p, v, 5000.0, 10.0) for p, v in zip(paths, speeds, strict=True)]
     assert together == pytest.approx(alone, rel=1e-9)
+
+
+@pytest.mark.parametrize("speed", [5.0, 40.0, 250.0, 80])
+@pytest.mark.parametrize("acceleration", [500.0, 10000.0, 3000])
+def test_one_move_takes_the_very_time_of_the_trapezoid_it_is(speed: float,
+                                                              acceleration: float) -> None:
+    # The writer times travels with move_time_s: the same bits as the array formula.
+    lengths = np.array([1e-4, 0.01, 0.3, 1.0, 2.7, 10.0, 55.5, 300.0])
+    ends = min(10.0, speed)
+    expected = trapezoid_time_s(lengths, np.full(8, ends), np.full(8, ends), speed,
+                                acceleration)
+    assert [move_time_s(float(n), speed, acceleration, 10.0) for n in lengths] \
+        == expected.tolist()

@@ -82,3 +82,28 @@ def test_extruders_used_counts_layers_and_purge_lines() -> None:
     plan = PrintPlan((layer,), (_path(SQUARE[1:3], CONDUCTIVE_TOOL),))
     assert plan.extruders_used == (BODY_TOOL, CONDUCTIVE_TOOL)
     assert PrintPlan((layer,), ()).extruders_used == (BODY_TOOL,)
+
+
+def _drop_one_by_one(points: np.ndarray, min_step_mm: float) -> np.ndarray:
+    """drop_close_points as its docstring says it, vertex by vertex."""
+    keep = [0]
+    for i in range(1, len(points)):
+        if np.hypot(*(points[i] - points[keep[-1]])) >= min_step_mm:
+            keep.append(i)
+    if keep[-1] != len(points) - 1:
+        keep[-1:] = [len(points) - 1] if len(keep) > 1 else [0, len(points) - 1]
+    return points[keep]
+
+
+def test_dropping_close_points_keeps_what_a_vertex_by_vertex_walk_keeps() -> None:
+    rng = np.random.default_rng(4)
+    dropped = 0
+    for _ in range(300):
+        count = int(rng.integers(2, 120))
+        steps = rng.choice([0.001, 0.02, 0.049, 0.3, 2.0], size=(count - 1, 1))
+        points = np.vstack([[0.0, 0.0], np.cumsum(steps * rng.normal(size=(count - 1, 2)),
+                                                  axis=0)])
+        kept = drop_close_points(points, 0.05)
+        np.testing.assert_array_equal(kept, _drop_one_by_one(points, 0.05))
+        dropped += count - len(kept)
+    assert dropped > 1000

@@ -49,3 +49,21 @@ def test_ends_are_joined_only_to_neighbours_along_the_boundary_and_never_in_a_lo
     assert shapely.LineString(path).length == pytest.approx(3 * 10 + 2 * 3)
     # Links longer than allowed are not made.
     assert len(connect_along_boundary(pieces, square, 2.9)) == 3
+
+
+def test_a_stretch_of_a_ring_has_the_very_points_of_shapely_substring() -> None:
+    # The link's points are those of shapely.ops.substring, without its walk over the ring.
+    from shapely.ops import substring
+
+    from tpslice.planning.body.connect import _Ring
+    line = shapely.LineString(REGION.exterior.coords)
+    ring = _Ring(shapely.LineString(Point(30, 30).buffer(12, quad_segs=64).exterior.coords))
+    for target in (line, ring.line):
+        measured = _Ring(target)
+        cuts = [(0.0, 5.0), (3.3, 41.7), (7.0, 7.0), (target.length - 2, target.length),
+                (0.0, target.length), (target.length, target.length)]
+        for start, end in cuts:
+            expected = np.asarray(substring(target, start, end).coords)
+            np.testing.assert_array_equal(measured.substring(start, end), expected)
+    # On the circle the stretch takes in the vertices between its ends.
+    assert len(ring.substring(3.3, 41.7)) > 20
