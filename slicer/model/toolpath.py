@@ -7,6 +7,7 @@ prints, the extruder that prints it, and its bead width, height and speed. Flow 
 
 from __future__ import annotations
 
+import bisect
 from dataclasses import dataclass, field
 from enum import StrEnum
 
@@ -129,27 +130,44 @@ def drop_close_points(points: np.ndarray, min_step_mm: float) -> np.ndarray:
     """An (n, 2) polyline without the vertices closer than ``min_step_mm`` to the last one
     kept; the first and the last point always stay."""
     steps = np.hypot(*np.diff(points, axis=0).T)
-    short = np.flatnonzero(steps < min_step_mm)
-    if len(short) == 0:
+    short = np.flatnonzero(steps < min_step_mm).tolist()
+    if not short:
         return points
+    is_short = (steps < min_step_mm).tolist()
     keep = [0]
     i, n = 1, len(points)
     while i < n:
-        if keep[-1] == i - 1 and steps[i - 1] >= min_step_mm:
+        if keep[-1] == i - 1 and not is_short[i - 1]:
             # From a kept vertex, every vertex up to the next short step is kept.
-            j = short[np.searchsorted(short, i - 1)] if short[-1] >= i - 1 else n - 1
+            j = short[bisect.bisect_left(short, i - 1)] if short[-1] >= i - 1 else n - 1
             keep.extend(range(i, j + 1))
             i = j + 1
             continue
-        if np.hypot(*(points[i] - points[keep[-1]])) >= min_step_mm:
-            keep.append(i)
-        i += 1
+        far = _first_far(points, keep[-1], i, min_step_mm)
+        if far < 0:
+            break
+        keep.append(far)
+        i = far + 1
     if keep[-1] != n - 1:
         if len(keep) > 1:
             keep[-1] = n - 1
         else:
             keep.append(n - 1)
     return points[keep]
+
+
+def _first_far(points: np.ndarray, kept: int, start: int, min_step_mm: float) -> int:
+    """The first vertex from ``start`` on at least ``min_step_mm`` from vertex ``kept``
+    (−1 for none), looked for in growing blocks."""
+    block = 8
+    while start < len(points):
+        ahead = points[start:start + block] - points[kept]
+        far = np.flatnonzero(np.hypot(ahead[:, 0], ahead[:, 1]) >= min_step_mm)
+        if len(far):
+            return start + int(far[0])
+        start += block
+        block *= 4
+    return -1
 
 
 def _replace_points(path: Toolpath, points: np.ndarray) -> Toolpath:
