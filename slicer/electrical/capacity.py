@@ -43,14 +43,20 @@ def tube_section(radius_mm: float, length_mm: float, angle_deg: float,
         half = math.sqrt(radius_mm**2 - z_mm**2)
         return box(0.0, -half, length_mm, half)
     # (x s − z c)² + y² ≤ R²: an ellipse centred at x = z c / s.
-    ellipse = affinity.scale(Point(0, 0).buffer(radius_mm, quad_segs=64), 1 / s, 1.0)
-    ellipse = affinity.translate(ellipse, z_mm * c / s, 0.0)
+    ellipse = affinity.translate(_ellipse(radius_mm, s), z_mm * c / s, 0.0)
     if c < 1e-9:
         return ellipse if 0 <= z_mm <= length_mm else Polygon()
     # End faces: 0 ≤ x c + z s ≤ L.
     x0, x1 = -z_mm * s / c, (length_mm - z_mm * s) / c
     big = 10 * (radius_mm / s + length_mm)
     return ellipse.intersection(box(x0, -big, x1, big))
+
+
+@functools.lru_cache(maxsize=64)
+def _ellipse(radius_mm: float, sin_theta: float) -> Polygon:
+    """The section of a tube tilted asin(``sin_theta``) centred at the origin (made once per
+    tube and slope)."""
+    return affinity.scale(Point(0, 0).buffer(radius_mm, quad_segs=64), 1 / sin_theta, 1.0)
 
 
 def _serpentine_length(region: Polygon, pitch_mm: float) -> float:
@@ -90,17 +96,54 @@ def straight_conduit_resistance_ohm(length_mm: float, angle_deg: float, diameter
         levels = np.arange(start, z_high, geometry.level_pitch_mm)
         trace_mm, used = 0.0, 0
         for z in levels:
-            region = (tube_section(inner, length_mm, angle_deg, z)
-                      .intersection(tube_section(inner, length_mm, angle_deg,
-                                                 z + geometry.height_mm))
-                      .buffer(-geometry.width_mm / 2))
-            length = _serpentine_length(region, geometry.ray_pitch_mm)
+            length = _level_length(inner, length_mm, angle_deg, float(z), geometry)
             if length > 0:
                 trace_mm += length
                 used += 1
         vias_mm = max(used - 1, 0) * geometry.via_height_mm
         best = max(best, rho_xy_ohm_per_mm * trace_mm + rho_z_ohm_per_mm * vias_mm)
     return best
+
+
+def _level_length(inner_mm: float, length_mm: float, angle_deg: float, z_mm: float,
+                  geometry: TraceGeometry) -> float:
+    """Serpentine length of the level whose bottom is at ``z_mm`` in a straight tube of
+    radius ``inner_mm`` (already shrunk by the insulation gap), mm.
+
+    Away from the tube's end faces every level's region is the same shape moved along the
+    tube, so its length is worked out once per tube radius and slope."""
+    top = z_mm + geometry.height_mm
+    if _within_ends(inner_mm, length_mm, angle_deg, z_mm) and \
+            _within_ends(inner_mm, length_mm, angle_deg, top):
+        return _inner_level_length(inner_mm, angle_deg, geometry)
+    region = (tube_section(inner_mm, length_mm, angle_deg, z_mm)
+              .intersection(tube_section(inner_mm, length_mm, angle_deg, top))
+              .buffer(-geometry.width_mm / 2))
+    return _serpentine_length(region, geometry.ray_pitch_mm)
+
+
+def _within_ends(radius_mm: float, length_mm: float, angle_deg: float, z_mm: float) -> bool:
+    """Whether the tube's section at ``z_mm`` is a whole ellipse, clear of both end faces
+    (never for a horizontal tube, whose sections are strips as long as the tube)."""
+    theta = math.radians(angle_deg)
+    s, c = math.sin(theta), math.cos(theta)
+    if s < 1e-9:
+        return False
+    if c < 1e-9:
+        return 0 <= z_mm <= length_mm
+    centre, half = z_mm * c / s, radius_mm / s
+    return centre - half >= -z_mm * s / c and centre + half <= (length_mm - z_mm * s) / c
+
+
+@functools.lru_cache(maxsize=256)
+def _inner_level_length(radius_mm: float, angle_deg: float, geometry: TraceGeometry) -> float:
+    """Serpentine length of a level clear of the end faces of a tilted tube, mm."""
+    theta = math.radians(angle_deg)
+    s, c = math.sin(theta), math.cos(theta)
+    bottom = _ellipse(radius_mm, s)
+    top = affinity.translate(bottom, geometry.height_mm * c / s, 0.0)
+    region = bottom.intersection(top).buffer(-geometry.width_mm / 2)
+    return _serpentine_length(region, geometry.ray_pitch_mm)
 
 
 #: Slopes straight conduits are rated at (routed segments interpolate between them), °.
