@@ -21,7 +21,6 @@ Two designs are made and the one that tolerates the larger capacitance shift is 
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import differential_evolution
 
 from tpslice.electrical.circuit import Wiring, touch_response
 from tpslice.electrical.design import (
@@ -34,6 +33,7 @@ from tpslice.electrical.design import (
     TouchpointDesign,
 )
 from tpslice.electrical.e24 import e24_at_least, e24_between, e24_near, format_ohm
+from tpslice.electrical.evolution import evolve
 from tpslice.electrical.infeasible import no_double_wire_gap, single_wire_infeasible, too_little
 from tpslice.electrical.robustness import shift_tolerance, worst_shift_f
 from tpslice.electrical.search import (
@@ -224,17 +224,23 @@ def _per_conduit_design(request: CircuitRequest, params: DesignParams, start: Ca
         shift = worst_shift_f(delays, c) / c
         gap = _gap(request.wiring, delays)
         penalty = np.maximum(0.0, 1 - gap / limits.min_gap_s)
+        misses = gap < limits.min_gap_s * (1 - 1e-9)  # as `meets_constraints` judges
         if request.wiring == "single":
-            over = response.initial_v.max(axis=-1) / limits.initial_limit_v - 1
-            penalty += np.maximum(0.0, over)
-        penalty += ~np.all(np.isfinite(delays) & (delays > 0), axis=-1)
-        return np.where(np.isfinite(shift), -shift, 0.0) + 10.0 * penalty
+            peak = response.initial_v.max(axis=-1)
+            penalty += np.maximum(0.0, peak / limits.initial_limit_v - 1)
+            misses |= peak > limits.initial_limit_v * (1 + 1e-12)
+        broken = ~np.all(np.isfinite(delays) & (delays > 0), axis=-1)
+        penalty += broken
+        # Any design that misses a constraint costs more than every one that meets them (a
+        # shift is a fraction of the finger's capacitance, below 1), so the search ends on
+        # the constraints' right side, with a design that can be used.
+        return (np.where(np.isfinite(shift), -shift, 0.0) + 10.0 * penalty
+                + 1e3 * (misses | broken))
 
-    integrality = np.zeros(len(bounds), dtype=bool)
-    integrality[0] = True
-    result = differential_evolution(cost, bounds, x0=x0, seed=seed, vectorized=True,
-                                    integrality=integrality, popsize=20, maxiter=200,
-                                    tol=1e-10, polish=False, updating="deferred", init="sobol")
+    integral = np.zeros(len(bounds), dtype=bool)
+    integral[0] = True
+    result = evolve(cost, np.array([b[0] for b in bounds], float),
+                    np.array([b[1] for b in bounds], float), integral, x0, seed)
     chain = resistances(result.x)[0]
     candidate = evaluate(request, params, "per-conduit", chain[0], tuple(chain[1:]))
     if not meets_constraints(candidate, request, params) or (
