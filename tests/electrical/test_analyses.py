@@ -13,7 +13,14 @@ from PIL import Image
 from tests.conftest import run_cli
 from tests.shipped import geometry, params
 from tpslice.electrical.analyses import optimise_single_wire, robustness, scalability
-from tpslice.electrical.capacity import conduit_length_for_mm, straight_conduit_resistance_ohm
+from tpslice.electrical.capacity import (
+    _inner_level_length,
+    _serpentine_length,
+    _within_ends,
+    conduit_length_for_mm,
+    straight_conduit_resistance_ohm,
+    tube_section,
+)
 from tpslice.electrical.circuit import Constants, touch_response
 from tpslice.electrical.search import equal_chain, minimum_gap_s
 
@@ -82,6 +89,28 @@ def test_straight_conduit_capacity_grows_with_length_and_diameter() -> None:
     assert measured == pytest.approx(expected, rel=0.03)
     length = conduit_length_for_mm(150e3, 90, 5.0, geometry(), 256, 1013)
     assert straight_conduit_resistance_ohm(length + 1.2, 90, 5.0, geometry(), 256, 1013) >= 150e3
+
+
+@pytest.mark.parametrize("angle", [15, 30, 45, 60, 75, 90])
+def test_a_level_clear_of_the_tube_ends_holds_what_its_own_section_holds(angle: float) -> None:
+    # Levels away from the end faces are worked out once per slope: every such level of a
+    # 40 mm tube must hold what its own two sections, cut and inset, hold.
+    g = geometry()
+    inner = 2.5 - g.insulation_gap_mm
+    clear = 0
+    for z in np.arange(-3.0, 40.0, 0.24):
+        top = z + g.height_mm
+        if not (_within_ends(inner, 40, angle, z) and _within_ends(inner, 40, angle, top)):
+            continue
+        clear += 1
+        region = (tube_section(inner, 40, angle, z).intersection(
+            tube_section(inner, 40, angle, top)).buffer(-g.width_mm / 2))
+        assert _serpentine_length(region, g.ray_pitch_mm) == pytest.approx(
+            _inner_level_length(inner, angle, g), rel=1e-9, abs=1e-9), z
+    assert clear > 20
+    # Where an end face cuts the section, the level is not taken as clear.
+    assert not _within_ends(inner, 40, angle, 40 * np.sin(np.radians(angle)) + 0.1)
+    assert not _within_ends(inner, 40, angle, -0.1)
 
 
 def test_robustness_bounds_follow_the_midpoints_and_accuracy_falls_with_sigma() -> None:
