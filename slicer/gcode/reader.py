@@ -233,6 +233,14 @@ def read_gcode(text: str, filament_diameter_mm: float, source: str = "G-code") -
         if not command:
             continue
         state.commands.append((number, command))
+        move = _PLAIN_MOVE.fullmatch(command)
+        if move is not None:
+            # Nearly every line: a G0/G1 with axis words only, each letter once.
+            words = move[2].split()
+            values = {word[0]: float(word[1:]) for word in words}
+            if len(values) == len(words):
+                state.move(values, number)
+                continue
         try:
             words = _words(command)
         except GCodeWordStrError as err:
@@ -417,6 +425,8 @@ _BARE_LETTER = re.compile(r"([A-Za-z])(?=\s|$)")
 _PLAIN_WORD = (r"(?:[GgMm]\d+(?:\.\d)?|[LlNnTt]\d+"
                r"|[A-FH-KP-SU-Za-fh-kp-su-z]-?(?:\d+\.?\d*|\.\d+))")
 _PLAIN_LINE = re.compile(f"{_PLAIN_WORD}(?:\\s+{_PLAIN_WORD})*")
+# The commonest plain command: a G0 or G1 with upper-case axis and feed words, one space apart.
+_PLAIN_MOVE = re.compile(r"G([01])((?: [XYZEF]-?(?:\d+\.?\d*|\.\d+))+)")
 
 
 def _words(command: str) -> list[tuple[str, float]]:
