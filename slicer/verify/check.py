@@ -305,10 +305,15 @@ def _min_gap(elements: Elements, label: np.ndarray) -> float | None:
         if stacked(elements, rank, upper):
             partners.append(upper)
         for other in partners:
-            a, b, gap = near_pairs(elements, members, other, GAP_SEARCH_MM)
-            apart = label[a] != label[b]
-            if apart.any():
-                best = min(best, float(gap[apart].min()))
+            # Only pairs of different labels count: each label's elements against the
+            # others' (on one layer, against the higher labels only, so no pair twice).
+            for value in np.unique(label[members]):
+                mine = members[label[members] == value]
+                theirs = other[label[other] > value] if other is members \
+                    else other[label[other] != value]
+                gap = near_pairs(elements, mine, theirs, GAP_SEARCH_MM)[2]
+                if len(gap):
+                    best = min(best, float(gap.min()))
     return round(best, 3) if math.isfinite(best) else None
 
 

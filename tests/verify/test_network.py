@@ -16,12 +16,13 @@ from tpslice.deposit.beads import (
     ELEMENT_MM,
     contacts,
     elements_of,
+    segment_distance_mm,
     via_ohm_per_mm,
     volume_resistivities,
 )
 from tpslice.deposit.corners import corner_saving_mm
 from tpslice.deposit.network import terminal_resistances
-from tpslice.verify.check import verify
+from tpslice.verify.check import _min_gap, verify
 
 H = 0.24
 FILAMENT = math.pi * 1.75 ** 2 / 4
@@ -133,6 +134,32 @@ def test_beads_closer_than_the_gap_are_reported() -> None:
     result = verify(parsed, printer(), trace(), board(), None)
     assert result.min_net_gap_mm == pytest.approx(0.2, abs=0.01)
     assert any("0.20 mm" in p for p in result.problems)
+
+
+def test_the_least_gap_between_labels_is_the_least_over_every_pair_of_two_labels() -> None:
+    # Three labels on one layer and two above, which share labels with it: the search takes
+    # each label against the others only; it must find what comparing every pair of
+    # differently labelled elements finds, on a layer and between adjacent layers.
+    rng = np.random.default_rng(4)
+    layers = [[line(100 + 3 * k, 130 + 3 * k, 50 + 1.3 * k + rng.uniform(0, 0.3))
+               for k in range(6)],
+              [line(112, 140, 52.0 + rng.uniform(0, 0.3)), line(100, 111, 60.0)]]
+    elements = elements_of(parse_gcode(gcode(layers)).extrusions, 1)
+    for labels in ([0, 0, 1, 1, 2, 2], [0, 1, 2, 0, 1, 2]):
+        by_y = {round(float(y), 1): value for y, value in zip(
+            sorted({round(float(c), 1) for c in elements.centre_mm[elements.layer == 0, 1]}),
+            labels, strict=True)}
+        label = np.array([by_y[round(float(c[1]), 1)] if layer == 0 else int(c[0] < 111)
+                          for c, layer in zip(elements.centre_mm, elements.layer, strict=True)])
+        found = _min_gap(elements, label)
+        i, j = np.triu_indices(len(elements), 1)
+        keep = (label[i] != label[j]) & (np.abs(elements.layer[i] - elements.layer[j]) <= 1)
+        i, j = i[keep], j[keep]
+        gap = (segment_distance_mm(elements.start_mm[i], elements.end_mm[i],
+                                   elements.start_mm[j], elements.end_mm[j])
+               - (elements.width_mm[i] + elements.width_mm[j]) / 2)
+        assert found == pytest.approx(round(float(gap.min()), 3), abs=1e-3)
+        assert found < 1.0
 
 
 def test_verify_rejects_unusable_input_in_one_line(tmp_path: Path,
