@@ -44,7 +44,7 @@ def cut_to(trace: ResistorTrace, target_ohm: float, rho_xy_ohm_per_mm: float,
         held = trace.resistance_ohm(rho_xy_ohm_per_mm, rho_z_ohm_per_mm, contact_ohm)
         raise TraceError(f"needs {target_ohm:.0f} Ω but holds {held:.0f} Ω")
     longest = max(chord_length(c) for v in trace.visits for c in v.chords)
-    least_cut = shortest(trace)
+    least_cut = trace.shortest  # `trimmed` by ``longest``
     if need_mm < least_cut.effective_mm - 1e-6:
         least = least_cut.resistance_ohm(rho_xy_ohm_per_mm, rho_z_ohm_per_mm, contact_ohm)
         raise TraceError(f"needs only {target_ohm:.0f} Ω but the shortest conductor "
@@ -54,7 +54,7 @@ def cut_to(trace: ResistorTrace, target_ohm: float, rho_xy_ohm_per_mm: float,
 
     if excess(0.0) <= 0:
         low = 0.0
-    elif excess(longest) >= 0:
+    elif least_cut.effective_mm - need_mm >= 0:
         low = longest
     else:
         # The length falls as the chords shorten; from just below the root, the rest

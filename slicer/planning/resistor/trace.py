@@ -8,6 +8,7 @@ resistance exactly (`tpslice.planning.resistor.cut`).
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -70,7 +71,9 @@ class ResistorTrace:
     width_mm: float
     via_bead_mm: float
 
-    @property
+    # A trace never changes once made: what is derived from it is worked out once (the cut
+    # asks for the same lengths many times).
+    @functools.cached_property
     def levels(self) -> tuple[TraceLevel, ...]:
         """Each level's polyline, in conductor order."""
         return tuple(TraceLevel(v.bottom_layer, visit_points(v)) for v in self.visits)
@@ -80,7 +83,7 @@ class ResistorTrace:
         """Length of trace along the layers (leads included), mm."""
         return sum(level.length_mm for level in self.levels)
 
-    @property
+    @functools.cached_property
     def effective_mm(self) -> float:
         """Horizontal length less what the bends take off (`tpslice.deposit.corners`): the
         length of straight trace with the same resistance, mm."""
@@ -110,7 +113,7 @@ class ResistorTrace:
         """
         return cut.cut_to(self, target_ohm, rho_xy_ohm_per_mm, rho_z_ohm_per_mm, contact_ohm)
 
-    @property
+    @functools.cached_property
     def shortest(self) -> ResistorTrace:
         """The conductor with every chord shortened as far as it goes."""
         return cut.shortest(self)

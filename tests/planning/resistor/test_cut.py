@@ -144,3 +144,17 @@ def test_a_deep_cut_leaves_no_stub_chords_and_still_lands_on_target(share: float
                               itertools.pairwise(chords), strict=True):
         assert abs(a.end[0] - b.start[0]) <= abs(c.end[0] - d.start[0]) + \
             STUB_WIDTHS * WIDTH / 2 + 1e-6
+
+
+def test_a_traces_lengths_are_worked_out_once_and_not_inherited_by_its_cuts() -> None:
+    trace = _serpentine(6, 10.0)
+    assert trace.levels is trace.levels and trace.shortest is trace.shortest
+    full = trace.effective_mm
+    cut = trace.cut_to(0.6 * trace.resistance_ohm(RHO_XY, RHO_Z, CONTACT), RHO_XY, RHO_Z,
+                       CONTACT)
+    # A cut is a new trace: its lengths are its own, not the full trace's kept ones.
+    assert cut.effective_mm < full - 1.0
+    assert cut.effective_mm == sum(effective_length_mm(level.points_mm, WIDTH)
+                                   for level in cut.levels)
+    assert trace.effective_mm == full == sum(effective_length_mm(level.points_mm, WIDTH)
+                                             for level in trace.levels)
