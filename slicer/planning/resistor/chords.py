@@ -118,17 +118,20 @@ class LevelSamples:
         """Per chord line, the longest part of its chords whose nearest centreline point
         lies in [s_low, s_high), kept half the separation away from where a chord leaves
         that stretch (line → (u_low, u_high))."""
-        inside = (self.arc >= s_low) & (self.arc < s_high)
         chord_start, chord_end = self._chord_ends
+        # The samples inside, in sample order, found among the samples sorted by arc length
+        # (a stretch holds few of a level's samples).
+        by_arc, sorted_arc = self._by_arc
+        inside = np.sort(by_arc[np.searchsorted(sorted_arc, s_low):
+                                np.searchsorted(sorted_arc, s_high)])
         # A part starts where the sample before is outside or on another chord; it ends
         # where the one after is.
-        neighbour = np.empty_like(inside)
-        neighbour[0] = False
-        neighbour[1:] = inside[:-1]
-        starts = np.flatnonzero(inside & (chord_start | ~neighbour))
-        neighbour[:-1] = inside[1:]
-        neighbour[-1] = False
-        ends = np.flatnonzero(inside & (chord_end | ~neighbour))
+        follows = np.zeros(len(inside), bool)
+        follows[1:] = inside[1:] == inside[:-1] + 1
+        starts = inside[chord_start[inside] | ~follows]
+        followed = np.zeros(len(inside), bool)
+        followed[:-1] = follows[1:]
+        ends = inside[chord_end[inside] | ~followed]
         low = self.u[starts] + np.where(chord_start[starts], 0.0, separation_mm / 2)
         high = self.u[ends] - np.where(chord_end[ends], 0.0, separation_mm / 2)
         keep = (high - low > 1e-3) | (chord_start[starts] & chord_end[ends])
@@ -139,6 +142,12 @@ class LevelSamples:
             if len(order) else order
         return dict(zip(lines[best].tolist(), zip(low[best].tolist(), high[best].tolist(),
                                                  strict=True), strict=True))
+
+    @functools.cached_property
+    def _by_arc(self) -> tuple[np.ndarray, np.ndarray]:
+        """(k,) sample indices in order of arc length, and (k,) their arc lengths."""
+        order = np.argsort(self.arc, kind="stable")
+        return order, self.arc[order]
 
     @functools.cached_property
     def _chord_ends(self) -> tuple[np.ndarray, np.ndarray]:

@@ -44,3 +44,43 @@ def test_the_longest_part_of_each_chord_inside_a_stretch_is_kept() -> None:
     # (half the separation) from where it leaves, equally long, the first kept; line 4 is
     # inside from its second sample to its end.
     assert level.chords_between(0.0, 1.0, 1.0) == {3: (0.0, 0.5), 4: (1.5, 2.0)}
+
+
+def _chords_between_scanning_every_sample(level: LevelSamples, s_low: float, s_high: float,
+                                          separation_mm: float) -> dict:
+    """The rule of `LevelSamples.chords_between` applied sample by sample."""
+    parts: dict[int, tuple[float, float]] = {}
+    inside = (level.arc >= s_low) & (level.arc < s_high)
+    firsts, lasts = set(level.first.tolist()), set(level.last.tolist())
+    k = 0
+    while k < len(inside):
+        if not inside[k]:
+            k += 1
+            continue
+        start = k
+        while k + 1 < len(inside) and inside[k + 1] and k not in lasts:
+            k += 1
+        low = level.u[start] + (0.0 if start in firsts else separation_mm / 2)
+        high = level.u[k] - (0.0 if k in lasts else separation_mm / 2)
+        line = int(level.line[start])
+        longer = line not in parts or high - low > parts[line][1] - parts[line][0]
+        if (high - low > 1e-3 or (start in firsts and k in lasts)) and longer:
+            parts[line] = (float(low), float(high))
+        k += 1
+    return parts
+
+
+def test_the_parts_inside_a_stretch_are_those_a_sample_by_sample_scan_finds() -> None:
+    rng = np.random.default_rng(7)
+    for _ in range(200):
+        counts = rng.integers(2, 30, rng.integers(1, 8))
+        lines = np.sort(rng.choice(20, len(counts), replace=False))
+        u = np.concatenate([np.linspace(0.0, 0.1 * (c - 1), c) for c in counts])
+        # Arc lengths of the nearest centreline samples: few distinct values, many ties.
+        arc = rng.integers(0, 12, len(u)).astype(float)
+        level = LevelSamples(np.repeat(lines, counts), u, arc, np.cumsum(counts) - counts,
+                             np.cumsum(counts) - 1)
+        for s_low in (0.0, 2.0, 5.0, 11.0, 12.0):
+            for width in (0.5, 1.0, 4.0, 20.0):
+                assert level.chords_between(s_low, s_low + width, 0.3) == \
+                    _chords_between_scanning_every_sample(level, s_low, s_low + width, 0.3)
