@@ -95,6 +95,19 @@ def best_trial(trials: list[Trial]) -> Trial:
         Trial(0, None, -1.0, reasons)
 
 
+def phase_trial(phase: int, directions: list[Trial]) -> Trial:
+    """The trial of one phase from its trials at single directions, in direction order, as
+    `thread_phase` over all those directions makes it (the first best, every reason)."""
+    best: ResistorTrace | None = None
+    best_score, best_angle = -1.0, 0.0
+    reasons: list[str] = []
+    for trial in directions:
+        reasons += trial.reasons
+        if trial.trace is not None and trial.score > best_score + 1e-9:
+            best, best_score, best_angle = trial.trace, trial.score, trial.angle_deg
+    return Trial(phase, best, best_score, tuple(reasons), best_angle)
+
+
 def thread_phase(space: ConduitSpace, geometry: TraceGeometry, phase: int,
                  angles_deg: tuple[float, ...]) -> Trial:
     """The longest conductor with its levels at one phase, over the chord directions."""
@@ -189,9 +202,12 @@ def plan_traces(slices: Slices, geometry: TraceGeometry,
     trials: dict[bytes, list[Trial]] = {key: [] for key in spaces}
 
     def run(jobs: list[tuple[bytes, int, tuple[float, ...]]]) -> None:
-        # Every round's (conduit, phase, directions) jobs spread over the CPUs.
-        for (key, _, _), trial in zip(jobs, parallel_map(thread_job, jobs), strict=True):
-            trials[key].append(trial)
+        # Every round's (conduit, phase, directions) jobs spread over the CPUs one direction
+        # at a time (a round of few conduits would leave CPUs idle), then joined per phase.
+        done = iter(parallel_map(thread_job, [(key, phase, (angle,)) for key, phase, angles
+                                              in jobs for angle in angles]))
+        for key, phase, angles in jobs:
+            trials[key].append(phase_trial(phase, [next(done) for _ in angles]))
 
     def at_best(angles: Callable[[Trial], tuple[float, ...]]
                 ) -> list[tuple[bytes, int, tuple[float, ...]]]:

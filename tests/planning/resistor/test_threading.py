@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import itertools
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +19,7 @@ from tpslice.planning.resistor.search import (
     REFINE_STEPS_DEG,
     best_trial,
     level_phases,
+    phase_trial,
     plan_traces,
 )
 from tpslice.planning.slices import slice_model
@@ -56,8 +58,20 @@ def test_each_conduit_closes_in_on_its_best_direction(monkeypatch: pytest.Monkey
     rounds = 2 + len(REFINE_STEPS_DEG)
     assert len(jobs) == len(traces) == 3
     for trace in traces:
-        done = jobs[f"{trace.from_name} → {trace.to_name}"]
+        # Each direction is threaded on its own; a round's directions at one phase make
+        # that phase's trial.
+        calls = jobs[f"{trace.from_name} → {trace.to_name}"]
+        assert all(len(angles) == 1 for _, angles, _ in calls)
         phases = level_phases(geometry)
+        sizes = [len(DIRECTIONS_DEG)] * (phases + 1) + [2] * len(REFINE_STEPS_DEG)
+        assert len(calls) == sum(sizes)
+        bounds = np.cumsum([0, *sizes])
+        done = []
+        for low, high in itertools.pairwise(bounds.tolist()):
+            group = calls[low:high]
+            assert len({phase for phase, _, _ in group}) == 1
+            done.append((group[0][0], tuple(a for _, (a,), _ in group),
+                         phase_trial(group[0][0], [trial for _, _, trial in group])))
         assert len(done) == phases + rounds - 1
         assert [angles for _, angles, _ in done[:phases]] == [DIRECTIONS_DEG] * phases
         trials = [trial for _, _, trial in done]
@@ -101,3 +115,17 @@ def test_every_trial_joins_both_touchpoint_solids(monkeypatch: pytest.MonkeyPatc
     for trace in found:
         ends = (slices.solids.point(trace.from_name), slices.solids.point(trace.to_name))
         assert np.isfinite(network_ohm(trace, ends, xy_ohm_mm, z_ohm_mm))
+
+
+def test_a_phases_trial_is_the_first_best_of_its_directions_with_every_reason() -> None:
+    one, two, three = (object() for _ in range(3))
+    directions = [search.Trial(2, None, -1.0, ("no chord fits",), 0.0),
+                  search.Trial(2, one, 10.0, (), 30.0),
+                  search.Trial(2, two, 10.0 + 1e-12, ("first split failed",), 60.0),
+                  search.Trial(2, three, 12.0, (), 90.0)]
+    trial = phase_trial(2, directions)
+    assert (trial.phase, trial.trace, trial.score, trial.angle_deg) == (2, three, 12.0, 90.0)
+    assert trial.reasons == ("no chord fits", "first split failed")
+    # A tie within 1e-9 keeps the earlier direction.
+    assert phase_trial(2, directions[:3]).trace is one
+    assert phase_trial(2, directions[:1]) == search.Trial(2, None, -1.0, ("no chord fits",))
