@@ -158,18 +158,18 @@ def bend_takes_mm(steps: np.ndarray, width_mm: np.ndarray, joined: np.ndarray,
     bent = np.flatnonzero(run_joined)
     alone[bent] = scale * corner_saving_mm(turn[first[bent]], width[first[bent] - 1])
     run_start, run_end = np.zeros(len(first)), np.zeros(len(first))
-    jogs = _jogs(run_length, run_width, turn[first], run_joined)
+    jogs, kept = _jogs(run_length, run_width, turn[first], run_joined)
     in_jog = np.zeros(len(first), bool)
-    for k in jogs:
-        in_jog[k] = in_jog[k + 1] = True
-        total = _jog_kept(turn[first[k]], turn[first[k + 1]], run_length[k] / run_width[k]) \
-            * (alone[k] + alone[k + 1])
-        middle = min(total / 2, 2 * SIDE_SHARE * run_length[k])
-        run_start[k] += middle / 2
-        run_end[k] += middle / 2
-        share = alone[k] / max(alone[k] + alone[k + 1], 1e-12)
-        run_end[k - 1] += (total - middle) * share
-        run_start[k + 1] += (total - middle) * (1 - share)
+    in_jog[jogs] = in_jog[jogs + 1] = True
+    # No two jogs share a bend, so no run end takes two jogs' shares: adding them all at
+    # once adds the same numbers as adding them jog by jog.
+    total = kept * (alone[jogs] + alone[jogs + 1])
+    middle = np.minimum(total / 2, 2 * SIDE_SHARE * run_length[jogs])
+    run_start[jogs] += middle / 2
+    run_end[jogs] += middle / 2
+    share = alone[jogs] / np.maximum(alone[jogs] + alone[jogs + 1], 1e-12)
+    run_end[jogs - 1] += (total - middle) * share
+    run_start[jogs + 1] += (total - middle) * (1 - share)
     single = np.flatnonzero(run_joined & ~in_jog)
     saving = np.minimum(alone[single],
                         np.minimum(run_length[single - 1], run_length[single]) / 2)
@@ -182,50 +182,56 @@ def bend_takes_mm(steps: np.ndarray, width_mm: np.ndarray, joined: np.ndarray,
     return off_start, off_end, middle_run[run]
 
 
-def _jog_kept(turn_in: float, turn_out: float, length_w: float) -> float:
-    """`JOG_KEPT` at the bends' mean turn and the middle's length in widths."""
-    row = np.interp(np.degrees((abs(turn_in) + abs(turn_out)) / 2), TURN_DEG,
+def _jog_kept(turn_in: np.ndarray, turn_out: np.ndarray, length_w: np.ndarray) -> np.ndarray:
+    """(k,) `JOG_KEPT` at the bends' mean turn and the middle's length in widths."""
+    row = np.interp(np.degrees((np.abs(turn_in) + np.abs(turn_out)) / 2), TURN_DEG,
                     np.arange(len(TURN_DEG)))
-    low = int(min(np.floor(row), len(TURN_DEG) - 2))
-    below, above = (np.interp(length_w, JOG_LENGTH_W, JOG_KEPT[i], right=1.0)
-                    for i in (low, low + 1))
-    return float(below + (row - low) * (above - below))
+    low = np.minimum(np.floor(row), len(TURN_DEG) - 2).astype(int)
+    below, above = np.empty(len(row)), np.empty(len(row))
+    for i in np.unique(low).tolist():
+        rows = low == i
+        below[rows] = np.interp(length_w[rows], JOG_LENGTH_W, JOG_KEPT[i], right=1.0)
+        above[rows] = np.interp(length_w[rows], JOG_LENGTH_W, JOG_KEPT[i + 1], right=1.0)
+    return below + (row - low) * (above - below)
 
 
 def _jogs(length: np.ndarray, width: np.ndarray, turn: np.ndarray, joined: np.ndarray
-          ) -> list[int]:
+          ) -> tuple[np.ndarray, np.ndarray]:
     """Runs that are jogs (bends of opposite senses at both ends, close enough to share
-    current: `JOG_KEPT` below 1), in order; shortest first where two would share a bend."""
+    current: `JOG_KEPT` below 1), in order, shortest first where two would share a bend;
+    and the share of their bends' savings each keeps (`JOG_KEPT`)."""
     k = np.arange(1, len(length) - 1)
     candidate = k[joined[k] & joined[k + 1] & (turn[k] * turn[k + 1] < 0)
                   & (length[k] < JOG_LENGTH_W[-1] * width[k])]
-    candidate = np.array([c for c in candidate
-                          if _jog_kept(turn[c], turn[c + 1], length[c] / width[c]) < _APART],
-                         int)
+    kept = _jog_kept(turn[candidate], turn[candidate + 1],
+                     length[candidate] / width[candidate])
+    candidate, kept = candidate[kept < _APART], kept[kept < _APART]
     taken = np.zeros(len(length) + 1, bool)  # the bend before run r is in a jog
-    jogs = []
-    for middle in candidate[np.argsort(length[candidate], kind="stable")]:
+    chosen = []
+    for at in np.argsort(length[candidate], kind="stable").tolist():
+        middle = int(candidate[at])
         if not (taken[middle] or taken[middle + 1]):
             taken[middle] = taken[middle + 1] = True
-            jogs.append(int(middle))
-    return sorted(jogs)
+            chosen.append(at)
+    chosen.sort()
+    return candidate[chosen], kept[chosen]
 
 
 def _spread(taken_mm: np.ndarray, run: np.ndarray, length: np.ndarray, from_start: bool
             ) -> np.ndarray:
     """(m,) what each segment gives of its run's take at one end: the segments nearest that
     end first, each at most `SIDE_SHARE` of its length."""
-    order = np.arange(len(run)) if from_start else np.arange(len(run))[::-1]
-    capacity = SIDE_SHARE * length[order]
+    step = 1 if from_start else -1
+    capacity = SIDE_SHARE * length[::step]
     before = np.cumsum(capacity) - capacity
     # Capacity of the earlier segments of the same run (from the chosen end).
-    r = run[order]
-    starts = np.flatnonzero(np.r_[True, r[1:] != r[:-1]])
-    base = np.repeat(before[starts], np.diff(np.r_[starts, len(r)]))
-    give = np.clip(taken_mm[r] - (before - base), 0.0, capacity)
-    out = np.zeros(len(run))
-    out[order] = give
-    return out
+    r = run[::step]
+    new_run = np.ones(len(r), bool)
+    new_run[1:] = r[1:] != r[:-1]
+    starts = np.flatnonzero(new_run)
+    base = np.repeat(before[starts], np.diff(starts, append=len(r)))
+    give = np.minimum(np.maximum(taken_mm[r] - (before - base), 0.0), capacity)
+    return give[::step]
 
 
 def effective_length_mm(points_mm: np.ndarray, width_mm: float) -> float:

@@ -93,3 +93,22 @@ def test_bends_far_apart_or_turning_the_same_way_keep_the_isolated_rule() -> Non
 def test_the_jog_table_keeps_nothing_of_a_vanishing_jog_and_all_of_a_long_one() -> None:
     assert np.all(JOG_KEPT[1:, 0] == 0.0) and np.all(JOG_KEPT[:, -1] == 1.0)
     assert np.all(np.diff(JOG_KEPT, axis=1) >= 0)
+
+
+def test_jogs_along_one_trace_each_take_what_they_take_alone() -> None:
+    # Three jogs of different turns and middles, joined by long straight arms: each takes
+    # off its own segments exactly what it takes off as the only jog of a trace.
+    jogs = [(_jog(turn, middle), turn) for turn, middle in ((90.0, 0.3), (135.0, 1.0),
+                                                            (67.5, 2.0))]
+    steps = np.vstack([np.diff(points, axis=0) for points, _ in jogs])
+    width, joined = np.full(len(steps), W), np.ones(len(steps), bool)
+    together = bend_takes_mm(steps, width, joined)
+    assert together[2].tolist() == [False, True, False] * 3
+    for k, (points, _) in enumerate(jogs):
+        alone = bend_takes_mm(np.diff(points, axis=0), width[:3], joined[:3])
+        rows = slice(3 * k, 3 * k + 3)
+        # The middle and the arm ends next to it; the far ends of the arms are bends to
+        # the neighbouring jogs (straight on: none).
+        assert together[0][rows][1:].tolist() == alone[0][1:].tolist()
+        assert together[1][rows][:2].tolist() == alone[1][:2].tolist()
+        assert alone[0][1] > 0.0 and alone[1][0] > 0.0
