@@ -98,6 +98,7 @@ def chords_line(chords: list[Chord]) -> BaseGeometry | None:
     if not chords:
         return None
     points = chord_points(chords)
-    if len(points) < 2 or np.allclose(points, points[0]):
+    # np.allclose(points, points[0]) written out (it costs more than the line itself).
+    if len(points) < 2 or np.all(np.abs(points - points[0]) <= 1e-8 + 1e-5 * np.abs(points[0])):
         return shapely.Point(points[0])
     return shapely.LineString(points)

@@ -138,10 +138,10 @@ def shorten_end(trace: ResistorTrace, excess_mm: float) -> ResistorTrace:
     raise TraceError("could not shorten the trace to its target")
 
 
-def _free_length(chord: Chord, at_end: bool, bead_mm: float) -> float:
-    """How far one end of a chord may move inwards: half the chord when both ends are free,
-    all of it but a via bead when the other end is held, nothing when this end is held."""
-    length = chord_length(chord)
+def _free_length(chord: Chord, length: float, at_end: bool, bead_mm: float) -> float:
+    """How far one end of a chord ``length`` long may move inwards: half the chord when
+    both ends are free, all of it but a via bead when the other end is held, nothing when
+    this end is held."""
     if chord.keep_end if at_end else chord.keep_start:
         return 0.0
     if chord.keep_start or chord.keep_end:
@@ -156,10 +156,12 @@ def _trim_links(chords: tuple[Chord, ...], amount_mm: float, bead_mm: float
     if amount_mm <= 0 or len(chords) < 2:
         return tuple(chords)
     moved = [[c.start, c.end] for c in chords]
+    lengths = [chord_length(c) for c in chords]
     for k in range(len(chords) - 1):
         a, b = chords[k], chords[k + 1]
-        shift = min(amount_mm, _free_length(a, True, bead_mm), _free_length(b, False, bead_mm))
-        length = chord_length(a)
+        length = lengths[k]
+        shift = min(amount_mm, _free_length(a, length, True, bead_mm),
+                    _free_length(b, lengths[k + 1], False, bead_mm))
         if shift <= 0 or length < _EPS:
             continue
         inward = (a.start - a.end) / length  # back along chord k, which is forward on k + 1
