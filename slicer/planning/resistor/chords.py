@@ -143,6 +143,37 @@ class LevelSamples:
         return dict(zip(lines[best].tolist(), zip(low[best].tolist(), high[best].tolist(),
                                                  strict=True), strict=True))
 
+    def chords_in_runs(self, bounds: np.ndarray, separation_mm: float
+                       ) -> list[dict[int, tuple[float, float]]]:
+        """`chords_between` of every stretch [bounds[i], bounds[i + 1]) at once ((r + 1,)
+        non-decreasing bounds, mm: r stretches); the same parts, found in one pass."""
+        chord_start, chord_end = self._chord_ends
+        run = np.searchsorted(bounds, self.arc, side="right") - 1
+        count = len(bounds) - 1
+        inside = (run >= 0) & (run < count)
+        # A part starts where the sample before is in another stretch (or none) or on
+        # another chord; it ends where the one after is.
+        changes = np.ones(len(run) + 1, bool)
+        changes[1:-1] = run[1:] != run[:-1]
+        starts = np.flatnonzero(inside & (chord_start | changes[:-1]))
+        ends = np.flatnonzero(inside & (chord_end | changes[1:]))
+        low = self.u[starts] + np.where(chord_start[starts], 0.0, separation_mm / 2)
+        high = self.u[ends] - np.where(chord_end[ends], 0.0, separation_mm / 2)
+        keep = (high - low > 1e-3) | (chord_start[starts] & chord_end[ends])
+        runs, lines = run[starts][keep], self.line[starts][keep]
+        low, high = low[keep], high[keep]
+        # The longest part per stretch and line; of equal ones the first.
+        order = np.lexsort((np.arange(len(lines)), -(high - low), lines, runs))
+        first = np.ones(len(order), bool)
+        first[1:] = (runs[order][1:] != runs[order][:-1]) | (lines[order][1:]
+                                                              != lines[order][:-1])
+        best = order[first]
+        parts: list[dict[int, tuple[float, float]]] = [{} for _ in range(count)]
+        for r, line, a, b in zip(runs[best].tolist(), lines[best].tolist(),
+                                 low[best].tolist(), high[best].tolist(), strict=True):
+            parts[r][line] = (a, b)
+        return parts
+
     @functools.cached_property
     def _by_arc(self) -> tuple[np.ndarray, np.ndarray]:
         """(k,) sample indices in order of arc length, and (k,) their arc lengths."""

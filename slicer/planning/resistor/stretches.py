@@ -112,7 +112,12 @@ def level_pieces(level: LevelSamples | None, j: int, s_low: float, s_high: float
     """Level ``j``'s pieces in the stretch [s_low, s_high) (``level``: its samples,
     `tpslice.planning.resistor.chords.level_sampler`): its blocks of consecutive chord lines
     with at least `MIN_PIECE_MM` of chord; None where there are none."""
-    chords = level.chords_between(s_low, s_high, separation_mm) if level else {}
+    return pieces_of(level.chords_between(s_low, s_high, separation_mm) if level else {}, j)
+
+
+def pieces_of(chords: dict[int, tuple[float, float]], j: int) -> list[Piece] | None:
+    """Level ``j``'s pieces of its chords in a stretch (line → (u_low, u_high), see
+    `level_pieces`); None where there are none."""
     if not chords:
         return None
     # Blocks of consecutive chord lines; `choose_blocks` picks one per level.

@@ -14,6 +14,7 @@ This module plans geometry only; it writes no G-code.
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -37,6 +38,7 @@ from tpslice.planning.resistor.stretches import (
     Piece,
     choose_blocks,
     level_pieces,
+    pieces_of,
     reach_along,
     span_length,
     visit_order,
@@ -63,11 +65,20 @@ def thread(space: ConduitSpace, geometry: TraceGeometry, regions: dict[int, Base
     separation = geometry.width_mm + geometry.insulation_gap_mm
     # Visits: each run's levels in its direction, the level where two runs meet shared.
     cache: dict[tuple[int, float, float], list[Piece] | None] = {}
+    # The runs follow each other: a level's pieces in all of them are found at once.
+    bounds = np.array([runs[0][0], *(high for _, high in runs)]) if runs else np.zeros(1)
+    in_turn = all(a[1] == b[0] for a, b in itertools.pairwise(runs))
 
     def cached(j: int, s_low: float, s_high: float) -> list[Piece] | None:
         key = (j, s_low, s_high)
         if key not in cache:
-            cache[key] = level_pieces(sampled(j), j, s_low, s_high, separation)
+            level = sampled(j)
+            if in_turn and (s_low, s_high) in runs and level is not None:
+                for run, chords in zip(runs, level.chords_in_runs(bounds, separation),
+                                       strict=True):
+                    cache.setdefault((j, *run), pieces_of(chords, j))
+            else:
+                cache[key] = level_pieces(level, j, s_low, s_high, separation)
         return cache[key]
 
     visits_plan = visit_order(space, s, runs, sorted(regions), cached)

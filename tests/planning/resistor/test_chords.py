@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -84,3 +85,26 @@ def test_the_parts_inside_a_stretch_are_those_a_sample_by_sample_scan_finds() ->
             for width in (0.5, 1.0, 4.0, 20.0):
                 assert level.chords_between(s_low, s_low + width, 0.3) == \
                     _chords_between_scanning_every_sample(level, s_low, s_low + width, 0.3)
+
+
+def test_the_parts_in_stretches_that_follow_each_other_are_found_at_once() -> None:
+    rng = np.random.default_rng(11)
+    found_any = 0
+    for _ in range(200):
+        counts = rng.integers(2, 30, rng.integers(1, 8))
+        lines = np.sort(rng.choice(20, len(counts), replace=False))
+        u = np.concatenate([np.linspace(0.0, 0.1 * (c - 1), c) for c in counts])
+        arc = rng.integers(0, 12, len(u)).astype(float)
+        level = LevelSamples(np.repeat(lines, counts), u, arc, np.cumsum(counts) - counts,
+                             np.cumsum(counts) - 1)
+        # Stretches from before the first sample to past the last, some empty.
+        bounds = np.concatenate([[rng.uniform(-2.0, 3.0)],
+                                 np.cumsum(rng.choice([0.0, 0.5, 1.0, 2.0, 3.5], 6))])
+        bounds[1:] += bounds[0]
+        parts = level.chords_in_runs(bounds, 0.3)
+        assert len(parts) == len(bounds) - 1
+        for (s_low, s_high), found in zip(itertools.pairwise(bounds.tolist()), parts,
+                                          strict=True):
+            assert found == level.chords_between(s_low, s_high, 0.3)
+        found_any += any(parts)
+    assert found_any > 40
