@@ -147,9 +147,13 @@ def lead_out(solid: SolidTarget, last: Piece, chords: list[Chord], frame: Frame,
     back = chord.start - chord.end
     length = float(np.hypot(*back))
     inward = back / length if length > 1e-9 else np.array([1.0, 0.0])
-    avoid = [(chords_line(chords[:-1]), clearance_mm)]
-    if len(chords) > 1:
-        avoid.append((shapely.LineString([chords[-2].end, chord.start]), apart_mm))
+
+    def avoid() -> list[tuple[BaseGeometry | None, float]]:
+        kept = [(chords_line(chords[:-1]), clearance_mm)]
+        if len(chords) > 1:
+            kept.append((shapely.LineString([chords[-2].end, chord.start]), apart_mm))
+        return kept
+
     lead = _reach(solid, last.bottom_layer, layers, chord.end, inward, bead_mm, avoid)
     if lead is None:
         raise TraceError("the trace cannot reach its touchpoint solid")
@@ -167,12 +171,13 @@ def lead_clear(lead: np.ndarray | None, chords: list[Chord], clearance_mm: float
 
 def _reach(solid: SolidTarget, bottom_layer: int, layers: int, point: np.ndarray,
            inward: np.ndarray, bead_mm: float,
-           avoid: Sequence[tuple[BaseGeometry | None, float]] = ()) -> Lead | None:
+           avoid: Callable[[], Sequence[tuple[BaseGeometry | None, float]]] | None = None
+           ) -> Lead | None:
     """The cheapest lead from a chord end to a solid: horizontal on the trace's layers, or a
     vertical via column up or down. Returns the `Lead` (cost in mm of trace, horizontal
     polyline ending at ``point`` or None, vias), None when none reaches. ``inward``: unit
     vector from the end into its chord, where a via bead lies. A horizontal lead keeps each
-    ``avoid`` geometry's distance from it (mm)."""
+    ``avoid()`` geometry's distance from it (mm; asked for only when the solid is near)."""
     target = shapely.Point(point)
     best = None
     goal = solid.goal(bottom_layer, layers)
@@ -182,7 +187,7 @@ def _reach(solid: SolidTarget, bottom_layer: int, layers: int, point: np.ndarray
             nearest = np.asarray(shapely.shortest_line(target, goal).coords)[-1]
             lead = np.vstack([nearest, point])
             line = shapely.LineString(lead)
-            if all(g is None or line.distance(g) >= d for g, d in avoid):
+            if all(g is None or line.distance(g) >= d for g, d in (avoid() if avoid else ())):
                 best = Lead(distance, lead, [])
     bead = np.vstack([point, point + bead_mm * inward])
     for direction in (1, -1):
