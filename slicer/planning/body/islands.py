@@ -54,14 +54,21 @@ def order_islands(paths: Sequence[Toolpath], start_xy: np.ndarray | None) -> lis
     alive = np.ones(len(units), dtype=bool)
     position = points[0] if start_xy is None else np.asarray(start_xy, float)
     ordered: list[Toolpath] = []
+    live = len(points)
     for _ in range(len(units)):
         distance = np.hypot(points[:, 0] - position[0], points[:, 1] - position[1])
         distance[~alive[owner]] = np.inf
         chosen = int(owner[int(np.argmin(distance))])
         alive[chosen] = False
+        live -= len(entries[chosen])
         for stage in units[chosen]:
             ordered += _order_stage(stage, position)
             position = ordered[-1].points_mm[-1]
+        # The printed units' points are dropped now and then (the rest keep their order, so
+        # ties go as they would over all of them).
+        if 2 * live < len(points) and len(points) > 64:
+            keep = alive[owner]
+            points, owner = points[keep], owner[keep]
     return ordered
 
 

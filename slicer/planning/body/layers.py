@@ -7,12 +7,13 @@ into), and the tool switched to primes on its own tower right after the switch.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 from shapely.geometry.base import BaseGeometry
 
 from tpslice.model.toolpath import BODY_TOOL, Feature, Layer, Toolpath
+from tpslice.parallel import parallel_map
 from tpslice.planning.body.islands import mark_approaches, order_islands
 from tpslice.planning.body.ordering import order_by_travel, tool_sequence
 from tpslice.planning.body.prime_tower import PrimeTower, tower_toolpaths
@@ -67,8 +68,6 @@ def assemble_layers(layer_paths: Sequence[Sequence[Toolpath]], layer_z_mm: Seque
     kept = in_order if in_order is not None else [()] * len(layer_paths)
     sequences, switched_in = _tool_order([[*paths, *fixed] for paths, fixed
                                           in zip(layer_paths, kept, strict=True)])
-    last_prime = {tool: max((i for i, s in enumerate(switched_in) if tool in s), default=-1)
-                  for tool in towers}
     if any(s for s in switched_in) and not towers:
         raise ValueError("the plan changes tools but has no prime tower")
 
@@ -77,25 +76,63 @@ def assemble_layers(layer_paths: Sequence[Sequence[Toolpath]], layer_z_mm: Seque
                                printed_by, materials[printed_by]["line.width_mm"],
                                prime_speed_mm_s, prime_volume_mm3)
 
-    layers = []
-    position: np.ndarray | None = None
-    for index, (paths, tools) in enumerate(zip(layer_paths, sequences, strict=True)):
-        ordered: list[Toolpath] = []
+    prefixes = _prefixes(sequences, switched_in, kept, sorted(towers), tower_layer)
+    ordered = _order_layers(layer_paths, sequences, prefixes, travel_zones)
+    return tuple(Layer(index, layer_z_mm[index], layer_height_mm[index], tuple(paths))
+                 for index, paths in enumerate(ordered))
+
+
+def _prefixes(sequences: list[list[int]], switched_in: list[set[int]],
+              kept: Sequence[Sequence[Toolpath]], towers: list[int],
+              tower_layer: Callable[[int, int, int], list[Toolpath]]
+              ) -> list[list[list[Toolpath]]]:
+    """Per layer and tool (in its order), what the tool prints before its own paths: its
+    tower after a switch to it, on the first tool the other towers where their tools do
+    not prime (until their last prime), then the paths already in order (``kept``).
+    ``tower_layer(tool, layer, printed_by)`` is a tower's paths."""
+    last_prime = {tool: max((i for i, s in enumerate(switched_in) if tool in s), default=-1)
+                  for tool in towers}
+    prefixes = []
+    for index, (tools, switched) in enumerate(zip(sequences, switched_in, strict=True)):
+        prefixes.append([])
         for rank, tool in enumerate(tools):
-            group = [p for p in paths if p.extruder == tool]
-            primes = [tower_layer(tool, index, tool)] if tool in switched_in[index] else []
+            primes = [tower_layer(tool, index, tool)] if tool in switched else []
             if rank == 0:
-                # The first tool keeps the other towers growing where their tools do not
-                # prime on this layer.
-                primes += [tower_layer(t, index, tool) for t in sorted(towers)
-                           if t not in switched_in[index] and index <= last_prime[t]]
-            prefix = [p for prime in primes for p in prime]
-            prefix += [p for p in kept[index] if p.extruder == tool]
+                primes += [tower_layer(t, index, tool) for t in towers
+                           if t not in switched and index <= last_prime[t]]
+            prefixes[-1].append([p for prime in primes for p in prime]
+                                + [p for p in kept[index] if p.extruder == tool])
+    return prefixes
+
+
+def _order_layers(layer_paths: Sequence[Sequence[Toolpath]], sequences: list[list[int]],
+                  prefixes: list[list[list[Toolpath]]],
+                  travel_zones: Sequence[tuple[BaseGeometry, BaseGeometry]] | None
+                  ) -> list[list[Toolpath]]:
+    """Per layer, its paths in print order: tool by tool (``sequences``), each tool's
+    prefix (`_prefixes`) then its paths from where the nozzle is."""
+    def order_layer(index: int, position: np.ndarray | None) -> list[Toolpath]:
+        ordered: list[Toolpath] = []
+        for tool, prefix in zip(sequences[index], prefixes[index], strict=True):
+            group = [p for p in layer_paths[index] if p.extruder == tool]
             start = prefix[-1].points_mm[-1] if prefix else position
             ordered += prefix + _order_group(tool, group, start, travel_zones, index)
             position = ordered[-1].points_mm[-1] if ordered else position
-        layers.append(Layer(index, layer_z_mm[index], layer_height_mm[index], tuple(ordered)))
-    return tuple(layers)
+        return ordered
+
+    def order_run(run: range) -> list[list[Toolpath]]:
+        out: list[list[Toolpath]] = []
+        position: np.ndarray | None = None
+        for index in run:
+            out.append(order_layer(index, position))
+            position = out[-1][-1].points_mm[-1] if out[-1] else position
+        return out
+
+    # A layer starts where the one before ended only when its first tool has nothing to
+    # print before its own paths: the runs of layers chained so are ordered in parallel.
+    starts = [i for i, prefix in enumerate(prefixes) if i == 0 or (prefix and prefix[0])]
+    runs = [range(a, b) for a, b in zip(starts, [*starts[1:], len(prefixes)], strict=True)]
+    return [paths for run in parallel_map(order_run, runs) for paths in run]
 
 
 def _order_group(tool: int, group: list[Toolpath], start: np.ndarray | None,

@@ -113,3 +113,22 @@ def test_travel_keeps_filament_inside_and_lifts_over_conductive_areas() -> None:
         (1, Approach.BY_LENGTH), (1, Approach.INSIDE), (1, Approach.INSIDE),
         (0, Approach.BY_LENGTH), (0, Approach.INSIDE), (0, Approach.INSIDE),
         (0, Approach.INSIDE), (0, Approach.INSIDE), (0, Approach.LIFT)]
+
+
+def test_many_loose_paths_go_nearest_entry_first_as_the_plain_rule_orders_them() -> None:
+    rng = np.random.default_rng(3)
+    # Whole millimetres: ties happen; 150 paths: printed ones are dropped along the way.
+    paths = [Toolpath(np.round(rng.uniform(0, 40, (2, 2)), 0), 0.24, Feature.FILL, 0, 0.45,
+                      0.24, 40.0) for _ in range(150)]
+    paths = [p for p in paths if np.hypot(*(p.points_mm[1] - p.points_mm[0])) > 0]
+    position, left, expected = np.array([5.0, 5.0]), list(paths), []
+    while left:
+        # The first unit (then its start before its end) of the nearest entry point.
+        gaps = [float(np.hypot(*(end - position))) for p in left for end in p.points_mm]
+        path = left.pop(gaps.index(min(gaps)) // 2)
+        start, end = (float(np.hypot(*(q - position))) for q in path.points_mm)
+        points = path.points_mm[::-1] if end < start else path.points_mm
+        expected.append(points.tolist())
+        position = points[-1]
+    ordered = order_islands(paths, np.array([5.0, 5.0]))
+    assert [p.points_mm.tolist() for p in ordered] == expected
