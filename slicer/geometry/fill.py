@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import numpy as np
 import shapely
-import shapely.prepared
 from shapely import affinity
 from shapely.geometry.base import BaseGeometry
 
@@ -148,7 +147,8 @@ def join_zigzag(lines: list[np.ndarray], region: BaseGeometry, spacing_mm: float
     """
     if not lines:
         return []
-    allowed = shapely.prepared.prep(region.buffer(1e-6))
+    allowed = region.buffer(1e-6)
+    shapely.prepare(allowed)
     max_link = 2.5 * spacing_mm
     # Each line's two ends (where it starts as laid, and reversed) and scan line.
     ends = np.array([[line[0], line[-1]] for line in lines])
@@ -165,12 +165,18 @@ def join_zigzag(lines: list[np.ndarray], region: BaseGeometry, spacing_mm: float
         before = [c for c in active if chain_line[c] == k - 1]
         if before:
             steps = ends[index][None, :, :] - tails[before][:, None, :]
-            gaps = np.hypot(steps[..., 0], steps[..., 1]).tolist()
-            for c, (forward, backward) in zip(before, gaps, strict=True):
-                for end, gap in ((0, forward), (1, backward)):
-                    if gap <= best_gap and allowed.covers(
-                            shapely.LineString([tails[c], ends[index, end]])):
-                        best, best_gap, best_end = c, gap, end
+            gaps = np.hypot(steps[..., 0], steps[..., 1]).ravel()
+            # Every link short enough is tested in one call; the nearest inside wins (the
+            # last of equals, in chain order, each chain's forward end first).
+            near = np.flatnonzero(gaps <= max_link)
+            if len(near):
+                chain_of = np.asarray(before)[near // 2]
+                links = np.stack([tails[chain_of], ends[index, near % 2]], axis=1)
+                inside = shapely.covers(allowed, shapely.linestrings(links))
+                for link, gap, ok in zip(near.tolist(), gaps[near].tolist(),
+                                         inside.tolist(), strict=True):
+                    if ok and gap <= best_gap:
+                        best, best_gap, best_end = before[link // 2], gap, link % 2
         piece = line if best_end == 0 else line[::-1]
         if best < 0:
             active.append(len(chains))

@@ -9,6 +9,7 @@ import pytest
 import shapely
 from shapely.geometry import Point, box
 
+from tpslice.geometry.fill import join_zigzag, rectilinear_lines
 from tpslice.model.toolpath import Feature, Toolpath
 from tpslice.planning.body.infill import gyroid_period_mm
 from tpslice.planning.body.islands import order_islands
@@ -54,3 +55,44 @@ def test_a_layer_s_travel_on_a_box_with_holes_is_a_few_box_widths() -> None:
         # The top surface (monotonic skin round two holes) and a sparse layer.
         assert _travel_mm(_layer(HOLED, layer, 0.2, interior=EMPTY, above=EMPTY)) < 160.0
         assert _travel_mm(_layer(HOLED, layer, 0.2)) < 160.0
+
+
+def _zigzag_link_by_link(lines, region, spacing, angle):
+    """`join_zigzag`'s rule written out link by link: each line joins the chain ending on
+    the scan line before whose tail is nearest (the last of equals, each chain's link to
+    the line's start before its end), when the link stays inside."""
+    allowed = region.buffer(1e-6)
+    normal = np.array([-np.sin(np.radians(angle)), np.cos(np.radians(angle))])
+    scans = [float(line[0] @ normal) for line in lines]
+    chains, scan_of = [], []
+    for line, offset in zip(lines, scans, strict=True):
+        k = round((offset - min(scans)) / spacing)
+        best, best_gap, best_end = -1, 2.5 * spacing, 0
+        for c, chain in enumerate(chains):
+            if scan_of[c] != k - 1:
+                continue
+            for end in (0, 1):
+                tail, head = chain[-1][-1], line[0] if end == 0 else line[-1]
+                gap = float(np.hypot(*(head - tail)))
+                if gap <= best_gap and allowed.covers(shapely.LineString([tail, head])):
+                    best, best_gap, best_end = c, gap, end
+        piece = line if best_end == 0 else line[::-1]
+        if best < 0:
+            chains.append([piece])
+            scan_of.append(k)
+        else:
+            chains[best].append(piece)
+            scan_of[best] = k
+    return [np.vstack(chain) for chain in chains]
+
+
+@pytest.mark.parametrize("angle", [45.0, -45.0, 0.0])
+def test_zigzags_join_the_lines_a_link_by_link_walk_joins(angle: float) -> None:
+    region = box(0, 0, 40, 30).difference(shapely.union_all(
+        [Point(12, 12).buffer(4), box(25, 5, 28, 26), Point(33, 22).buffer(3)]))
+    inner = region.buffer(-0.225, join_style="mitre")
+    lines = rectilinear_lines(inner, 0.45, angle)
+    joined = join_zigzag(lines, inner, 0.45, angle)
+    expected = _zigzag_link_by_link(lines, inner, 0.45, angle)
+    assert 1 < len(joined) < len(lines) / 2
+    assert [z.tolist() for z in joined] == [z.tolist() for z in expected]
