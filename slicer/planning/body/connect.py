@@ -58,8 +58,13 @@ def _choose_links(ends: np.ndarray, region: BaseGeometry, max_link_mm: float, co
     points = shapely.points(ends)
     assigned = np.zeros(len(ends), dtype=bool)
     for ring in rings:
-        near = np.flatnonzero((shapely.distance(ring.line, points) < ON_BOUNDARY_MM)
-                              & ~assigned)
+        # Only an end inside the ring's box (widened by the tolerance) can lie on it.
+        xmin, ymin, xmax, ymax = ring.line.bounds
+        boxed = np.flatnonzero((ends[:, 0] >= xmin - ON_BOUNDARY_MM)
+                               & (ends[:, 0] <= xmax + ON_BOUNDARY_MM)
+                               & (ends[:, 1] >= ymin - ON_BOUNDARY_MM)
+                               & (ends[:, 1] <= ymax + ON_BOUNDARY_MM) & ~assigned)
+        near = boxed[shapely.distance(ring.line, points[boxed]) < ON_BOUNDARY_MM]
         if len(near) < 2:
             continue
         assigned[near] = True

@@ -67,3 +67,17 @@ def test_a_stretch_of_a_ring_has_the_very_points_of_shapely_substring() -> None:
             np.testing.assert_array_equal(measured.substring(start, end), expected)
     # On the circle the stretch takes in the vertices between its ends.
     assert len(ring.substring(3.3, 41.7)) > 20
+
+
+@pytest.mark.parametrize(("off_mm", "paths"), [(0.5e-5, 1), (2e-5, 2)])
+def test_ends_just_off_a_hole_s_box_join_along_it_within_the_tolerance(off_mm: float,
+                                                                       paths: int) -> None:
+    # Ends this far left of a square hole's left side (outside its box): on it within
+    # 1e-5 mm, joined along it; farther, left alone.
+    region = box(0, 0, 20, 20).difference(box(8, 8, 12, 12))
+    pieces = [np.array([[2.0, y], [8.0 - off_mm, y]]) for y in (9.0, 10.0)]
+    joined = connect_along_boundary(pieces, region, 3.0)
+    assert len(joined) == paths
+    if paths == 1:
+        assert joined[0][[0, -1]].tolist() == [[2.0, 9.0], [2.0, 10.0]]
+        assert np.all(np.abs(joined[0][2:-2, 0] - 8.0) < 1e-4)
