@@ -71,16 +71,21 @@ def _chords_between_scanning_every_sample(level: LevelSamples, s_low: float, s_h
     return parts
 
 
+def _random_level(rng: np.random.Generator) -> LevelSamples:
+    """A level of 1 to 7 chords on random lines, sampled every 0.1 mm; the arc lengths of
+    the nearest centreline samples take few distinct values, so there are many ties."""
+    counts = rng.integers(2, 30, rng.integers(1, 8))
+    lines = np.sort(rng.choice(20, len(counts), replace=False))
+    u = np.concatenate([np.linspace(0.0, 0.1 * (c - 1), c) for c in counts])
+    arc = rng.integers(0, 12, len(u)).astype(float)
+    return LevelSamples(np.repeat(lines, counts), u, arc, np.cumsum(counts) - counts,
+                        np.cumsum(counts) - 1)
+
+
 def test_the_parts_inside_a_stretch_are_those_a_sample_by_sample_scan_finds() -> None:
     rng = np.random.default_rng(7)
     for _ in range(200):
-        counts = rng.integers(2, 30, rng.integers(1, 8))
-        lines = np.sort(rng.choice(20, len(counts), replace=False))
-        u = np.concatenate([np.linspace(0.0, 0.1 * (c - 1), c) for c in counts])
-        # Arc lengths of the nearest centreline samples: few distinct values, many ties.
-        arc = rng.integers(0, 12, len(u)).astype(float)
-        level = LevelSamples(np.repeat(lines, counts), u, arc, np.cumsum(counts) - counts,
-                             np.cumsum(counts) - 1)
+        level = _random_level(rng)
         for s_low in (0.0, 2.0, 5.0, 11.0, 12.0):
             for width in (0.5, 1.0, 4.0, 20.0):
                 assert level.chords_between(s_low, s_low + width, 0.3) == \
@@ -91,12 +96,7 @@ def test_the_parts_in_stretches_that_follow_each_other_are_found_at_once() -> No
     rng = np.random.default_rng(11)
     found_any = 0
     for _ in range(200):
-        counts = rng.integers(2, 30, rng.integers(1, 8))
-        lines = np.sort(rng.choice(20, len(counts), replace=False))
-        u = np.concatenate([np.linspace(0.0, 0.1 * (c - 1), c) for c in counts])
-        arc = rng.integers(0, 12, len(u)).astype(float)
-        level = LevelSamples(np.repeat(lines, counts), u, arc, np.cumsum(counts) - counts,
-                             np.cumsum(counts) - 1)
+        level = _random_level(rng)
         # Stretches from before the first sample to past the last, some empty.
         bounds = np.concatenate([[rng.uniform(-2.0, 3.0)],
                                  np.cumsum(rng.choice([0.0, 0.5, 1.0, 2.0, 3.5], 6))])
