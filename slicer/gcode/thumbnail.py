@@ -54,7 +54,9 @@ def render_thumbnail(segments_mm: np.ndarray, tools: np.ndarray, width_px: int,
         points, colour = _samples(np.asarray(segments_mm, float), np.asarray(tools))
         screen = np.column_stack([points @ _RIGHT, points @ _UP])
         depth = points @ _VIEW
-        low, high = screen.min(axis=0), screen.max(axis=0)
+        # Per column: a reduction down the long axis of an (n, 2) array is many times slower.
+        low = np.array([screen[:, 0].min(), screen[:, 1].min()])
+        high = np.array([screen[:, 0].max(), screen[:, 1].max()])
         margin = 0.05 * min(w, h)
         scale = min((w - 2 * margin) / max(high[0] - low[0], 1e-6),
                     (h - 2 * margin) / max(high[1] - low[1], 1e-6))
@@ -93,8 +95,15 @@ def _depth_buffer(col: np.ndarray, row: np.ndarray, depth: np.ndarray, colour: n
     base_c, base_r = np.rint(col).astype(int), np.rint(row).astype(int)
     offsets = [(dr, dc) for dr in range(-radius, radius + 1)
                for dc in range(-radius, radius + 1) if dr * dr + dc * dc <= radius * radius]
+    base = base_r * w + base_c
+    # The picture's margin usually keeps every point's pixels inside it: then no offset
+    # needs its own test.
+    everywhere = bool(base_c.min() >= radius and base_c.max() < w - radius
+                      and base_r.min() >= radius and base_r.max() < h - radius)
 
-    def covered(dr: int, dc: int) -> tuple[np.ndarray, np.ndarray]:
+    def covered(dr: int, dc: int) -> tuple[np.ndarray, np.ndarray | slice]:
+        if everywhere:
+            return base + (dr * w + dc), slice(None)
         c, r = base_c + dc, base_r + dr
         inside = (c >= 0) & (c < w) & (r >= 0) & (r < h)
         return r[inside] * w + c[inside], inside
