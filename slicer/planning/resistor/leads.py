@@ -25,11 +25,16 @@ class SolidTarget:
     """A touchpoint solid that leads reach for, with the sections they ask of it cached (the
     cache lives as long as this object: one conduit's search at one phase)."""
 
-    def __init__(self, solid: Callable[[int], BaseGeometry]) -> None:
-        """``solid(layer)``: the section of the touchpoint solid on a print layer."""
+    def __init__(self, solid: Callable[[int], BaseGeometry],
+                 passage: Callable[[int], BaseGeometry] | None = None) -> None:
+        """``solid(layer)``: the section of the touchpoint solid on a print layer;
+        ``passage(layer)``: where a via column may run beside it on a layer before it lands
+        in it (`tpslice.planning.resistor.space.ConduitSpace.passage`; None: nowhere)."""
         self.solid = solid
+        self.passage = passage
         self._goals: dict[tuple[int, int], BaseGeometry | None] = {}
         self._shrunk: dict[int, BaseGeometry | None] = {}
+        self._passages: dict[int, BaseGeometry] = {}
 
     def goal(self, bottom_layer: int, layers: int) -> BaseGeometry | None:
         """Where a horizontal lead ends: in the solid on one of the trace's layers (touching
@@ -51,6 +56,14 @@ class SolidTarget:
             section = self.solid(layer)
             self._shrunk[layer] = None if section.is_empty else section.buffer(-0.4)
         return self._shrunk[layer]
+
+    def passes(self, layer: int, bead: BaseGeometry) -> bool:
+        """A via column's ``bead`` may run on ``layer`` beside the solid (see ``passage``)."""
+        if self.passage is None:
+            return False
+        if layer not in self._passages:
+            self._passages[layer] = self.passage(layer)
+        return bool(self._passages[layer].covers(bead))
 
 
 @dataclass(frozen=True, eq=False)
@@ -190,6 +203,7 @@ def _reach(solid: SolidTarget, bottom_layer: int, layers: int, point: np.ndarray
             if all(g is None or line.distance(g) >= d for g, d in (avoid() if avoid else ())):
                 best = Lead(distance, lead, [])
     bead = np.vstack([point, point + bead_mm * inward])
+    bead_line = shapely.LineString(bead)
     for direction in (1, -1):
         for k in range(1, MAX_LEAD_LAYERS + 1):
             j = bottom_layer + layers - 1 + k if direction > 0 else bottom_layer - k
@@ -203,5 +217,10 @@ def _reach(solid: SolidTarget, bottom_layer: int, layers: int, point: np.ndarray
                 if best is None or cost < best.cost_mm:
                     via_layers = tuple(span)
                     best = Lead(cost, None, [Via(via_layers, bead)] if via_layers else [])
-            break
+                break
+            # Beside the solid's edge (a ball met near its bottom or top), the column may go
+            # on into the layers where the solid is wide enough, while it stays in the
+            # conduit.
+            if not solid.passes(j, bead_line):
+                break
     return best

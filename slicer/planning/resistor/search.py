@@ -112,7 +112,8 @@ def thread_phase(space: ConduitSpace, geometry: TraceGeometry, phase: int,
                  angles_deg: tuple[float, ...]) -> Trial:
     """The longest conductor with its levels at one phase, over the chord directions."""
     # The touchpoint solids' sections that leads ask for, kept for this phase's trials.
-    ends = EndSolids(SolidTarget(space.solid_from), SolidTarget(space.solid_to))
+    ends = EndSolids(SolidTarget(space.solid_from, space.passage),
+                     SolidTarget(space.solid_to, space.passage))
     pitch_layers = level_phases(geometry)
     s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(space.samples_mm, axis=0),
                                                         axis=1))])

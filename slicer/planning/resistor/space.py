@@ -37,6 +37,10 @@ class ConduitSpace:
         ``solid(layer)``: the section of the end touchpoint solids on a print layer.
     layers
         (first, last) bottom layers worth trying.
+    passage
+        ``passage(layer)``: where a via bead's centreline may run on a print layer outside
+        the levels (a lead's via column on its way into an end solid): inside the conduit,
+        clear of every other solid but its own ends; None: nowhere.
     """
 
     from_name: str
@@ -46,6 +50,7 @@ class ConduitSpace:
     solid_from: Callable[[int], BaseGeometry]
     solid_to: Callable[[int], BaseGeometry]
     layers: tuple[int, int]
+    passage: Callable[[int], BaseGeometry] | None = None
 
 
 def _near_solids(slices: Slices, conduit: SweptSolid, gap_mm: float) -> list[SweptSolid]:
@@ -133,5 +138,25 @@ def conduit_space(slices: Slices, conduit: SweptSolid, geometry: TraceGeometry) 
                          resample(np.vstack([conduit.samples_mm[-1], end.samples_mm[0]]))[1:]])
     return ConduitSpace(conduit.ends[0], conduit.ends[1], samples, region,
                         lambda layer: slices.printed_solid(start, layer),
-                        lambda layer: slices.printed_solid(end, layer), (first, last))
+                        lambda layer: slices.printed_solid(end, layer), (first, last),
+                        _passage(slices, conduit, geometry))
+
+
+def _passage(slices: Slices, conduit: SweptSolid, geometry: TraceGeometry
+             ) -> Callable[[int], BaseGeometry]:
+    """`ConduitSpace.passage` of a conduit: its section on the layer inset by the gap, less
+    the other solids near it grown by the gap (its own end solids are the same conductor),
+    inset by half the trace width."""
+    gap, width = geometry.insulation_gap_mm, geometry.width_mm
+    others = [s for s in _near_solids(slices, conduit, gap) if s.name not in conduit.ends]
+
+    def passage(layer: int) -> BaseGeometry:
+        z = slices.z_middle(layer)
+        inside = slices.section(conduit, z, -gap)
+        forbidden = [f for f in (slices.section(s, z, gap) for s in others) if not f.is_empty]
+        if forbidden and not inside.is_empty:
+            inside = inside.difference(shapely.union_all(forbidden))
+        return inside.buffer(-width / 2)
+
+    return passage
 

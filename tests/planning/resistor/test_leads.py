@@ -115,3 +115,52 @@ def test_a_trace_stuck_at_its_end_names_the_end_solid_not_the_start() -> None:
     far, _ = _ball((-40.0, 0.0), 1.5, range(0, geometry.layers))
     with pytest.raises(TraceError, match="cannot reach touchpoint a's solid"):
         snake(space, geometry, FLAT, [level], EndSolids(far, end))
+
+
+def test_a_via_column_beside_a_balls_bottom_goes_on_up_while_it_stays_in_the_conduit() -> None:
+    # A ball met near its bottom: its lowest layers are small discs beside the chord end's
+    # column, two layers further up it is wide enough to land in.
+    radii = {5: 0.8, 6: 1.4, 7: 2.4}
+
+    def section(layer: int) -> BaseGeometry:
+        return shapely.Point(11.5, 0.0).buffer(radii[layer]) if layer in radii else EMPTY
+
+    conduit = shapely.Point(10.0, 0.0).buffer(3.0)
+    lead = lead_out(SolidTarget(section, lambda layer: conduit), LEVEL, CHORDS, FLAT, PITCH,
+                    LAYERS, BEAD)
+    (via,) = lead.vias
+    assert via.layers == (3, 4, 5, 6)
+    assert lead.cost_mm == pytest.approx(16.0)
+    # Where the conduit leaves no room beside the solid, or none is known, no column goes by.
+    narrow = shapely.Point(12.0, 0.0).buffer(2.5)
+    for passage in (lambda layer: narrow, None):
+        with pytest.raises(TraceError, match="cannot reach"):
+            lead_out(SolidTarget(section, passage), LEVEL, CHORDS, FLAT, PITCH, LAYERS, BEAD)
+
+
+def test_a_via_column_passes_by_its_own_end_solids_but_not_the_others() -> None:
+    from tests.shipped import printer, trace
+    from tpslice.model.trace_geometry import TraceGeometry
+    from tpslice.planning.conductive import CircuitSolids, SweptSolid
+    from tpslice.planning.resistor.space import conduit_space
+    from tpslice.planning.slices import Slices
+    from tpslice.planning.slicing import resample
+
+    geometry = TraceGeometry.from_profiles(printer(), trace())
+    h = geometry.layer_height_mm
+    z = 8.5 * h
+    start = SweptSolid("a", "touchpoint", np.array([[-5.0, 0.0, z]]), 4.5)
+    end = SweptSolid("b", "touchpoint", np.array([[25.0, 0.0, z]]), 3.0)
+    other = SweptSolid("c", "touchpoint", np.array([[10.0, 3.5, z]]), 1.5)
+    conduit = SweptSolid("a → b", "resistor", resample(np.array([[0.0, 0.0, z], [20.0, 0.0, z]])),
+                         2.5, ("a", "b"))
+    slices = Slices(h, (EMPTY,) * 20, CircuitSolids((start, end, other), (conduit,)))
+    passage = conduit_space(slices, conduit, geometry).passage(8)
+    inset = geometry.insulation_gap_mm + geometry.width_mm / 2
+    assert passage.covers(shapely.Point(-0.3, 0.0))     # by the start solid: same conductor
+    assert passage.covers(shapely.Point(4.0, 2.5 - inset - 0.05))
+    assert not passage.covers(shapely.Point(4.0, 2.5 - inset + 0.05))   # the conduit's wall
+    # Kept the gap and half a trace from the other touchpoint.
+    reach = 3.5 - 1.5 - geometry.insulation_gap_mm - geometry.width_mm / 2
+    assert not passage.covers(shapely.Point(10.0, reach + 0.05))
+    assert passage.covers(shapely.Point(10.0, reach - 0.05))
