@@ -11,8 +11,11 @@ by pygcode (which gives the same words for plain lines, ten times slower).
 
 from __future__ import annotations
 
+import gc
 import math
 import re
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from typing import Self
 
@@ -223,6 +226,25 @@ def read_gcode(text: str, filament_diameter_mm: float, source: str = "G-code") -
     InputError
         A line pygcode cannot parse, naming the line.
     """
+    with _collector_paused():
+        return _read(text, filament_diameter_mm, source)
+
+
+@contextmanager
+def _collector_paused() -> Iterator[None]:
+    """Python's cyclic garbage collector paused: reading makes millions of rows and no
+    cycles, and its passes over them took a seventh of verifying a 75 MB file."""
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
+
+
+def _read(text: str, filament_diameter_mm: float, source: str) -> ParsedGcode:
+    """`read_gcode`'s work."""
     state = _State(filament_area_mm2(filament_diameter_mm))
     lines = text.splitlines()
     for number, raw in enumerate(lines, 1):
