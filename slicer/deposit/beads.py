@@ -19,6 +19,7 @@ from scipy.spatial import cKDTree
 from tpslice.deposit.corners import SIDE_SHARE, bend_takes_mm
 from tpslice.deposit.separation import footprints_apart
 from tpslice.gcode.reader import Extrusions
+from tpslice.geometry.convex import shared_areas
 from tpslice.profiles import Profile
 
 #: Longest element a bead is cut into, mm.
@@ -377,8 +378,7 @@ def _overlap_area(e: Elements, a: np.ndarray, b: np.ndarray,
                                   + e.shape[b[rest]], return_index=True, return_inverse=True)
     new = [i for i, code in enumerate(codes.tolist()) if code not in known]
     pick = rest[once[new]]
-    known.update(zip(codes[new].tolist(),
-                     shapely.area(shapely.intersection(first[pick], second[pick])).tolist(),
+    known.update(zip(codes[new].tolist(), shared_areas(first[pick], second[pick]).tolist(),
                      strict=True))
     area[rest] = np.array([known[code] for code in codes.tolist()])[same.ravel()]
     return area, twin

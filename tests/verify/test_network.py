@@ -207,5 +207,6 @@ def test_repeated_beads_overlap_by_their_own_footprint_and_others_by_intersectio
     assert got[copies] == pytest.approx(expected[copies], rel=1e-12)
     counted = expected[others] > 1e-6
     assert np.array_equal(got[others] > 1e-6, counted)
-    assert np.array_equal(got[others][counted], expected[others][counted])
+    # Measured by clipping in numpy (`tpslice.geometry.convex`): GEOS's areas to rounding.
+    assert got[others][counted] == pytest.approx(expected[others][counted], rel=1e-12)
     assert np.all(expected[others] < got[copies])  # the shifted ones are no copies
