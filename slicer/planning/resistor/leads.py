@@ -34,7 +34,6 @@ class SolidTarget:
         self.passage = passage
         self._goals: dict[tuple[int, int], BaseGeometry | None] = {}
         self._shrunk: dict[int, BaseGeometry | None] = {}
-        self._passages: dict[int, BaseGeometry] = {}
 
     def goal(self, bottom_layer: int, layers: int) -> BaseGeometry | None:
         """Where a horizontal lead ends: in the solid on one of the trace's layers (touching
@@ -59,11 +58,7 @@ class SolidTarget:
 
     def passes(self, layer: int, bead: BaseGeometry) -> bool:
         """A via column's ``bead`` may run on ``layer`` beside the solid (see ``passage``)."""
-        if self.passage is None:
-            return False
-        if layer not in self._passages:
-            self._passages[layer] = self.passage(layer)
-        return bool(self._passages[layer].covers(bead))
+        return self.passage is not None and bool(self.passage(layer).covers(bead))
 
 
 @dataclass(frozen=True, eq=False)

@@ -146,17 +146,21 @@ def _passage(slices: Slices, conduit: SweptSolid, geometry: TraceGeometry
              ) -> Callable[[int], BaseGeometry]:
     """`ConduitSpace.passage` of a conduit: its section on the layer inset by the gap, less
     the other solids near it grown by the gap (its own end solids are the same conductor),
-    inset by half the trace width."""
+    inset by half the trace width; made once per layer (every phase's leads ask)."""
     gap, width = geometry.insulation_gap_mm, geometry.width_mm
     others = [s for s in _near_solids(slices, conduit, gap) if s.name not in conduit.ends]
+    made: dict[int, BaseGeometry] = {}
 
     def passage(layer: int) -> BaseGeometry:
-        z = slices.z_middle(layer)
-        inside = slices.section(conduit, z, -gap)
-        forbidden = [f for f in (slices.section(s, z, gap) for s in others) if not f.is_empty]
-        if forbidden and not inside.is_empty:
-            inside = inside.difference(shapely.union_all(forbidden))
-        return inside.buffer(-width / 2)
+        if layer not in made:
+            z = slices.z_middle(layer)
+            inside = slices.section(conduit, z, -gap)
+            forbidden = [f for f in (slices.section(s, z, gap) for s in others)
+                         if not f.is_empty]
+            if forbidden and not inside.is_empty:
+                inside = inside.difference(shapely.union_all(forbidden))
+            made[layer] = inside.buffer(-width / 2)
+            shapely.prepare(made[layer])
+        return made[layer]
 
     return passage
-
