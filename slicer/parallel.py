@@ -9,6 +9,7 @@ available, or with one CPU or one item, the work runs in this process.
 
 from __future__ import annotations
 
+import gc
 import multiprocessing
 import os
 import signal
@@ -62,6 +63,9 @@ def parallel_map(function: Callable[[Item], Result], items: Sequence[Item],
     global _work
     _work = (function, items)
     pool = None
+    # The workers' collector then leaves alone what they inherit (it would walk, and write
+    # to, every object: time, and pages no longer shared).
+    gc.freeze()
     try:
         # A Ctrl-C that lands in fork's own bookkeeping (the at-fork hooks) is swallowed there
         # and lost: hold it back until the workers exist, then it arrives here.
@@ -80,6 +84,7 @@ def parallel_map(function: Callable[[Item], Result], items: Sequence[Item],
     finally:
         if pool is not None:
             pool.join()
+        gc.unfreeze()
         _work = None
 
 
