@@ -160,6 +160,10 @@ class _Snake:
         self._enter(self.entries[0])
         self.start_u: float | None = None
         self.states: list[_Resume] = []
+        # The pieces as they were before the levels after piece i were first left out, to go
+        # back to when that ran out (once per piece: see `recover`).
+        self.before_skips: dict[int, list[Piece]] = {}
+        self.restored: set[int] = set()
 
     def _way_in(self, entries: list[Entry], failure: str | None = None) -> list[Entry]:
         return way_in(self.space.from_name, self.ends.start, self.pieces, entries, self.frame,
@@ -268,8 +272,16 @@ class _Snake:
             if index >= 1 and size <= span_length(following, *following.lines):
                 return self._drop(index)
             if index + 2 < len(self.pieces):
+                if index not in self.restored:
+                    self.before_skips.setdefault(index, list(self.pieces))
                 del self.pieces[index + 1]
                 return index - 1
+            if index >= 1 and index in self.before_skips:
+                # Leaving out every later level did not help (a wide level entered at the
+                # wrong end, narrow ones after it): leave out this one instead.
+                self.restored.add(index)
+                self.pieces = self.before_skips.pop(index)
+                return self._drop(index)
         raise TraceError(f"the trace cannot reach touchpoint {self.space.to_name}'s solid"
                          if following is None
                          else "two serpentine levels do not overlap enough for a via")

@@ -129,3 +129,51 @@ def test_a_phases_trial_is_the_first_best_of_its_directions_with_every_reason() 
     # A tie within 1e-9 keeps the earlier direction.
     assert phase_trial(2, directions[:3]).trace is one
     assert phase_trial(2, directions[:1]) == search.Trial(2, None, -1.0, ("no chord fits",))
+
+
+def test_a_wide_level_entered_at_the_wrong_end_is_left_out_when_no_later_level_helps() -> None:
+    # The 16-key pad's tp9 → tp10 (benchmarks/inputs.py), phase 0 at 0°: climbing back, a
+    # wide level is entered at the end from which no via reaches the narrow levels after it.
+    # Leaving those out one by one ran out of levels ("two serpentine levels do not overlap
+    # enough for a via", and a reroute); leaving the wide one out joins the level before it
+    # to the narrow ones.
+    import json
+    from pathlib import Path
+
+    import shapely
+
+    from tpslice.model.trace_geometry import TraceGeometry
+    from tpslice.planning.resistor.chords import Frame
+    from tpslice.planning.resistor.leads import EndSolids, SolidTarget
+    from tpslice.planning.resistor.space import ConduitSpace
+    from tpslice.planning.resistor.stretches import Piece
+    from tpslice.planning.resistor.thread import snake
+    from tpslice.planning.slicing import EMPTY
+
+    case = json.loads((Path(__file__).parent / "narrow_levels.json").read_text())
+    pieces = [Piece(bottom, {int(line): tuple(u) for line, u in chords.items()})
+              for bottom, chords in case["pieces"]]
+    solids = {name: {int(j): shapely.from_wkt(text) for j, text in layers.items()}
+              for name, layers in case["solids"].items()}
+
+    def target(name: str) -> SolidTarget:
+        return SolidTarget(lambda layer: solids[name].get(layer, EMPTY))
+
+    geometry = TraceGeometry.from_profiles(*_profiles())
+    space = ConduitSpace("tp9", "tp10", np.zeros((2, 3)), lambda j: EMPTY,
+                         lambda j: EMPTY, lambda j: EMPTY, (0, 0))
+    trace = snake(space, geometry, Frame(*case["frame"]), pieces,
+                  EndSolids(target("from"), target("to")))
+    levels = [visit.bottom_layer for visit in trace.visits]
+    assert levels[0] == pieces[0].bottom_layer and levels[-1] == pieces[-1].bottom_layer
+    wide = 12   # the level entered at the wrong end
+    assert pieces[wide].bottom_layer == 105 and len(pieces[wide].chords) > 10
+    assert levels[:12] == [p.bottom_layer for p in pieces[:12]]
+    # Then it climbs through the narrow levels (a few of them left out on the way).
+    climbing = levels[12:]
+    assert climbing[0] == pieces[wide + 1].bottom_layer and len(climbing) >= 5
+    assert set(climbing) <= {p.bottom_layer for p in pieces[wide + 1:]}
+    assert climbing == sorted(climbing)
+    # Every visit's lead or via joins it to the next: one continuous conductor.
+    assert trace.visits[0].lead_in is not None or trace.vias
+    assert trace.visits[-1].lead_out is not None or trace.vias
