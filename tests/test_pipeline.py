@@ -240,30 +240,39 @@ def test_extrusions_stay_inside_the_model_and_tools_never_overlap(job: Job) -> N
     h = job.printer["layer.height_mm"]
     layers = np.unique(e.layer[part])
     sections = mesh.section_multiplane([0, 0, 0], [0, 0, 1], list((layers + 0.5) * h))
-    for layer, section in zip(layers, sections, strict=True):
-        rows = part & (e.layer == layer)
+    # Each layer's rows, found once (not a mask over the whole file per layer).
+    order = np.flatnonzero(part)[np.argsort(e.layer[part], kind="stable")]
+    bounds = np.searchsorted(e.layer[order], np.append(layers, layers[-1] + 1))
+    length = np.hypot(*(e.end_mm - e.start_mm).T)
+    widest = float(e.width_mm[part].max())
+    for k, (layer, section) in enumerate(zip(layers, sections, strict=True)):
+        rows = order[bounds[k]:bounds[k + 1]]
         assert section is not None, f"layer {layer} prints outside the model"
         region = shapely.union_all(section.polygons_full)
         for width in np.unique(np.round(e.width_mm[rows], 2)):
-            same = rows & (np.abs(e.width_mm - width) < 0.006)
+            same = rows[np.abs(e.width_mm[rows] - width) < 0.006]
             grown = region.buffer(width / 2 + 0.02)
             points = shapely.points(np.vstack([e.start_mm[same], e.end_mm[same]]))
             assert shapely.contains(grown, points).all(), f"layer {layer} leaves the model"
         # T0 and T1 beads do not overlap.
-        dense, tool, half = [], [], []
-        for row in np.flatnonzero(rows & (np.hypot(*(e.end_mm - e.start_mm).T) >= 0.1)):
-            a, b = e.start_mm[row], e.end_mm[row]
-            count = max(2, int(np.hypot(*(b - a)) / 0.1) + 2)
-            dense.append(a + np.linspace(0, 1, count)[:, None] * (b - a))
-            tool += [e.tool[row]] * count
-            half += [e.width_mm[row] / 2] * count
-        cloud, tool, half = np.vstack(dense), np.asarray(tool), np.asarray(half)
+        # Each bead sampled every 0.1 mm or closer, its ends included.
+        long = rows[length[rows] >= 0.1]
+        a, step = e.start_mm[long], e.end_mm[long] - e.start_mm[long]
+        count = np.maximum(2, (length[long] / 0.1).astype(int) + 2)
+        owner = np.repeat(np.arange(len(long)), count)
+        t = (np.arange(len(owner)) - np.repeat(np.cumsum(count) - count, count)) / (
+            count[owner] - 1)
+        cloud = a[owner] + t[:, None] * step[owner]
+        tool, half = e.tool[long][owner], e.width_mm[long][owner] / 2
         t0, t1 = np.flatnonzero(tool == 0), np.flatnonzero(tool == 1)
         if len(t0) == 0 or len(t1) == 0:
             continue
-        distance, nearest = cKDTree(cloud[t1]).query(cloud[t0])
-        overlap = half[t0] + half[t1][nearest] - distance
-        # Beads sampled every 0.1 mm, coordinates at 3 decimals: 0.05 mm is the resolution.
+        # Samples farther apart than two widest half-widths cannot overlap (inf: none near).
+        distance, nearest = cKDTree(cloud[t1]).query(cloud[t0], distance_upper_bound=widest)
+        near = np.isfinite(distance)
+        if not near.any():
+            continue
+        overlap = half[t0][near] + half[t1][nearest[near]] - distance[near]
         assert overlap.max() <= 0.05, f"layer {layer}: T0 and T1 overlap by {overlap.max():.2f} mm"
 
 
