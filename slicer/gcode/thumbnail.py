@@ -79,11 +79,12 @@ def _samples(segments: np.ndarray, tools: np.ndarray) -> tuple[np.ndarray, np.nd
     """(n, 3) points every `SAMPLE_MM` along the segments (ends included) and their tools."""
     start, end, z = segments[:, :2], segments[:, 2:4], segments[:, 4]
     count = np.maximum(1, np.ceil(np.hypot(*(end - start).T) / SAMPLE_MM).astype(int)) + 1
-    owner = np.repeat(np.arange(len(segments)), count)
-    t = (np.arange(len(owner)) - np.repeat(np.cumsum(count) - count, count)) / (
-        count[owner] - 1)
-    xy = start[owner] + t[:, None] * (end - start)[owner]
-    return np.column_stack([xy, z[owner]]), tools[owner].astype(int) % len(_TOOL_COLOURS)
+    # Each segment's values repeated for its samples (np.repeat: far quicker than indexing).
+    t = (np.arange(int(count.sum())) - np.repeat(np.cumsum(count) - count, count)) / np.repeat(
+        count - 1, count)
+    xy = np.repeat(start, count, axis=0) + t[:, None] * np.repeat(end - start, count, axis=0)
+    return (np.column_stack([xy, np.repeat(z, count)]),
+            np.repeat(tools, count).astype(int) % len(_TOOL_COLOURS))
 
 
 def _depth_buffer(col: np.ndarray, row: np.ndarray, depth: np.ndarray, colour: np.ndarray,
