@@ -18,10 +18,14 @@ import trimesh
 from shapely.geometry import Polygon
 from shapely.geometry.base import BaseGeometry
 
+from tpslice.parallel import parallel_map
+
 EMPTY = Polygon()
 
 #: Centreline samples of a tube are at most this far apart, mm.
 TUBE_SAMPLE_MM = 1.0
+#: Triangles × planes worth a batch of its own when a model is sectioned in the workers.
+PARALLEL_SECTION_WORK = 5_000_000
 
 
 def layer_count(top_z_mm: float, layer_height_mm: float) -> int:
@@ -54,15 +58,27 @@ def mesh_sections(mesh: trimesh.Trimesh, z_mm: np.ndarray) -> list[BaseGeometry]
     if not inside:
         return result
     heights = [float(z_mm[i]) for i in inside]
-    sections = mesh.section_multiplane([0.0, 0.0, 0.0], [0.0, 0.0, 1.0], heights)
-    for i, section in zip(inside, sections, strict=True):
-        if section is None:
-            continue
-        # The plane frame is the printer frame shifted in z (normal +Z, origin 0).
-        polygons = [p for p in section.polygons_full if p.area > 1e-9]
-        if polygons:
-            result[i] = shapely.make_valid(shapely.union_all(polygons))
+    # Each plane is cut against every triangle: on a large model, batches of planes are cut
+    # in the workers (each plane's section is the same however the planes are batched).
+    batches = max(1, min(len(heights) // 32,
+                         len(mesh.faces) * len(heights) // PARALLEL_SECTION_WORK))
+    parts = np.array_split(np.arange(len(heights)), batches)
+    cut = parallel_map(lambda part: _plane_sections(mesh, [heights[k] for k in part]), parts)
+    for i, section in zip(inside, itertools.chain.from_iterable(cut), strict=True):
+        result[i] = section
     return result
+
+
+def _plane_sections(mesh: trimesh.Trimesh, heights: list[float]) -> list[BaseGeometry]:
+    """The mesh's sections at ``heights`` (mm), empty where a plane misses it."""
+    sections = mesh.section_multiplane([0.0, 0.0, 0.0], [0.0, 0.0, 1.0], heights)
+    out: list[BaseGeometry] = []
+    for section in sections:
+        # The plane frame is the printer frame shifted in z (normal +Z, origin 0).
+        polygons = [] if section is None else [p for p in section.polygons_full
+                                                 if p.area > 1e-9]
+        out.append(shapely.make_valid(shapely.union_all(polygons)) if polygons else EMPTY)
+    return out
 
 
 def resample(centreline_mm: np.ndarray, spacing_mm: float = TUBE_SAMPLE_MM) -> np.ndarray:

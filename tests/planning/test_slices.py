@@ -82,3 +82,21 @@ def test_kept_grown_sections_are_the_ones_section_cuts(monkeypatch: pytest.Monke
     expected = [fresh.section(index[solid.name], z, grow) for solid, z, grow in wanted]
     assert [shapely.to_wkb(a) for a in answers] == [shapely.to_wkb(e) for e in expected]
     assert sum(not a.is_empty for a in answers) >= len(kept.solids.conduits) * 3
+
+
+def test_a_large_models_sections_cut_in_batches_are_the_ones_cut_at_once(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    import trimesh
+
+    from tpslice import planning
+    from tpslice.planning.slicing import layer_middles_mm, mesh_sections
+
+    mesh = trimesh.creation.icosphere(subdivisions=3, radius=20.0)
+    mesh.apply_translation([100.0, 100.0, 20.0])
+    heights = layer_middles_mm(167, 0.24)
+    at_once = [shapely.to_wkb(g) for g in mesh_sections(mesh, heights)]
+    monkeypatch.setattr(planning.slicing, "PARALLEL_SECTION_WORK", 10_000)
+    monkeypatch.setenv(JOBS_VARIABLE, "2")
+    batched = [shapely.to_wkb(g) for g in mesh_sections(mesh, heights)]   # in 5 batches
+    assert batched == at_once
+    assert all(not shapely.from_wkb(g).is_empty for g in at_once)   # z 0-40 mm: every layer
