@@ -74,7 +74,10 @@ def parallel_map(function: Callable[[Item], Result], items: Sequence[Item],
             pool = multiprocessing.get_context("fork").Pool(jobs, initializer=_start_worker)
         finally:
             signal.pthread_sigmask(signal.SIG_SETMASK, held)
-        results = list(pool.imap(_run, range(len(items))))
+        # Many small items go out and come back in batches (one message each costs about as
+        # much as a small item's work); sixteen batches a worker keep them evenly loaded.
+        results = list(pool.imap(_run, range(len(items)),
+                                 chunksize=max(1, len(items) // (16 * jobs))))
         pool.close()
         return results
     except BaseException:

@@ -31,6 +31,17 @@ def test_the_first_failure_in_input_order_is_raised_with_its_message() -> None:
 
     with pytest.raises(InputError, match="point 3 is bad"):
         parallel_map(check, list(range(10)), jobs=2)
+    # Many items go out in batches: still in order, still the first failure.
+    assert parallel_map(lambda i: i * i, list(range(5000)), jobs=2) == [
+        i * i for i in range(5000)]
+
+    def late(i: int) -> int:
+        if i in (2900, 3100, 4000):
+            raise InputError(f"points.json: point {i} is bad; move it")
+        return i
+
+    with pytest.raises(InputError, match="point 2900 is bad"):
+        parallel_map(late, list(range(5000)), jobs=2)
 
 
 def test_an_error_of_several_problems_keeps_them_apart_from_a_worker() -> None:
