@@ -72,9 +72,12 @@ def _inside_parts(edges_of: np.ndarray, clip: np.ndarray, on_boundary: bool) -> 
     f1 = _cross(e, d)
     # Edges that are parallel, or lie along each other, to rounding (a bead split at other
     # points on the next layer runs along the same lines): their crossings are noise.
-    e_length = np.hypot(e[..., 0], e[..., 1])
-    parallel = np.abs(f1) <= _PARALLEL * e_length * np.hypot(d[..., 0], d[..., 1])
-    along = parallel & (np.abs(f0) <= _ON_LINE_MM * e_length)
+    e_length, d_length = np.hypot(e[..., 0], e[..., 1]), np.hypot(d[..., 0], d[..., 1])
+    parallel = np.abs(f1) <= _PARALLEL * e_length * d_length
+    # Along each other when either edge's start lies on the other's line: the same test
+    # from both sides, so the pass over the other polygon's edges decides the pair alike.
+    along = parallel & ((np.abs(f0) <= _ON_LINE_MM * e_length)
+                        | (np.abs(_cross(d, c - a)) <= _ON_LINE_MM * d_length))
     with np.errstate(divide="ignore", invalid="ignore"):
         root = -f0 / f1
     low = np.where(~parallel & (f1 > 0), root, -np.inf).max(axis=2).clip(0.0, None)
@@ -102,7 +105,20 @@ def shared_areas(first: np.ndarray, second: np.ndarray) -> np.ndarray:
     if quads.any():
         corners = [shapely.get_coordinates(shapes[quads]).reshape(-1, 5, 2)[:, :4]
                    for shapes in (first, second)]
-        area[quads] = overlap_areas(*corners)
+        # Only strictly convex ones (a bead too short to buffer cleanly may repeat a corner).
+        convex = _strictly_convex(corners[0]) & _strictly_convex(corners[1])
+        quads[quads] = convex
+        area[quads] = overlap_areas(corners[0][convex], corners[1][convex])
     if not quads.all():
         area[~quads] = shapely.area(shapely.intersection(first[~quads], second[~quads]))
     return area
+
+
+def _strictly_convex(points: np.ndarray) -> np.ndarray:
+    """(m,) whether each (m, n, 2) polygon turns the same way, never straight, at every
+    corner."""
+    edges = np.roll(points, -1, axis=1) - points
+    turns = _cross(edges, np.roll(edges, -1, axis=1))
+    scale = np.hypot(edges[..., 0], edges[..., 1])
+    tiny = _PARALLEL * scale * np.roll(scale, -1, axis=1)
+    return np.all(turns > tiny, axis=1) | np.all(turns < -tiny, axis=1)

@@ -66,3 +66,20 @@ def test_shared_areas_measures_other_shapes_with_geos() -> None:
     second = np.array([shapely.box(0.5, 0.5, 2, 2), disc, disc], object)
     assert shared_areas(first, second) == pytest.approx(_geos(first, second), abs=1e-12)
     assert len(shared_areas(first[:0], second[:0])) == 0
+
+
+def test_edges_a_nanometre_apart_and_not_quite_parallel_count_once() -> None:
+    # q's top edge runs 1-2.5 nm below p's, tilted by about 1e-9: the two passes over the
+    # edges must decide alike whether they lie along each other.
+    p = np.array([[(0.0, 0.0), (2.0, 0.0), (2.0, 0.8), (0.0, 0.8)]])
+    q = np.array([[(0.5, 0.0), (2.5, 0.0), (2.5, 0.8 - 0.9e-9), (0.5, 0.8 - 2.5e-9)]])
+    assert overlap_areas(p, q) == pytest.approx([1.2], abs=1e-8)
+    assert overlap_areas(q, p) == pytest.approx([1.2], abs=1e-8)
+
+
+def test_a_quadrilateral_that_is_not_strictly_convex_goes_to_geos() -> None:
+    # A triangle written with a repeated corner (as a very short bead may buffer).
+    triangle = shapely.Polygon([(0, 0), (2, 0), (2, 0), (0, 2)])
+    square = shapely.box(0, 0, 2, 2)
+    first, second = np.array([triangle, square], object), np.array([square, triangle], object)
+    assert shared_areas(first, second) == pytest.approx([2.0, 2.0], abs=1e-12)

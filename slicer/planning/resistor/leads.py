@@ -200,10 +200,12 @@ def _reach(solid: SolidTarget, bottom_layer: int, layers: int, point: np.ndarray
     bead = np.vstack([point, point + bead_mm * inward])
     bead_line = shapely.LineString(bead)
     for direction in (1, -1):
+        before: list[int] = []  # layers the column rises (sinks) through before the solid
         for k in range(1, MAX_LEAD_LAYERS + 1):
             j = bottom_layer + layers - 1 + k if direction > 0 else bottom_layer - k
             section = solid.shrunk(j)
             if section is None:
+                before.append(j)
                 continue
             if section.covers(target):
                 span = range(bottom_layer + layers, j) if direction > 0 else range(j + 1,
@@ -215,7 +217,8 @@ def _reach(solid: SolidTarget, bottom_layer: int, layers: int, point: np.ndarray
                 break
             # Beside the solid's edge (a ball met near its bottom or top), the column may go
             # on into the layers where the solid is wide enough, while it stays in the
-            # conduit.
-            if not solid.passes(j, bead_line):
+            # conduit, clear of other conductors, on every layer it passes.
+            if not all(solid.passes(layer, bead_line) for layer in (*before, j)):
                 break
+            before = []
     return best

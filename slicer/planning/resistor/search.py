@@ -112,8 +112,8 @@ def thread_phase(space: ConduitSpace, geometry: TraceGeometry, phase: int,
                  angles_deg: tuple[float, ...]) -> Trial:
     """The longest conductor with its levels at one phase, over the chord directions."""
     # The touchpoint solids' sections that leads ask for, kept for this phase's trials.
-    ends = EndSolids(SolidTarget(space.solid_from, space.passage),
-                     SolidTarget(space.solid_to, space.passage))
+    ends = EndSolids(SolidTarget(space.solid_from, _passage_into(space, space.from_name)),
+                     SolidTarget(space.solid_to, _passage_into(space, space.to_name)))
     pitch_layers = level_phases(geometry)
     s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(space.samples_mm, axis=0),
                                                         axis=1))])
@@ -145,6 +145,12 @@ def thread_phase(space: ConduitSpace, geometry: TraceGeometry, phase: int,
                 best, best_score, best_angle = trace, score, float(angle)
             break
     return Trial(phase, best, best_score, tuple(reasons), best_angle)
+
+
+def _passage_into(space: ConduitSpace, end: str) -> Callable[[int], BaseGeometry] | None:
+    """Where a via column into touchpoint ``end``'s solid may run per layer (None: nowhere)."""
+    passage = space.passage
+    return None if passage is None else lambda layer: passage(layer, end)
 
 
 def _known(regions: dict[int, BaseGeometry], region: Callable[[int], BaseGeometry]

@@ -38,9 +38,10 @@ class ConduitSpace:
     layers
         (first, last) bottom layers worth trying.
     passage
-        ``passage(layer)``: where a via bead's centreline may run on a print layer outside
-        the levels (a lead's via column on its way into an end solid): inside the conduit,
-        clear of every other solid but its own ends; None: nowhere.
+        ``passage(layer, end)``: where a via bead's centreline may run on a print layer
+        outside the levels (a lead's via column on its way into the solid of the end
+        touchpoint named ``end``): inside the conduit, clear of every other solid (the other
+        end's too: it is the resistor's other terminal); None: nowhere.
     """
 
     from_name: str
@@ -50,7 +51,7 @@ class ConduitSpace:
     solid_from: Callable[[int], BaseGeometry]
     solid_to: Callable[[int], BaseGeometry]
     layers: tuple[int, int]
-    passage: Callable[[int], BaseGeometry] | None = None
+    passage: Callable[[int, str], BaseGeometry] | None = None
 
 
 def _near_solids(slices: Slices, conduit: SweptSolid, gap_mm: float) -> list[SweptSolid]:
@@ -143,24 +144,27 @@ def conduit_space(slices: Slices, conduit: SweptSolid, geometry: TraceGeometry) 
 
 
 def _passage(slices: Slices, conduit: SweptSolid, geometry: TraceGeometry
-             ) -> Callable[[int], BaseGeometry]:
-    """`ConduitSpace.passage` of a conduit: its section on the layer inset by the gap, less
-    the other solids near it grown by the gap (its own end solids are the same conductor),
-    inset by half the trace width; made once per layer (every phase's leads ask)."""
-    gap, width = geometry.insulation_gap_mm, geometry.width_mm
-    others = [s for s in _near_solids(slices, conduit, gap) if s.name not in conduit.ends]
-    made: dict[int, BaseGeometry] = {}
+             ) -> Callable[[int, str], BaseGeometry]:
+    """`ConduitSpace.passage` of a conduit: through the whole layer (its bottom, middle and
+    top, as a level's region is made), its section inset by the gap, less the other solids
+    near it grown by the gap (but the end solid the column lands in), inset by half the
+    trace width; made once per layer and end in each process (every phase's leads ask)."""
+    h, gap, width = geometry.layer_height_mm, geometry.insulation_gap_mm, geometry.width_mm
+    near = _near_solids(slices, conduit, gap)
+    made: dict[tuple[int, str], BaseGeometry] = {}
 
-    def passage(layer: int) -> BaseGeometry:
-        if layer not in made:
-            z = slices.z_middle(layer)
-            inside = slices.section(conduit, z, -gap)
-            forbidden = [f for f in (slices.section(s, z, gap) for s in others)
-                         if not f.is_empty]
+    def passage(layer: int, end: str) -> BaseGeometry:
+        if (layer, end) not in made:
+            z_low, z_high = layer * h, (layer + 1) * h
+            inside = slices.section(conduit, z_low + 1e-6, -gap).intersection(
+                slices.section(conduit, z_high - 1e-6, -gap))
+            heights = (round(z_low, 6), slices.z_middle(layer), round(z_high, 6))
+            forbidden = [f for f in (slices.section(s, z, gap) for s in near if s.name != end
+                                     for z in heights) if not f.is_empty]
             if forbidden and not inside.is_empty:
                 inside = inside.difference(shapely.union_all(forbidden))
-            made[layer] = inside.buffer(-width / 2)
-            shapely.prepare(made[layer])
-        return made[layer]
+            made[layer, end] = inside.buffer(-width / 2)
+            shapely.prepare(made[layer, end])
+        return made[layer, end]
 
     return passage

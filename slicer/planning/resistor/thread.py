@@ -109,6 +109,13 @@ def snake(space: ConduitSpace, geometry: TraceGeometry, frame: Frame, pieces: li
                          geometry.width_mm, geometry.via_bead_mm)
 
 
+def _same_start(first: list[Piece], second: list[Piece], index: int) -> bool:
+    """Whether two lists of pieces hold the very same pieces up to ``index``."""
+    return (len(first) > index and len(second) > index
+            and all(a is b for a, b in zip(first[:index + 1], second[:index + 1],
+                                           strict=True)))
+
+
 @dataclass(frozen=True)
 class _Resume:
     """Where threading stood as it came to a piece: entering it on ``line`` at ``side`` (or
@@ -271,12 +278,16 @@ class _Snake:
             size = span_length(current, *current.lines)
             if index >= 1 and size <= span_length(following, *following.lines):
                 return self._drop(index)
+            saved = self.before_skips.get(index)
+            # A snapshot is of this threading only while the pieces up to this one are the
+            # same pieces (drops and skips before it since make it another's).
+            current_run = saved is not None and _same_start(saved, self.pieces, index)
             if index + 2 < len(self.pieces):
-                if index not in self.restored:
-                    self.before_skips.setdefault(index, list(self.pieces))
+                if index not in self.restored and not current_run:
+                    self.before_skips[index] = list(self.pieces)
                 del self.pieces[index + 1]
                 return index - 1
-            if index >= 1 and index in self.before_skips:
+            if index >= 1 and index not in self.restored and current_run:
                 # Leaving out every later level did not help (a wide level entered at the
                 # wrong end, narrow ones after it): leave out this one instead.
                 self.restored.add(index)

@@ -131,6 +131,11 @@ def test_a_via_column_beside_a_balls_bottom_goes_on_up_while_it_stays_in_the_con
     (via,) = lead.vias
     assert via.layers == (3, 4, 5, 6)
     assert lead.cost_mm == pytest.approx(16.0)
+    # Every layer it passes must have room, those below the ball too.
+    crowded = shapely.Point(10.0, 0.0).buffer(0.3)
+    with pytest.raises(TraceError, match="cannot reach"):
+        lead_out(SolidTarget(section, lambda layer: crowded if layer == 3 else conduit), LEVEL,
+                 CHORDS, FLAT, PITCH, LAYERS, BEAD)
     # Where the conduit leaves no room beside the solid, or none is known, no column goes by.
     narrow = shapely.Point(12.0, 0.0).buffer(2.5)
     for passage in (lambda layer: narrow, None):
@@ -154,13 +159,24 @@ def test_a_via_column_passes_by_its_own_end_solids_but_not_the_others() -> None:
     other = SweptSolid("c", "touchpoint", np.array([[10.0, 3.5, z]]), 1.5)
     conduit = SweptSolid("a → b", "resistor", resample(np.array([[0.0, 0.0, z], [20.0, 0.0, z]])),
                          2.5, ("a", "b"))
-    slices = Slices(h, (EMPTY,) * 20, CircuitSolids((start, end, other), (conduit,)))
-    passage = conduit_space(slices, conduit, geometry).passage(8)
-    inset = geometry.insulation_gap_mm + geometry.width_mm / 2
-    assert passage.covers(shapely.Point(-0.3, 0.0))     # by the start solid: same conductor
-    assert passage.covers(shapely.Point(4.0, 2.5 - inset - 0.05))
-    assert not passage.covers(shapely.Point(4.0, 2.5 - inset + 0.05))   # the conduit's wall
-    # Kept the gap and half a trace from the other touchpoint.
-    reach = 3.5 - 1.5 - geometry.insulation_gap_mm - geometry.width_mm / 2
-    assert not passage.covers(shapely.Point(10.0, reach + 0.05))
-    assert passage.covers(shapely.Point(10.0, reach - 0.05))
+    # Another conductor's ball above layer 8, the gap clear of its middle but not its top.
+    gap = geometry.insulation_gap_mm
+    above = SweptSolid("d", "touchpoint", np.array([[16.0, 0.0, 8.5 * h + 1.0 + gap + 0.01]]),
+                       1.0)
+    slices = Slices(h, (EMPTY,) * 20, CircuitSolids((start, end, other, above), (conduit,)))
+    space = conduit_space(slices, conduit, geometry)
+    into_start, into_end = space.passage(8, "a"), space.passage(8, "b")
+    inset = gap + geometry.width_mm / 2
+    # By the solid it lands in (the same conductor), not by the other end's.
+    assert into_start.covers(shapely.Point(-0.3, 0.0))
+    assert not into_end.covers(shapely.Point(-0.3, 0.0))
+    for passage in (into_start, into_end):
+        assert passage.covers(shapely.Point(4.0, 2.5 - inset - 0.05))
+        assert not passage.covers(shapely.Point(4.0, 2.5 - inset + 0.05))   # the wall
+        # Kept the gap and half a trace from the other touchpoint.
+        reach = 3.5 - 1.5 - inset
+        assert not passage.covers(shapely.Point(10.0, reach + 0.05))
+        assert passage.covers(shapely.Point(10.0, reach - 0.05))
+        # And from the ball above, through the layer's top as well as its middle.
+        assert not passage.covers(shapely.Point(16.0, 0.0))
+        assert passage.covers(shapely.Point(16.0, 1.0))

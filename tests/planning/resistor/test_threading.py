@@ -177,3 +177,49 @@ def test_a_wide_level_entered_at_the_wrong_end_is_left_out_when_no_later_level_h
     # Every visit's lead or via joins it to the next: one continuous conductor.
     assert trace.visits[0].lead_in is not None or trace.vias
     assert trace.visits[-1].lead_out is not None or trace.vias
+
+
+def test_threading_that_backs_off_levels_keeps_its_vias_and_visits_in_step(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    # Scripted: which level reaches which by a via (others fail), sizes deciding which of two
+    # levels `recover` leaves out. Levels dropped and skipped before a piece must not let an
+    # older list of pieces come back (a dropped level would be threaded again, after a via
+    # that already passed it).
+    from types import SimpleNamespace
+
+    import tpslice.planning.resistor.thread as thread
+
+    sizes = [5, 5, 5, 5, 1, 5, 1, 1, 10, 10, 1, 1]
+    levels = [SimpleNamespace(name=f"A{i}", bottom_layer=10 * i, size=size, lines=(0, 0))
+              for i, size in enumerate(sizes)]
+    fails = {("A5", "A6"), ("A7", "A8"), ("A5", "A8"), ("A4", "A8"), ("A9", "A10"),
+             ("A9", "A11")}
+
+    def start(self, space, geometry, frame, pieces, ends) -> None:
+        self.space = space
+        self.visits, self.vias, self.pieces, self.states = [], [], list(pieces), []
+        self.line = self.side = 0
+        self.start_u = None
+        self.before_skips, self.restored = {}, set()
+
+    def options(self, index, current, following):
+        ok = (current.name, following.name if following else None) not in fails
+        return [SimpleNamespace(length_mm=1.0, step=1)] if ok else []
+
+    def take(self, index, current, following, best) -> bool:
+        self.visits.append(current.name)
+        if following is not None:
+            self.vias.append((current.name, following.name))
+        return following is None
+
+    monkeypatch.setattr(thread, "span_length", lambda piece, *lines: piece.size)
+    monkeypatch.setattr(thread._Snake, "__init__", start)
+    monkeypatch.setattr(thread._Snake, "options", options)
+    monkeypatch.setattr(thread._Snake, "take", take)
+    monkeypatch.setattr(thread, "ResistorTrace", lambda *parts: parts)
+    space = SimpleNamespace(from_name="a", to_name="b")
+    geometry = SimpleNamespace(layers=1, layer_height_mm=0.24, width_mm=0.8, via_bead_mm=1.2)
+    *_, visits, vias, _, _ = thread.snake(space, geometry, None, levels, None)
+    # Each via joins a level to the next one threaded: one continuous conductor.
+    assert list(vias) == list(itertools.pairwise(visits))
+    assert list(visits) == ["A0", "A1", "A2", "A3", "A8", "A10", "A11"]
