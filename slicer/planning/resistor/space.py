@@ -145,10 +145,10 @@ def conduit_space(slices: Slices, conduit: SweptSolid, geometry: TraceGeometry) 
 
 def _passage(slices: Slices, conduit: SweptSolid, geometry: TraceGeometry
              ) -> Callable[[int, str], BaseGeometry]:
-    """`ConduitSpace.passage` of a conduit: through the whole layer (its bottom, middle and
-    top, as a level's region is made), its section inset by the gap, less the other solids
-    near it grown by the gap (but the end solid the column lands in), inset by half the
-    trace width; made once per layer and end in each process (every phase's leads ask)."""
+    """`ConduitSpace.passage` of a conduit: through the whole layer (at its bottom and top,
+    as a level's region is made), its section inset by the gap, less the other solids near
+    it grown by the gap (but the end solid the column lands in), inset by half the trace
+    width; made once per layer and end in each process (every phase's leads ask)."""
     h, gap, width = geometry.layer_height_mm, geometry.insulation_gap_mm, geometry.width_mm
     near = _near_solids(slices, conduit, gap)
     made: dict[tuple[int, str], BaseGeometry] = {}
@@ -158,7 +158,9 @@ def _passage(slices: Slices, conduit: SweptSolid, geometry: TraceGeometry
             z_low, z_high = layer * h, (layer + 1) * h
             inside = slices.section(conduit, z_low + 1e-6, -gap).intersection(
                 slices.section(conduit, z_high - 1e-6, -gap))
-            heights = (round(z_low, 6), slices.z_middle(layer), round(z_high, 6))
+            # At the layer's faces, as a level keeps clear at its layers' boundaries (the
+            # sections there are cut already; a ball's is at most h²/8R wider between).
+            heights = (round(z_low, 6), round(z_high, 6))
             forbidden = [f for f in (slices.section(s, z, gap) for s in near if s.name != end
                                      for z in heights) if not f.is_empty]
             if forbidden and not inside.is_empty:
