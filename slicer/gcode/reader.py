@@ -5,15 +5,13 @@ its tool, layer, feature, bead height and width (from E, the height and the leng
 filament's cross-section), and the temperature the tool was last waited for; every XY move that
 pushes no filament (travels and wipes) with how far its tool is retracted; the tool switches
 with the head's position; each layer's ``;Z:``; plus the header, the tool selects, temperature
-commands and pure E moves. Plain lines are tokenised by one regular expression; any other line
-by pygcode (which gives the same words for plain lines, ten times slower).
+commands and pure E moves. Commands are split into words by `tpslice.gcode.words`.
 """
 
 from __future__ import annotations
 
 import gc
 import math
-import re
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
@@ -21,10 +19,10 @@ from typing import Self
 
 import numpy as np
 from pygcode.exceptions import GCodeWordStrError
-from pygcode.words import text2words
 
 from tpslice.errors import InputError
 from tpslice.gcode.j1s import HEADER_END, HEADER_START
+from tpslice.gcode.words import PLAIN_MOVE, code_name, command_words
 from tpslice.units import filament_area_mm2
 
 
@@ -255,7 +253,7 @@ def _read(text: str, filament_diameter_mm: float, source: str) -> ParsedGcode:
         if not command:
             continue
         state.commands.append((number, command))
-        move = _PLAIN_MOVE.fullmatch(command)
+        move = PLAIN_MOVE.fullmatch(command)
         if move is not None:
             # Nearly every line: a G0/G1 with axis words only, each letter once.
             words = move[2].split()
@@ -264,7 +262,7 @@ def _read(text: str, filament_diameter_mm: float, source: str) -> ParsedGcode:
                 state.move(values, number)
                 continue
         try:
-            words = _words(command)
+            words = command_words(command)
         except GCodeWordStrError as err:
             raise InputError(f"{source}: line {number} is not valid G-code ({command!r}: "
                              f"{err}); fix or remove that line") from None
@@ -334,11 +332,11 @@ class _State:
         codes: list[str] = []
         for letter, value in words:
             if letter in "GM":
-                codes.append(_code_name(letter, value))
+                codes.append(code_name(letter, value))
             values.setdefault(letter, value)
         if not codes and "T" in values:
             # A T word is a tool select on its own line, a parameter after G or M.
-            codes.append(_code_name("T", values["T"]))
+            codes.append(code_name("T", values["T"]))
         for code in codes:
             if code in ("G0", "G1"):
                 self.move(values, number)
@@ -438,49 +436,6 @@ class _State:
             feature=number(columns[8], object), height_mm=number(columns[9], float),
             width_mm=number(columns[10], float), wait_temp_c=number(columns[11], float),
             line_no=number(columns[12], int))
-
-
-_BARE_LETTER = re.compile(r"([A-Za-z])(?=\s|$)")
-# A plain command: words separated by spaces, each a letter and a number as pygcode reads it
-# (G and M: a code with at most one decimal; L, N and T: an unsigned integer; O, whose value is
-# the rest of the line, never).
-_PLAIN_WORD = (r"(?:[GgMm]\d+(?:\.\d)?|[LlNnTt]\d+"
-               r"|[A-FH-KP-SU-Za-fh-kp-su-z]-?(?:\d+\.?\d*|\.\d+))")
-_PLAIN_LINE = re.compile(f"{_PLAIN_WORD}(?:\\s+{_PLAIN_WORD})*")
-# The commonest plain command: a G0 or G1 with upper-case axis and feed words, one space apart.
-_PLAIN_MOVE = re.compile(r"G([01])((?: [XYZEF]-?(?:\d+\.?\d*|\.\d+))+)")
-
-
-def _words(command: str) -> list[tuple[str, float]]:
-    """(letter, value) pairs of a command, as pygcode tokenises it.
-
-    A plain command (``G1 X10.5 Y-3 E.2``) is split at its spaces, giving the same words ten
-    times faster; anything else goes to pygcode. Marlin allows a bare axis letter (``G28 X``);
-    pygcode does not, so a bare letter is read as having the value 0 (the value of such a flag
-    is never used).
-    """
-    if _PLAIN_LINE.fullmatch(command):
-        return [(word[0], float(word[1:])) for word in command.upper().split()]
-    try:
-        words = list(text2words(command))
-    except GCodeWordStrError:
-        words = list(text2words(_BARE_LETTER.sub(r"\g<1>0", command)))
-    return [(w.letter.upper(), float(w.value)) for w in words]
-
-
-def _code_number(value: float) -> str:
-    return str(int(value)) if float(value).is_integer() else f"{value:g}"
-
-
-_CODE_NAMES: dict[tuple[str, float], str] = {}
-
-
-def _code_name(letter: str, value: float) -> str:
-    """``G1``, ``M104``, ``T0``: a command's letter and number (remembered, as few occur)."""
-    name = _CODE_NAMES.get((letter, value))
-    if name is None:
-        name = _CODE_NAMES[(letter, value)] = f"{letter}{_code_number(value)}"
-    return name
 
 
 def _int_or(text: str, fallback: int) -> int:

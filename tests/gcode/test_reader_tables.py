@@ -10,7 +10,7 @@ from pygcode.words import text2words
 
 from tests.parse import parse_gcode
 from tpslice.errors import InputError
-from tpslice.gcode.reader import _words
+from tpslice.gcode.words import command_words
 
 TEXT = """\
 M83
@@ -84,9 +84,9 @@ def test_the_fast_tokeniser_reads_as_pygcode_does(command: str) -> None:
         expected = [(w.letter.upper(), float(w.value)) for w in text2words(command)]
     except GCodeWordStrError:
         with pytest.raises(GCodeWordStrError):
-            _words(command)
+            command_words(command)
         return
-    assert _words(command) == expected
+    assert command_words(command) == expected
 
 
 def test_a_bad_line_is_still_named() -> None:
