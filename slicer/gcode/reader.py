@@ -22,7 +22,7 @@ from pygcode.exceptions import GCodeWordStrError
 
 from tpslice.errors import InputError
 from tpslice.gcode.j1s import HEADER_END, HEADER_START
-from tpslice.gcode.words import PLAIN_MOVE, code_name, command_words
+from tpslice.gcode.words import PLAIN_BEAD, PLAIN_MOVE, code_name, command_words
 from tpslice.units import filament_area_mm2
 
 
@@ -253,6 +253,10 @@ def _read(text: str, filament_diameter_mm: float, source: str) -> ParsedGcode:
         if not command:
             continue
         state.commands.append((number, command))
+        bead = PLAIN_BEAD.fullmatch(command)
+        if bead is not None and state.bead(float(bead[1]), float(bead[2]), float(bead[3]),
+                                           number):
+            continue
         move = PLAIN_MOVE.fullmatch(command)
         if move is not None:
             # Nearly every line: a G0/G1 with axis words only, each letter once.
@@ -414,6 +418,27 @@ class _State:
         width = delta * self.area / (height * moved) if height > 0 else math.nan
         self.rows.append((x0, y0, x, y, z, delta, self.tool, self.layer, self.feature, height,
                           width, self.waited.get(self.tool, math.nan), number))
+
+    def bead(self, x: float, y: float, e: float, number: int) -> bool:
+        """`move` of ``G1 X Y E`` where it lays a bead in the usual modes (absolute XYZ,
+        relative E, no switch waiting for its first move) without its general steps; False
+        (nothing done) otherwise."""
+        x0, y0, z = self.pos
+        moved = math.hypot(x - x0, y - y0)
+        if (not self.absolute_xyz or self.absolute_e or self.awaiting_arrival or e <= 0
+                or moved < 1e-9):
+            return False
+        self.pos = [x, y, z]
+        self.e_since[self.tool] = 0.0
+        height = self.explicit_height
+        if height is None:
+            previous = self.layer_z[-2] if len(self.layer_z) >= 2 else 0.0
+            current = self.layer_z[-1] if self.layer_z else z
+            height = current - previous
+        width = e * self.area / (height * moved) if height > 0 else math.nan
+        self.rows.append((x0, y0, x, y, z, e, self.tool, self.layer, self.feature, height,
+                          width, self.waited.get(self.tool, math.nan), number))
+        return True
 
     def travel(self, x0: float, y0: float, z0: float, delta: float, number: int) -> None:
         x, y, z = self.pos

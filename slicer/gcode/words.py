@@ -2,7 +2,7 @@
 
 Plain lines are tokenised by one regular expression; any other line by pygcode (which gives
 the same words for plain lines, ten times slower). The reader (`tpslice.gcode.reader`) also
-matches the commonest commands, moves, whole.
+matches the commonest commands, moves and beads, whole.
 """
 
 from __future__ import annotations
@@ -21,6 +21,10 @@ _PLAIN_WORD = (r"(?:[GgMm]\d+(?:\.\d)?|[LlNnTt]\d+"
 _PLAIN_LINE = re.compile(f"{_PLAIN_WORD}(?:\\s+{_PLAIN_WORD})*")
 # The commonest plain command: a G0 or G1 with upper-case axis and feed words, one space apart.
 PLAIN_MOVE = re.compile(r"G([01])((?: [XYZEF]-?(?:\d+\.?\d*|\.\d+))+)")
+_NUMBER = r"(-?(?:\d+\.?\d*|\.\d+))"
+# The commonest of those: a bead, G1 X Y E, perhaps with a feed rate (which the reader's
+# moves ignore).
+PLAIN_BEAD = re.compile(rf"G1 X{_NUMBER} Y{_NUMBER} E{_NUMBER}(?: F(?:\d+\.?\d*|\.\d+))?")
 
 
 def command_words(command: str) -> list[tuple[str, float]]:

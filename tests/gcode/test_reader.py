@@ -91,3 +91,50 @@ def test_a_malformed_line_is_an_input_error_naming_its_number() -> None:
     text = "M83\nG1 X10 Y0 E0.1\nG1 X$$ Y0\n"
     with pytest.raises(InputError, match=r"^part\.gcode: line 3 is not valid G-code"):
         read_gcode(text, 1.75, "part.gcode")
+
+
+def test_beads_read_on_the_quick_path_are_read_as_the_general_path_reads_them(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    import dataclasses
+    import re
+
+    import tpslice.gcode.reader as reader
+
+    # Every mode the quick path must leave to the general one, and the beads between.
+    text = """\
+M83
+;LAYER:0
+;Z:0.240
+G0 X1 Y1 Z0.24
+G1 X5 Y1 E0.2
+G1 X5 Y1 E0.1
+G1 X9 Y1 E-0.5
+G1 X9 Y5 E0.3 F1800
+G91
+G1 X1 Y1 E0.1
+G90
+M82
+G92 E0
+G1 X2 Y2 E0.4
+G1 X3 Y2 E0.5
+M83
+T1
+G1 X4 Y2 E0.2
+;LAYER:1
+;Z:0.480
+;HEIGHT:0.2
+G0 Z0.48
+G1 X8 Y2 E.25
+G1 X8 Y6 E0.25 ; with a comment
+G1 X2 Y6 Z0.6 E0.25
+"""
+    quick = reader.read_gcode(text, 1.75)
+    monkeypatch.setattr(reader, "PLAIN_BEAD", re.compile(r"(?!)"))
+    general = reader.read_gcode(text, 1.75)
+    assert quick.switches == general.switches and quick.events == general.events
+    assert quick.commands == general.commands
+    for table in ("extrusions", "travels"):
+        for column in dataclasses.fields(getattr(quick, table)):
+            a, b = (getattr(getattr(parsed, table), column.name) for parsed in (quick, general))
+            assert a.tolist() == b.tolist() or np.array_equal(a, b, equal_nan=True), column.name
+    assert len(quick.extrusions) == 9
