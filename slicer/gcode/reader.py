@@ -409,15 +409,7 @@ class _State:
             if moved >= 1e-9:
                 self.travel(x0, y0, z0, delta, number)
             return
-        self.e_since[self.tool] = 0.0
-        height = self.explicit_height
-        if height is None:
-            previous = self.layer_z[-2] if len(self.layer_z) >= 2 else 0.0
-            current = self.layer_z[-1] if self.layer_z else z
-            height = current - previous
-        width = delta * self.area / (height * moved) if height > 0 else math.nan
-        self.rows.append((x0, y0, x, y, z, delta, self.tool, self.layer, self.feature, height,
-                          width, self.waited.get(self.tool, math.nan), number))
+        self._lay(x0, y0, x, y, z, delta, moved, number)
 
     def bead(self, x: float, y: float, e: float, number: int) -> bool:
         """`move` of ``G1 X Y E`` where it lays a bead in the usual modes (absolute XYZ,
@@ -429,16 +421,22 @@ class _State:
                 or moved < 1e-9):
             return False
         self.pos = [x, y, z]
+        self._lay(x0, y0, x, y, z, e, moved, number)
+        return True
+
+    def _lay(self, x0: float, y0: float, x: float, y: float, z: float, delta: float,
+             moved: float, number: int) -> None:
+        """The row of a bead from (x0, y0) to (x, y) at ``z`` pushing ``delta`` mm of
+        filament over ``moved`` mm."""
         self.e_since[self.tool] = 0.0
         height = self.explicit_height
         if height is None:
             previous = self.layer_z[-2] if len(self.layer_z) >= 2 else 0.0
             current = self.layer_z[-1] if self.layer_z else z
             height = current - previous
-        width = e * self.area / (height * moved) if height > 0 else math.nan
-        self.rows.append((x0, y0, x, y, z, e, self.tool, self.layer, self.feature, height,
+        width = delta * self.area / (height * moved) if height > 0 else math.nan
+        self.rows.append((x0, y0, x, y, z, delta, self.tool, self.layer, self.feature, height,
                           width, self.waited.get(self.tool, math.nan), number))
-        return True
 
     def travel(self, x0: float, y0: float, z0: float, delta: float, number: int) -> None:
         x, y, z = self.pos
