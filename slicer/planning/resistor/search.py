@@ -21,7 +21,7 @@ from tpslice.parallel import parallel_map
 from tpslice.planning.conductive import SweptSolid
 from tpslice.planning.resistor.chords import Frame, level_sampler
 from tpslice.planning.resistor.conductor import TraceError
-from tpslice.planning.resistor.leads import EndSolids, SolidTarget
+from tpslice.planning.resistor.leads import MAX_LEAD_LAYERS, EndSolids, SolidTarget
 from tpslice.planning.resistor.space import (
     ConduitSpace,
     conduit_key,
@@ -180,6 +180,25 @@ def _keep_regions(slices: Slices, geometry: TraceGeometry, conduits: dict[bytes,
         regions[key][j] = region
     for key in spaces:
         spaces[key] = replace(spaces[key], region=_known(regions[key], spaces[key].region))
+    _keep_passages(slices, conduits, spaces)
+
+
+def _keep_passages(slices: Slices, conduits: dict[bytes, SweptSolid],
+                   spaces: dict[bytes, ConduitSpace]) -> None:
+    """Make the via-column passages (`ConduitSpace.passage`) of every layer a lead into an
+    end solid may pass once, in the workers, rather than in every worker of every round."""
+    h = slices.layer_height_mm
+    jobs = []
+    for key, space in spaces.items():
+        for end in conduits[key].ends:
+            low, high = slices.solids.point(end).z_range()
+            first = max(0, math.floor(low / h) - MAX_LEAD_LAYERS)
+            last = min(slices.count, math.ceil(high / h) + MAX_LEAD_LAYERS)
+            jobs += [(key, layer, end) for layer in range(first, last)
+                     if space.passage is not None]
+    made = parallel_map(lambda job: spaces[job[0]].passage.cut(job[1], job[2]), jobs)
+    for (key, layer, end), passage in zip(jobs, made, strict=True):
+        spaces[key].passage.keep(layer, end, passage)
 
 
 def plan_traces(slices: Slices, geometry: TraceGeometry,

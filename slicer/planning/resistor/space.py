@@ -51,7 +51,7 @@ class ConduitSpace:
     solid_from: Callable[[int], BaseGeometry]
     solid_to: Callable[[int], BaseGeometry]
     layers: tuple[int, int]
-    passage: Callable[[int, str], BaseGeometry] | None = None
+    passage: Passage | None = None
 
 
 def _near_solids(slices: Slices, conduit: SweptSolid, gap_mm: float) -> list[SweptSolid]:
@@ -143,30 +143,45 @@ def conduit_space(slices: Slices, conduit: SweptSolid, geometry: TraceGeometry) 
                         _passage(slices, conduit, geometry))
 
 
-def _passage(slices: Slices, conduit: SweptSolid, geometry: TraceGeometry
-             ) -> Callable[[int, str], BaseGeometry]:
+def _passage(slices: Slices, conduit: SweptSolid, geometry: TraceGeometry) -> Passage:
+    """`ConduitSpace.passage` of a conduit (see `Passage`)."""
+    return Passage(slices, conduit, geometry)
+
+
+class Passage:
     """`ConduitSpace.passage` of a conduit: through the whole layer (at its bottom and top,
     as a level's region is made), its section inset by the gap, less the other solids near
     it grown by the gap (but the end solid the column lands in), inset by half the trace
-    width; made once per layer and end in each process (every phase's leads ask)."""
-    h, gap, width = geometry.layer_height_mm, geometry.insulation_gap_mm, geometry.width_mm
-    near = _near_solids(slices, conduit, gap)
-    made: dict[tuple[int, str], BaseGeometry] = {}
+    width. Each is made once per process; `keep` takes those made elsewhere (in workers)."""
 
-    def passage(layer: int, end: str) -> BaseGeometry:
-        if (layer, end) not in made:
-            z_low, z_high = layer * h, (layer + 1) * h
-            inside = slices.section(conduit, z_low + 1e-6, -gap).intersection(
-                slices.section(conduit, z_high - 1e-6, -gap))
-            # At the layer's faces, as a level keeps clear at its layers' boundaries (the
-            # sections there are cut already; a ball's is at most h²/8R wider between).
-            heights = (round(z_low, 6), round(z_high, 6))
-            forbidden = [f for f in (slices.section(s, z, gap) for s in near if s.name != end
-                                     for z in heights) if not f.is_empty]
-            if forbidden and not inside.is_empty:
-                inside = inside.difference(shapely.union_all(forbidden))
-            made[layer, end] = inside.buffer(-width / 2)
-            shapely.prepare(made[layer, end])
-        return made[layer, end]
+    def __init__(self, slices: Slices, conduit: SweptSolid, geometry: TraceGeometry) -> None:
+        self.slices, self.conduit, self.geometry = slices, conduit, geometry
+        self.near = _near_solids(slices, conduit, geometry.insulation_gap_mm)
+        self.made: dict[tuple[int, str], BaseGeometry] = {}
 
-    return passage
+    def __call__(self, layer: int, end: str) -> BaseGeometry:
+        """Where a via column into ``end``'s solid may run on ``layer`` (prepared)."""
+        if (layer, end) not in self.made:
+            self.keep(layer, end, self.cut(layer, end))
+        return self.made[layer, end]
+
+    def keep(self, layer: int, end: str, passage: BaseGeometry) -> None:
+        """Keep a passage made by `cut` (here or in a worker)."""
+        shapely.prepare(passage)
+        self.made[layer, end] = passage
+
+    def cut(self, layer: int, end: str) -> BaseGeometry:
+        """The passage on ``layer`` into ``end``'s solid, made anew."""
+        slices, conduit = self.slices, self.conduit
+        h, gap = self.geometry.layer_height_mm, self.geometry.insulation_gap_mm
+        z_low, z_high = layer * h, (layer + 1) * h
+        inside = slices.section(conduit, z_low + 1e-6, -gap).intersection(
+            slices.section(conduit, z_high - 1e-6, -gap))
+        # At the layer's faces, as a level keeps clear at its layers' boundaries (the sections
+        # there are cut already; a ball's is at most h²/8R wider between).
+        heights = (round(z_low, 6), round(z_high, 6))
+        forbidden = [f for f in (slices.section(s, z, gap) for s in self.near if s.name != end
+                                 for z in heights) if not f.is_empty]
+        if forbidden and not inside.is_empty:
+            inside = inside.difference(shapely.union_all(forbidden))
+        return inside.buffer(-self.geometry.width_mm / 2)
