@@ -190,12 +190,13 @@ def _keep_passages(slices: Slices, conduits: dict[bytes, SweptSolid],
     h = slices.layer_height_mm
     jobs = []
     for key, space in spaces.items():
+        if space.passage is None:
+            continue
         for end in conduits[key].ends:
             low, high = slices.solids.point(end).z_range()
             first = max(0, math.floor(low / h) - MAX_LEAD_LAYERS)
             last = min(slices.count, math.ceil(high / h) + MAX_LEAD_LAYERS)
-            jobs += [(key, layer, end) for layer in range(first, last)
-                     if space.passage is not None]
+            jobs += [(key, layer, end) for layer in range(first, last)]
     made = parallel_map(lambda job: spaces[job[0]].passage.cut(job[1], job[2]), jobs)
     for (key, layer, end), passage in zip(jobs, made, strict=True):
         spaces[key].passage.keep(layer, end, passage)

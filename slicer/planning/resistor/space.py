@@ -140,12 +140,7 @@ def conduit_space(slices: Slices, conduit: SweptSolid, geometry: TraceGeometry) 
     return ConduitSpace(conduit.ends[0], conduit.ends[1], samples, region,
                         lambda layer: slices.printed_solid(start, layer),
                         lambda layer: slices.printed_solid(end, layer), (first, last),
-                        _passage(slices, conduit, geometry))
-
-
-def _passage(slices: Slices, conduit: SweptSolid, geometry: TraceGeometry) -> Passage:
-    """`ConduitSpace.passage` of a conduit (see `Passage`)."""
-    return Passage(slices, conduit, geometry)
+                        Passage(slices, conduit, geometry))
 
 
 class Passage:
