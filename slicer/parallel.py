@@ -14,7 +14,7 @@ import multiprocessing
 import os
 import signal
 from collections.abc import Callable, Sequence
-from typing import TypeVar
+from typing import Generic, TypeVar
 
 Item = TypeVar("Item")
 Result = TypeVar("Result")
@@ -89,6 +89,85 @@ def parallel_map(function: Callable[[Item], Result], items: Sequence[Item],
             pool.join()
         gc.unfreeze()
         _work = None
+
+
+class Background(Generic[Result]):
+    """``function()`` running in a forked process while this one goes on (`in_background`).
+
+    With one CPU, in a worker or without fork, ``function`` runs in this process when its
+    result is first asked for.
+    """
+
+    def __init__(self, function: Callable[[], Result]) -> None:
+        self._function: Callable[[], Result] | None = function
+        self._outcome: tuple[bool, object] | None = None
+        self._process = None
+        if available_jobs() <= 1 or _in_worker or \
+                "fork" not in multiprocessing.get_all_start_methods():
+            return
+        context = multiprocessing.get_context("fork")
+        self._receiver, sender = context.Pipe(duplex=False)
+        held = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        try:
+            self._process = context.Process(target=_send_result, args=(function, sender),
+                                            daemon=True)
+            self._process.start()
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, held)
+            sender.close()
+
+    def result(self) -> Result:
+        """The result (waiting for it), or the exception ``function`` raised."""
+        if self._outcome is None:
+            if self._process is None:
+                assert self._function is not None
+                try:
+                    self._outcome = (True, self._function())
+                except Exception as error:
+                    self._outcome = (False, error)
+            else:
+                try:
+                    self._outcome = self._receiver.recv()
+                except EOFError:
+                    self._outcome = (False, RuntimeError(
+                        "a background process ended without its result (exit code "
+                        f"{self._process.exitcode})"))
+                finally:
+                    self._stop()
+        done, value = self._outcome
+        if not done:
+            raise value  # type: ignore[misc]
+        return value  # type: ignore[return-value]
+
+    def cancel(self) -> None:
+        """Stop the work if it still runs (its result is no longer wanted)."""
+        if self._outcome is None:
+            self._outcome = (False, RuntimeError("cancelled"))
+            if self._process is not None:
+                self._process.terminate()
+                self._stop()
+
+    def _stop(self) -> None:
+        self._receiver.close()
+        self._process.join()
+        self._function = None
+
+
+def in_background(function: Callable[[], Result]) -> Background[Result]:
+    """Start ``function()`` in a forked process while this one goes on, for work that would
+    otherwise leave a CPU idle beside a long serial stretch; ask the returned `Background`
+    for its result."""
+    return Background(function)
+
+
+def _send_result(function: Callable[[], object], sender) -> None:
+    _start_worker()
+    try:
+        outcome = (True, function())
+    except BaseException as error:  # sent back, raised where the result is asked for
+        outcome = (False, error)
+    sender.send(outcome)
+    sender.close()
 
 
 def _start_worker() -> None:

@@ -12,7 +12,7 @@ import time
 import pytest
 
 from tpslice.errors import InputError
-from tpslice.parallel import JOBS_VARIABLE, available_jobs, parallel_map
+from tpslice.parallel import JOBS_VARIABLE, available_jobs, in_background, parallel_map
 
 
 def test_results_come_back_in_input_order_from_other_processes() -> None:
@@ -104,3 +104,46 @@ def test_ctrl_c_while_workers_are_forked_is_never_lost_in_fork_hooks() -> None:
     _, err = run.communicate(timeout=30)
     assert run.returncode == 0, err[-2000:]
     assert "_after_fork" not in err and "_releaseLock" not in err, err[-2000:]
+
+
+def test_work_in_the_background_runs_in_another_process_beside_this_one(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv(JOBS_VARIABLE, "2")
+    started = time.perf_counter()
+    pending = in_background(lambda: (time.sleep(0.5), os.getpid())[1])
+    assert time.perf_counter() - started < 0.4  # this process went on
+    pid = pending.result()
+    if len(os.sched_getaffinity(0)) > 1:
+        assert pid != os.getpid()
+    assert pending.result() == pid  # asked again: the same result, no new work
+
+
+def test_a_background_failure_is_raised_where_its_result_is_asked_for() -> None:
+    def fail() -> int:
+        raise InputError("points.json: point 'a' is bad; move it")
+
+    pending = in_background(fail)
+    with pytest.raises(InputError, match="point 'a' is bad"):
+        pending.result()
+
+
+def test_background_work_no_longer_wanted_is_stopped(tmp_path,
+                                                     monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv(JOBS_VARIABLE, "2")
+    marker = tmp_path / "finished"
+    pending = in_background(lambda: (time.sleep(1.0), marker.write_text("x"))[1])
+    pending.cancel()
+    time.sleep(1.3)
+    assert not marker.exists()
+    with pytest.raises(RuntimeError, match="cancelled"):
+        pending.result()
+
+
+def test_background_work_with_one_job_runs_here_when_asked_for(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv(JOBS_VARIABLE, "1")
+    calls = []
+    pending = in_background(lambda: calls.append(os.getpid()) or len(calls))
+    assert calls == []
+    assert pending.result() == 1 and pending.result() == 1
+    assert calls == [os.getpid()]

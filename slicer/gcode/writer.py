@@ -14,7 +14,7 @@ the printer's command length.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -33,7 +33,7 @@ from tpslice.model.toolpath import (
     PrintPlan,
     Toolpath,
 )
-from tpslice.parallel import parallel_map
+from tpslice.parallel import in_background, parallel_map
 from tpslice.profiles import Profile
 from tpslice.units import feedrate_mm_min, filament_area_mm2
 
@@ -92,11 +92,30 @@ def render_gcode(plan: PrintPlan, printer: Profile,
     # carries state from path to path (tool, feed, retraction, position), runs in order.
     drawn = parallel_map(lambda layer: draw_paths(layer.toolpaths, area, motion),
                          list(plan.layers))
-    writer.start()
-    for layer, paths in zip(plan.layers, drawn, strict=True):
-        writer.layer(layer, paths)
-    writer.end()
-    return writer.finish()
+    # The thumbnail needs only the plan: it is drawn beside the writing, on a CPU otherwise idle.
+    thumbnail = in_background(lambda: plan_thumbnail(plan, printer))
+    try:
+        writer.start()
+        for layer, paths in zip(plan.layers, drawn, strict=True):
+            writer.layer(layer, paths)
+        writer.end()
+        return writer.finish(thumbnail.result)
+    finally:
+        thumbnail.cancel()
+
+
+def plan_thumbnail(plan: PrintPlan, printer: Profile) -> bytes:
+    """The touchscreen thumbnail (`tpslice.gcode.thumbnail`) of the plan's extrusions that
+    can be seen from outside, as PNG bytes."""
+    seen = [path for layer in plan.layers for path in layer.toolpaths
+            if path.feature in _SEEN_FROM_OUTSIDE and len(path.points_mm) > 1]
+    segments = np.vstack([np.column_stack([path.points_mm[:-1], path.points_mm[1:],
+                                           np.full(len(path.points_mm) - 1, path.z_mm)])
+                          for path in seen]) if seen else np.zeros((0, 5))
+    tools = np.concatenate([np.full(len(path.points_mm) - 1, path.extruder)
+                            for path in seen]) if seen else np.zeros(0)
+    return render_thumbnail(segments, tools, printer["thumbnail.width_px"],
+                            printer["thumbnail.height_px"])
 
 
 class _Writer:
@@ -125,8 +144,8 @@ class _Writer:
         self.time_s = float(printer["estimate.heatup_s"])
         self.tool_changes = 0
         self.filament_mm = dict.fromkeys(self.used, 0.0)
-        self.segments: list[np.ndarray] = []
-        self.segment_tools: list[np.ndarray] = []
+        # Every extrusion's points (those of more than one), for the work area.
+        self.drawn_points: list[np.ndarray] = []
         self.z_range = [np.inf, -np.inf]
         self.head_events: list[HeadEvent] = []
         self.heat_wait_s = 0.0
@@ -259,11 +278,8 @@ class _Writer:
         self.filament_mm[path.extruder] += drawn.filament_mm
         self.xy = points[-1]
         self.last_bead = points
-        seen = path.feature in _SEEN_FROM_OUTSIDE
-        self.segments.append(np.column_stack([points[:-1], points[1:],
-                                              np.full((len(points) - 1, 2),
-                                                      (path.z_mm, float(seen)))]))
-        self.segment_tools.append(np.full(len(points) - 1, path.extruder))
+        if len(points) > 1:
+            self.drawn_points.append(points)
         self.z_range = [min(self.z_range[0], path.z_mm), max(self.z_range[1], path.z_mm)]
 
     def _wipe(self, points: np.ndarray, length_mm: float) -> None:
@@ -372,27 +388,23 @@ class _Writer:
         self.lines.append(END_MARKER)
         self.template("gcode.end")
 
-    def finish(self) -> RenderedGcode:
+    def finish(self, thumbnail: Callable[[], bytes]) -> RenderedGcode:
+        """The file's text and figures; ``thumbnail`` gives the PNG for its header."""
         self._schedule_heads()
         blocks = self.blocks
         line_count = len(self.lines) + sum(block.rest_lines - 1 for block in blocks.values())
-        segments = np.vstack(self.segments) if self.segments else np.zeros((0, 6))
-        tools = np.concatenate(self.segment_tools) if self.segment_tools else np.zeros(0)
-        if len(segments):
-            xy = segments[:, :4].reshape(-1, 2)
-            low = (*xy.min(axis=0), self.z_range[0])
-            high = (*xy.max(axis=0), self.z_range[1])
+        if self.drawn_points:
+            points = np.vstack(self.drawn_points)
+            # Per column: a reduction down the long axis of an (n, 2) array is far slower.
+            low = (points[:, 0].min(), points[:, 1].min(), self.z_range[0])
+            high = (points[:, 0].max(), points[:, 1].max(), self.z_range[1])
         else:
             low = high = (0.0, 0.0, 0.0)
-        seen = segments[:, 5] > 0
-        thumbnail = render_thumbnail(segments[seen, :5], tools[seen],
-                                     self.printer["thumbnail.width_px"],
-                                     self.printer["thumbnail.height_px"])
         facts = HeaderFacts(self.time_s, 0, tuple(map(float, low)), tuple(map(float, high)),
-                            thumbnail)
+                            thumbnail())
         header_length = len(header_lines(self.printer, self.materials, facts, len(self.used)))
         facts = HeaderFacts(self.time_s, header_length + line_count, facts.work_min_mm,
-                            facts.work_max_mm, thumbnail)
+                            facts.work_max_mm, facts.thumbnail_png)
         header = header_lines(self.printer, self.materials, facts, len(self.used))
         self._check_command_lengths(len(header))
         text = "\n".join([*header, *self.lines]) + "\n"
