@@ -9,17 +9,15 @@ apart.
 from __future__ import annotations
 
 import functools
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
-import shapely
 from scipy.spatial import cKDTree
-from shapely import affinity
 from shapely.geometry.base import BaseGeometry
 
+from tpslice.geometry.scanlines import chords_on_lines
 from tpslice.model.trace_geometry import TraceGeometry
 
 if TYPE_CHECKING:
@@ -45,33 +43,6 @@ class Frame:
     def u(self, xy: np.ndarray) -> float:
         """Position along the chord lines of a (2,) printer point, mm."""
         return float(xy[0] * self.cos_a + xy[1] * self.sin_a)
-
-
-def _scan(region: BaseGeometry, angle_deg: float, pitch_mm: float
-          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(c,) line index, u_low and u_high of every chord piece of the region on the global
-    lines."""
-    rotated = affinity.rotate(region, -angle_deg, origin=(0, 0))
-    xmin, ymin, xmax, ymax = rotated.bounds
-    first, last = math.ceil(ymin / pitch_mm - 1e-9), math.floor(ymax / pitch_mm + 1e-9)
-    none = (np.zeros(0, int), np.zeros(0), np.zeros(0))
-    if last < first:
-        return none
-    ns = np.arange(first, last + 1)
-    ys = ns * pitch_mm
-    lines = shapely.linestrings(np.stack([np.column_stack([np.full_like(ys, xmin - 1), ys]),
-                                          np.column_stack([np.full_like(ys, xmax + 1), ys])],
-                                         axis=1))
-    parts, line = shapely.get_parts(shapely.intersection(lines, rotated), return_index=True)
-    kept = (np.isin(shapely.get_type_id(parts), (1, 2))  # line strings and rings
-            & (shapely.length(parts) > 1e-6))
-    parts, line = parts[kept], line[kept]
-    if not len(parts):
-        return none
-    xy, part = shapely.get_coordinates(parts, return_index=True)
-    starts = np.flatnonzero(np.append(True, part[1:] != part[:-1]))
-    return (ns[line], np.minimum.reduceat(xy[:, 0], starts),
-            np.maximum.reduceat(xy[:, 0], starts))
 
 
 def _linspaces(low: np.ndarray, high: np.ndarray, counts: np.ndarray) -> np.ndarray:
@@ -199,21 +170,37 @@ def level_sampler(space: ConduitSpace, geometry: TraceGeometry,
     pitch = geometry.ray_pitch_mm
     samples: dict[int, LevelSamples | None] = {}
 
-    def sampled(j: int) -> LevelSamples | None:
-        if j not in samples:
-            z = (j + geometry.layers / 2) * geometry.layer_height_mm
-            lines, low, high = _scan(regions[j], angle_deg, pitch)
-            if len(lines):
-                counts = np.maximum(2, np.ceil((high - low) / 0.1).astype(int) + 1)
-                u_all = _linspaces(low, high, counts)
-                v_all = np.repeat(lines * pitch, counts)
-                xy = frame.xy(u_all, v_all)
-                nearest = tree.query(np.column_stack([xy, np.full(len(u_all), z)]))[1]
-                samples[j] = LevelSamples(np.repeat(lines, counts), u_all, s[nearest],
-                                           np.cumsum(counts) - counts, np.cumsum(counts) - 1)
-            else:
+    def sample_all() -> None:
+        # Every level is asked for: all are scanned and sampled at once (the same numbers
+        # as one by one, in far fewer numpy calls).
+        levels = sorted(regions)
+        scans = chords_on_lines([regions[j] for j in levels], angle_deg, pitch)
+        counts = [np.maximum(2, np.ceil((high - low) / 0.1).astype(int) + 1)
+                  for _, low, high in scans]
+        u_all = _linspaces(np.concatenate([low for _, low, _ in scans]),
+                           np.concatenate([high for _, _, high in scans]),
+                           np.concatenate(counts))
+        v_all = np.repeat(np.concatenate([lines for lines, _, _ in scans]) * pitch,
+                          np.concatenate(counts))
+        z_all = np.repeat([(j + geometry.layers / 2) * geometry.layer_height_mm
+                           for j in levels], [int(c.sum()) for c in counts])
+        xy = frame.xy(u_all, v_all)
+        nearest = tree.query(np.column_stack([xy, z_all]))[1] if len(u_all) else \
+            np.zeros(0, int)
+        first = 0
+        for j, (lines, _, _), count in zip(levels, scans, counts, strict=True):
+            if not len(lines):
                 samples[j] = None
+                continue
+            last = first + int(count.sum())
+            samples[j] = LevelSamples(np.repeat(lines, count), u_all[first:last],
+                                      s[nearest[first:last]], np.cumsum(count) - count,
+                                      np.cumsum(count) - 1)
+            first = last
+
+    def sampled(j: int) -> LevelSamples | None:
+        if not samples:
+            sample_all()
         return samples[j]
 
     return sampled
-

@@ -8,7 +8,8 @@ import math
 import numpy as np
 import shapely
 
-from tpslice.planning.resistor.chords import LevelSamples, _linspaces, _scan
+from tpslice.geometry.scanlines import chords_on_lines
+from tpslice.planning.resistor.chords import LevelSamples, _linspaces
 
 
 def test_samples_are_what_linspace_gives_chord_by_chord() -> None:
@@ -19,6 +20,10 @@ def test_samples_are_what_linspace_gives_chord_by_chord() -> None:
     expected = np.concatenate([np.linspace(a, b, max(2, math.ceil((b - a) / 0.1) + 1))
                                for a, b in zip(low.tolist(), high.tolist(), strict=True)])
     assert np.array_equal(_linspaces(low, high, counts), expected)
+
+
+def _scan(region, angle_deg: float, pitch_mm: float):
+    return chords_on_lines([region], angle_deg, pitch_mm)[0]
 
 
 def test_a_region_with_a_hole_gives_two_pieces_on_the_lines_through_the_hole() -> None:
