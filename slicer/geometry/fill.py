@@ -152,31 +152,37 @@ def join_zigzag(lines: list[np.ndarray], region: BaseGeometry, spacing_mm: float
     max_link = 2.5 * spacing_mm
     # Each line's two ends (where it starts as laid, and reversed) and scan line.
     ends = np.array([[line[0], line[-1]] for line in lines])
-    offsets = np.vecdot(ends[:, 0], line_normal(angle_deg)).tolist()
-    first_y = min(offsets)
+    offsets = np.vecdot(ends[:, 0], line_normal(angle_deg))
+    scans = np.rint((offsets - offsets.min()) / spacing_mm).astype(int).tolist()
     chains: list[list[np.ndarray]] = []
     chain_line: list[int] = []
     tails = np.empty((len(lines), 2))  # where each chain ends
     active: list[int] = []  # chains that end on the previous or the current scan line
-    for index, (line, offset) in enumerate(zip(lines, offsets, strict=True)):
-        k = round((offset - first_y) / spacing_mm)
-        active = [c for c in active if chain_line[c] >= k - 1]
-        best, best_gap, best_end = -1, max_link, 0
-        before = [c for c in active if chain_line[c] == k - 1]
-        if before:
-            steps = ends[index][None, :, :] - tails[before][:, None, :]
-            gaps = np.hypot(steps[..., 0], steps[..., 1]).ravel()
-            # Every link short enough is tested in one call; the nearest inside wins (the
-            # last of equals, in chain order, each chain's forward end first).
-            near = np.flatnonzero(gaps <= max_link)
-            if len(near):
-                chain_of = np.asarray(before)[near // 2]
-                links = np.stack([tails[chain_of], ends[index, near % 2]], axis=1)
-                inside = shapely.covers(allowed, shapely.linestrings(links))
-                for link, gap, ok in zip(near.tolist(), gaps[near].tolist(),
-                                         inside.tolist(), strict=True):
-                    if ok and gap <= best_gap:
-                        best, best_gap, best_end = before[link // 2], gap, link % 2
+    group_start, before, gaps, taken = -1, np.zeros(0, int), np.zeros((0, 0)), np.zeros(0, bool)
+    for index, line in enumerate(lines):
+        k = scans[index]
+        if index == 0 or k != scans[index - 1]:
+            # A new scan line: the chains ending on the one before keep their tails until a
+            # line of this one joins them, so every link to them is measured (and tested
+            # inside) at once.
+            active = [c for c in active if chain_line[c] >= k - 1]
+            group_start = index
+            group_end = index + 1
+            while group_end < len(lines) and scans[group_end] == k:
+                group_end += 1
+            before = np.array([c for c in active if chain_line[c] == k - 1], int)
+            gaps = _link_gaps(tails[before], ends[group_start:group_end], allowed, max_link)
+            taken = np.zeros(len(before), bool)
+        best, best_end = -1, 0
+        if len(before):
+            # The nearest link inside: the last of equals, in chain order, each chain's link
+            # to the line's start first.
+            gap = np.where(taken[:, None], np.inf, gaps[:, index - group_start])
+            nearest = gap.min()
+            if nearest <= max_link:
+                link = int(np.flatnonzero(gap.ravel() == nearest)[-1])
+                best, best_end = int(before[link // 2]), link % 2
+                taken[link // 2] = True
         piece = line if best_end == 0 else line[::-1]
         if best < 0:
             active.append(len(chains))
@@ -205,3 +211,19 @@ def solid_fill(region: BaseGeometry, walls: int, width_mm: float,
     inner = remainder.buffer(-width_mm / 2, join_style="mitre")
     lines = rectilinear_lines(inner, width_mm, angle_deg)
     return loops, join_zigzag(lines, inner, width_mm, angle_deg)
+
+
+def _link_gaps(tails: np.ndarray, ends: np.ndarray, allowed: BaseGeometry,
+               max_link: float) -> np.ndarray:
+    """(c, m, 2) length of the link from each of (c, 2) chain tails to each end of (m, 2, 2)
+    lines, inf where longer than ``max_link`` or leaving ``allowed`` (prepared)."""
+    steps = ends[None, :, :, :] - tails[:, None, None, :]
+    gaps = np.hypot(steps[..., 0], steps[..., 1])
+    near = np.flatnonzero(gaps.ravel() <= max_link)
+    out = np.full(gaps.size, np.inf)
+    if len(near):
+        chain, rest = np.divmod(near, gaps.shape[1] * 2)
+        links = np.stack([tails[chain], ends.reshape(-1, 2)[rest]], axis=1)
+        inside = shapely.covers(allowed, shapely.linestrings(links))
+        out[near[inside]] = gaps.ravel()[near[inside]]
+    return out.reshape(gaps.shape)
