@@ -26,12 +26,17 @@ class SolidTarget:
     cache lives as long as this object: one conduit's search at one phase)."""
 
     def __init__(self, solid: Callable[[int], BaseGeometry],
-                 passage: Callable[[int], BaseGeometry] | None = None) -> None:
+                 passage: Callable[[int], BaseGeometry] | None = None,
+                 keep_out: Callable[[int], BaseGeometry] | None = None) -> None:
         """``solid(layer)``: the section of the touchpoint solid on a print layer;
         ``passage(layer)``: where a via column may run beside it on a layer before it lands
-        in it (`tpslice.planning.resistor.space.ConduitSpace.passage`; None: nowhere)."""
+        in it (`tpslice.planning.resistor.space.ConduitSpace.passage`; None: nowhere);
+        ``keep_out(layer)``: where no via bead of a column into it may run on a layer, too
+        near another conductor (`tpslice.planning.resistor.space.Passage.keep_out`; None:
+        nowhere)."""
         self.solid = solid
         self.passage = passage
+        self.keep_out = keep_out
         self._goals: dict[tuple[int, int], BaseGeometry | None] = {}
         self._shrunk: dict[int, BaseGeometry | None] = {}
 
@@ -59,6 +64,11 @@ class SolidTarget:
     def passes(self, layer: int, bead: BaseGeometry) -> bool:
         """A via column's ``bead`` may run on ``layer`` beside the solid (see ``passage``)."""
         return self.passage is not None and bool(self.passage(layer).covers(bead))
+
+    def clear(self, layer: int, bead: BaseGeometry) -> bool:
+        """A via column's ``bead`` on ``layer`` keeps the insulation gap from every other
+        conductor (see ``keep_out``)."""
+        return self.keep_out is None or not self.keep_out(layer).intersects(bead)
 
 
 @dataclass(frozen=True, eq=False)
@@ -208,6 +218,10 @@ def _reach(solid: SolidTarget, bottom_layer: int, layers: int, point: np.ndarray
                 before.append(j)
                 continue
             if section.covers(target):
+                # The layers it rises (sinks) through below (above) the solid hold no solid
+                # to land in; wherever it runs there, it keeps the gap from the others.
+                if not all(solid.clear(layer, bead_line) for layer in before):
+                    break
                 span = range(bottom_layer + layers, j) if direction > 0 else range(j + 1,
                                                                                    bottom_layer)
                 cost = 4.0 * len(span)  # ρ_z ≈ 4 ρ_xy: rank a via layer as 4 mm of trace

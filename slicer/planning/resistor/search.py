@@ -112,8 +112,8 @@ def thread_phase(space: ConduitSpace, geometry: TraceGeometry, phase: int,
                  angles_deg: tuple[float, ...]) -> Trial:
     """The longest conductor with its levels at one phase, over the chord directions."""
     # The touchpoint solids' sections that leads ask for, kept for this phase's trials.
-    ends = EndSolids(SolidTarget(space.solid_from, _passage_into(space, space.from_name)),
-                     SolidTarget(space.solid_to, _passage_into(space, space.to_name)))
+    ends = EndSolids(*(SolidTarget(solid, *_column_rules(space, end)) for solid, end in
+                       ((space.solid_from, space.from_name), (space.solid_to, space.to_name))))
     pitch_layers = level_phases(geometry)
     s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(space.samples_mm, axis=0),
                                                         axis=1))])
@@ -147,10 +147,14 @@ def thread_phase(space: ConduitSpace, geometry: TraceGeometry, phase: int,
     return Trial(phase, best, best_score, tuple(reasons), best_angle)
 
 
-def _passage_into(space: ConduitSpace, end: str) -> Callable[[int], BaseGeometry] | None:
-    """Where a via column into touchpoint ``end``'s solid may run per layer (None: nowhere)."""
+def _column_rules(space: ConduitSpace, end: str
+                  ) -> tuple[Callable[[int], BaseGeometry] | None, ...]:
+    """Per layer, where a via column into touchpoint ``end``'s solid may run beside it, and
+    where none of its beads may run (`tpslice.planning.resistor.leads.SolidTarget`)."""
     passage = space.passage
-    return None if passage is None else lambda layer: passage(layer, end)
+    if passage is None:
+        return None, None
+    return (lambda layer: passage(layer, end)), (lambda layer: passage.keep_out(layer, end))
 
 
 def _known(regions: dict[int, BaseGeometry], region: Callable[[int], BaseGeometry]

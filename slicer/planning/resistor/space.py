@@ -153,6 +153,7 @@ class Passage:
         self.slices, self.conduit, self.geometry = slices, conduit, geometry
         self.near = _near_solids(slices, conduit, geometry.insulation_gap_mm)
         self.made: dict[tuple[int, str], BaseGeometry] = {}
+        self.kept_out: dict[tuple[int, str], BaseGeometry] = {}
 
     def __call__(self, layer: int, end: str) -> BaseGeometry:
         """Where a via column into ``end``'s solid may run on ``layer`` (prepared)."""
@@ -172,11 +173,28 @@ class Passage:
         z_low, z_high = layer * h, (layer + 1) * h
         inside = slices.section(conduit, z_low + 1e-6, -gap).intersection(
             slices.section(conduit, z_high - 1e-6, -gap))
-        # At the layer's faces, as a level keeps clear at its layers' boundaries (the sections
-        # there are cut already; a ball's is at most h²/8R wider between).
-        heights = (round(z_low, 6), round(z_high, 6))
-        forbidden = [f for f in (slices.section(s, z, gap) for s in self.near if s.name != end
-                                 for z in heights) if not f.is_empty]
+        forbidden = self._others(layer, end)
         if forbidden and not inside.is_empty:
             inside = inside.difference(shapely.union_all(forbidden))
         return inside.buffer(-self.geometry.width_mm / 2)
+
+    def keep_out(self, layer: int, end: str) -> BaseGeometry:
+        """Where a via bead's centreline may not run on ``layer`` at all, inside the conduit
+        or not: within the gap plus half a bead of every other solid near it (the landing
+        solid ``end`` excepted), prepared; made once per process."""
+        if (layer, end) not in self.kept_out:
+            others = self._others(layer, end)
+            near = shapely.union_all(others).buffer(self.geometry.width_mm / 2) if others \
+                else EMPTY
+            shapely.prepare(near)
+            self.kept_out[layer, end] = near
+        return self.kept_out[layer, end]
+
+    def _others(self, layer: int, end: str) -> list[BaseGeometry]:
+        """The sections of the other solids near the conduit grown by the gap, on ``layer``."""
+        h, gap = self.geometry.layer_height_mm, self.geometry.insulation_gap_mm
+        # At the layer's faces, as a level keeps clear at its layers' boundaries (the sections
+        # there are cut already; a ball's is at most h²/8R wider between).
+        heights = (round(layer * h, 6), round((layer + 1) * h, 6))
+        return [f for f in (self.slices.section(s, z, gap) for s in self.near if s.name != end
+                            for z in heights) if not f.is_empty]

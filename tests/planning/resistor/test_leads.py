@@ -52,6 +52,27 @@ def test_a_solid_above_the_chord_end_is_reached_by_a_via_column() -> None:
     assert lead.cost_mm == pytest.approx(8.0)
 
 
+def test_a_via_column_up_to_a_solid_keeps_the_gap_from_other_conductors_below_it() -> None:
+    # The solid starts two layers above the trace; the column rises through layers 3 and 4,
+    # where no solid is to land in. A conductor whose keep-out zone reaches its bead on
+    # layer 4 stops it; one beside it, or on layers it does not pass, does not.
+    solid, _ = _ball((9.0, 0.0), 2.0, range(5, 7))
+    near = shapely.Point(9.0, 0.3).buffer(0.5)     # reaches the bead from (10, 0) to (8.4, 0)
+    beside = shapely.Point(9.0, 3.0).buffer(0.5)
+
+    def column(keep_out) -> list:
+        target = SolidTarget(solid.solid, None, keep_out)
+        try:
+            return lead_out(target, LEVEL, CHORDS, FLAT, PITCH, LAYERS, BEAD).vias
+        except TraceError:
+            return []
+
+    assert column(lambda layer: near if layer == 4 else EMPTY) == []
+    assert [v.layers for v in column(lambda layer: beside)] == [(3, 4)]
+    assert [v.layers for v in column(lambda layer: near if layer in (2, 5) else EMPTY)] == [
+        (3, 4)]
+
+
 def test_a_solid_out_of_reach_is_refused() -> None:
     solid, _ = _ball((10.0 + MAX_LEAD_MM + 3.0, 0.0), 1.5, range(0, LAYERS))
     with pytest.raises(TraceError, match="cannot reach"):
