@@ -342,14 +342,18 @@ def _measure(slices: Slices, geometry: TraceGeometry, full: tuple[ResistorTrace,
     keys = [conduit_key(slices, conduit, geometry) for conduit in slices.solids.resistors]
     new = {key: t for key, t in zip(keys, full, strict=True) if key not in measured}
 
-    def measure(t: ResistorTrace, slices: Slices = slices) -> tuple[float, float]:
-        # The least: a little above the shortest cut, so the cut always finds
-        # the target.
-        ends = _ends(slices, t)
-        return (network_ohm(t, ends, xy_ohm_mm, z_ohm_mm, contact),
-                1.01 * network_ohm(t.shortest, ends, xy_ohm_mm, z_ohm_mm, contact))
+    def measure(job: tuple[ResistorTrace, bool], slices: Slices = slices) -> float:
+        # The least: a little above the shortest cut, so the cut always finds the target.
+        t, least = job
+        ohm = network_ohm(t.shortest if least else t, _ends(slices, t), xy_ohm_mm, z_ohm_mm,
+                          contact)
+        return 1.01 * ohm if least else ohm
 
-    measured.update(zip(new, parallel_map(measure, list(new.values())), strict=True))
+    # The full and the shortest cut of each are measured apart: twice the jobs, so that a
+    # few conduits keep every CPU busy.
+    ohms = iter(parallel_map(measure, [(t, least) for t in new.values()
+                                       for least in (False, True)]))
+    measured.update({key: (next(ohms), next(ohms)) for key in new})
     return [measured[key][0] for key in keys], [measured[key][1] for key in keys]
 
 
