@@ -174,6 +174,12 @@ def _keep_regions(slices: Slices, geometry: TraceGeometry, conduits: dict[bytes,
     parts = {key: region_parts(slices, conduits[key], geometry) for key in spaces}
     levels = [(key, j) for key in spaces
               for j in range(spaces[key].layers[0], spaces[key].layers[1] + 1)]
+    passages = _passage_jobs(slices, conduits, spaces)
+    # The conduits' own sections inset by the gap, which both their levels and the via
+    # columns' passages are cut from, cut once.
+    slices.keep_sections([job for key, j in levels for job in parts[key].inset(j)]
+                         + [job for key, layer, _ in passages
+                            for job in spaces[key].passage.inset(layer)])
     inner = parallel_map(lambda level: parts[level[0]].inner(level[1]), levels)
     slices.keep_sections([job for (key, j), inside in zip(levels, inner, strict=True)
                           if not inside.is_empty for job in parts[key].forbidding(j)])
@@ -184,13 +190,16 @@ def _keep_regions(slices: Slices, geometry: TraceGeometry, conduits: dict[bytes,
         regions[key][j] = region
     for key in spaces:
         spaces[key] = replace(spaces[key], region=_known(regions[key], spaces[key].region))
-    _keep_passages(slices, conduits, spaces)
+    made = parallel_map(lambda job: spaces[job[0]].passage.cut(job[1], job[2]), passages)
+    for (key, layer, end), passage in zip(passages, made, strict=True):
+        spaces[key].passage.keep(layer, end, passage)
 
 
-def _keep_passages(slices: Slices, conduits: dict[bytes, SweptSolid],
-                   spaces: dict[bytes, ConduitSpace]) -> None:
-    """Make the via-column passages (`ConduitSpace.passage`) of every layer a lead into an
-    end solid may pass once, in the workers, rather than in every worker of every round."""
+def _passage_jobs(slices: Slices, conduits: dict[bytes, SweptSolid],
+                  spaces: dict[bytes, ConduitSpace]) -> list[tuple[bytes, int, str]]:
+    """(conduit key, layer, end) of every via-column passage (`ConduitSpace.passage`) a
+    lead into an end solid may pass: made once, in the workers, rather than in every worker
+    of every round."""
     h = slices.layer_height_mm
     jobs = []
     for key, space in spaces.items():
@@ -201,9 +210,7 @@ def _keep_passages(slices: Slices, conduits: dict[bytes, SweptSolid],
             first = max(0, math.floor(low / h) - MAX_LEAD_LAYERS)
             last = min(slices.count, math.ceil(high / h) + MAX_LEAD_LAYERS)
             jobs += [(key, layer, end) for layer in range(first, last)]
-    made = parallel_map(lambda job: spaces[job[0]].passage.cut(job[1], job[2]), jobs)
-    for (key, layer, end), passage in zip(jobs, made, strict=True):
-        spaces[key].passage.keep(layer, end, passage)
+    return jobs
 
 
 def plan_traces(slices: Slices, geometry: TraceGeometry,

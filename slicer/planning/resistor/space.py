@@ -84,6 +84,8 @@ class RegionParts:
     forbidding
         ``forbidding(j)``: the (solid, z, grow) sections (`Slices.section`) of the solids
         near the conduit that level ``j`` keeps clear of.
+    inset
+        ``inset(j)``: the (solid, z, grow) sections ``inner(j)`` is made of.
     allowed
         ``allowed(inner, j)``: the region from level ``j``'s ``inner`` and those sections.
     """
@@ -91,6 +93,7 @@ class RegionParts:
     inner: Callable[[int], BaseGeometry]
     forbidding: Callable[[int], list[tuple[SweptSolid, float, float]]]
     allowed: Callable[[BaseGeometry, int], BaseGeometry]
+    inset: Callable[[int], list[tuple[SweptSolid, float, float]]]
 
     def region(self, j: int) -> BaseGeometry:
         """Where the trace centreline may run on level ``j`` (see `ConduitSpace`)."""
@@ -102,10 +105,12 @@ def region_parts(slices: Slices, conduit: SweptSolid, geometry: TraceGeometry) -
     h, gap, width = geometry.layer_height_mm, geometry.insulation_gap_mm, geometry.width_mm
     near = _near_solids(slices, conduit, gap)
 
+    def inset(j: int) -> list[tuple[SweptSolid, float, float]]:
+        return inset_sections(conduit, j * h, (j + geometry.layers) * h, gap)
+
     def inner(j: int) -> BaseGeometry:
-        z_low, z_high = j * h, (j + geometry.layers) * h
-        return conduit.section(z_low + 1e-6, -gap).intersection(
-            conduit.section(z_high - 1e-6, -gap))
+        low, high = (slices.section(*job) for job in inset(j))
+        return low.intersection(high)
 
     def forbidding(j: int) -> list[tuple[SweptSolid, float, float]]:
         z_low, z_high = j * h, (j + geometry.layers) * h
@@ -122,7 +127,15 @@ def region_parts(slices: Slices, conduit: SweptSolid, geometry: TraceGeometry) -
         allowed = inside.difference(shapely.union_all(forbidden)) if forbidden else inside
         return allowed.buffer(-width / 2)
 
-    return RegionParts(inner, forbidding, allowed)
+    return RegionParts(inner, forbidding, allowed, inset)
+
+
+def inset_sections(conduit: SweptSolid, z_low_mm: float, z_high_mm: float, gap_mm: float
+                   ) -> list[tuple[SweptSolid, float, float]]:
+    """The (solid, z, grow) sections (`Slices.section`) of a conduit inset by the gap just
+    inside the bottom and the top of the layers from ``z_low_mm`` to ``z_high_mm``: where
+    the trace may run through all of them is inside both."""
+    return [(conduit, z_low_mm + 1e-6, -gap_mm), (conduit, z_high_mm - 1e-6, -gap_mm)]
 
 
 def conduit_space(slices: Slices, conduit: SweptSolid, geometry: TraceGeometry) -> ConduitSpace:
@@ -168,15 +181,18 @@ class Passage:
 
     def cut(self, layer: int, end: str) -> BaseGeometry:
         """The passage on ``layer`` into ``end``'s solid, made anew."""
-        slices, conduit = self.slices, self.conduit
-        h, gap = self.geometry.layer_height_mm, self.geometry.insulation_gap_mm
-        z_low, z_high = layer * h, (layer + 1) * h
-        inside = slices.section(conduit, z_low + 1e-6, -gap).intersection(
-            slices.section(conduit, z_high - 1e-6, -gap))
+        low, high = (self.slices.section(*job) for job in self.inset(layer))
+        inside = low.intersection(high)
         forbidden = self._others(layer, end)
         if forbidden and not inside.is_empty:
             inside = inside.difference(shapely.union_all(forbidden))
         return inside.buffer(-self.geometry.width_mm / 2)
+
+    def inset(self, layer: int) -> list[tuple[SweptSolid, float, float]]:
+        """The (solid, z, grow) sections of the conduit a passage on ``layer`` is cut from."""
+        h = self.geometry.layer_height_mm
+        return inset_sections(self.conduit, layer * h, (layer + 1) * h,
+                              self.geometry.insulation_gap_mm)
 
     def keep_out(self, layer: int, end: str) -> BaseGeometry:
         """Where a via bead's centreline may not run on ``layer`` at all, inside the conduit
