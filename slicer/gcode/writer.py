@@ -37,6 +37,8 @@ from tpslice.parallel import in_background, parallel_map
 from tpslice.profiles import Profile
 from tpslice.units import feedrate_mm_min, filament_area_mm2
 
+#: Moves at a bead's end measured first for a wipe along it.
+_WIPE_MOVES = 16
 #: What the thumbnail draws: what can be seen of the part from outside (not its infill, its
 #: inner walls or the traces inside it; not the prime towers or purge lines).
 _SEEN_FROM_OUTSIDE = frozenset({Feature.WALL_OUTER, Feature.SKIN, Feature.CONDUCTOR,
@@ -291,9 +293,14 @@ class _Writer:
             return
         wipe = self.printer["retraction.wipe_mm"]
         back = points[::-1]
-        steps = np.linalg.norm(np.diff(back, axis=0), axis=1)
-        reach = np.cumsum(steps)
-        index = int(np.searchsorted(reach, wipe))
+        # The wipe mostly ends within the bead's last few moves: those are measured first
+        # (the same sums as over the whole bead, which is measured where they fall short).
+        for span in (back[:_WIPE_MOVES + 1], back):
+            steps = np.linalg.norm(np.diff(span, axis=0), axis=1)
+            reach = np.cumsum(steps)
+            index = int(np.searchsorted(reach, wipe))
+            if index < len(steps) or len(span) == len(back):
+                break
         if index >= len(steps):
             target, travelled = back[-1], float(reach[-1])
         else:
