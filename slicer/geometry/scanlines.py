@@ -161,36 +161,34 @@ def _sub(ah, al, bh, bl):
     return _add(ah, al, -1 * bh, -1 * bl)
 
 
+def _split(a):
+    """Dekker's split of ``a`` into a high and a low half of 26 bits each."""
+    c = _SPLIT * a
+    high = c - (c - a)
+    return high, a - high
+
+
+def _two_product(a, b):
+    """``a · b`` rounded, and the error of that rounding (exactly)."""
+    ha, ta = _split(a)
+    hb, tb = _split(b)
+    product = a * b
+    return product, (((ha * hb - product) + ha * tb) + ta * hb) + ta * tb
+
+
 def _mul(ah, al, bh, bl):
-    c_big = _SPLIT * ah
-    hx = c_big - ah
-    c = _SPLIT * bh
-    hx = c_big - hx
-    tx = ah - hx
-    hy = c - bh
-    c_big = ah * bh
-    hy = c - hy
-    ty = bh - hy
-    c = ((((hx * hy - c_big) + hx * ty) + tx * hy) + tx * ty) + (ah * bl + al * bh)
-    hi = c_big + c
-    return hi, c + (c_big - hi)
+    product, error = _two_product(ah, bh)
+    c = error + (ah * bl + al * bh)
+    hi = product + c
+    return hi, c + (product - hi)
 
 
 def _div(ah, al, bh, bl):
-    c_big = ah / bh
-    c = _SPLIT * c_big
-    hc = c - c_big
-    u = _SPLIT * bh
-    hc = c - hc
-    tc = c_big - hc
-    hy = u - bh
-    u_big = c_big * bh
-    hy = u - hy
-    ty = bh - hy
-    u = (((hc * hy - u_big) + hc * ty) + tc * hy) + tc * ty
-    c = ((((ah - u_big) - u) + al) - c_big * bl) / bh
-    u = c_big + c
-    return u, (c_big - u) + c
+    quotient = ah / bh
+    product, error = _two_product(quotient, bh)
+    c = ((((ah - product) - error) + al) - quotient * bl) / bh
+    hi = quotient + c
+    return hi, (quotient - hi) + c
 
 
 def _crossing_u(ua: np.ndarray, va: np.ndarray, ub: np.ndarray, vb: np.ndarray,
