@@ -132,6 +132,11 @@ class Background(Generic[Result]):
                     self._outcome = (False, RuntimeError(
                         "a background process ended without its result (exit code "
                         f"{self._process.exitcode})"))
+                except BaseException:
+                    # Ctrl-C (or another signal's exception) while waiting: stop it now.
+                    self._outcome = (False, RuntimeError("interrupted"))
+                    self._process.terminate()
+                    raise
                 finally:
                     self._stop()
         done, value = self._outcome

@@ -147,3 +147,27 @@ def test_background_work_with_one_job_runs_here_when_asked_for(
     assert calls == []
     assert pending.result() == 1 and pending.result() == 1
     assert calls == [os.getpid()]
+
+
+def test_an_interrupt_while_waiting_for_background_work_stops_it_at_once(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    # A signal whose handler raises (as Ctrl-C raises KeyboardInterrupt) lands while this
+    # process waits for the result: the work is stopped, not waited for.
+    monkeypatch.setenv(JOBS_VARIABLE, "2")
+
+    def alarm(signum, frame):
+        raise TimeoutError("interrupted")
+
+    previous = signal.signal(signal.SIGALRM, alarm)
+    try:
+        pending = in_background(lambda: time.sleep(5.0))
+        started = time.perf_counter()
+        signal.setitimer(signal.ITIMER_REAL, 0.3)
+        with pytest.raises(TimeoutError):
+            pending.result()
+        assert time.perf_counter() - started < 2.0
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+    if pending._process is not None:
+        assert not pending._process.is_alive()
