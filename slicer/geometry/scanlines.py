@@ -22,7 +22,10 @@ from shapely.geometry.base import BaseGeometry
 MIN_CHORD_MM = 1e-6
 
 Chords = tuple[np.ndarray, np.ndarray, np.ndarray]
-_NONE: Chords = (np.zeros(0, int), np.zeros(0), np.zeros(0))
+
+
+def _none() -> Chords:
+    return np.zeros(0, int), np.zeros(0), np.zeros(0)
 
 
 def chords_on_lines(regions: list[BaseGeometry], angle_deg: float, pitch_mm: float
@@ -43,7 +46,7 @@ def chords_on_lines(regions: list[BaseGeometry], angle_deg: float, pitch_mm: flo
     per region: (c,) line index n, (c,) u_low and (c,) u_high of each chord, mm, by line
     and then along it.
     """
-    out: list[Chords] = [_NONE] * len(regions)
+    out: list[Chords] = [_none() for _ in regions]
     parts, owner = shapely.get_parts(np.asarray(regions, dtype=object), return_index=True)
     rings, ring_part = shapely.get_rings(parts, return_index=True)
     xy, ring_of = shapely.get_coordinates(rings, return_index=True)
@@ -109,7 +112,7 @@ def geos_chords(region: BaseGeometry, angle_deg: float, pitch_mm: float) -> Chor
     u_min, v_min, u_max, v_max = turned.bounds
     first, last = math.ceil(v_min / pitch_mm - 1e-9), math.floor(v_max / pitch_mm + 1e-9)
     if last < first:
-        return _NONE
+        return _none()
     ns = np.arange(first, last + 1)
     vs = ns * pitch_mm
     lines = shapely.linestrings(np.stack([np.column_stack([np.full_like(vs, u_min - 1), vs]),
@@ -120,7 +123,7 @@ def geos_chords(region: BaseGeometry, angle_deg: float, pitch_mm: float) -> Chor
             & (shapely.length(parts) > MIN_CHORD_MM))
     parts, line = parts[kept], line[kept]
     if not len(parts):
-        return _NONE
+        return _none()
     xy, part = shapely.get_coordinates(parts, return_index=True)
     starts = np.flatnonzero(np.append(True, part[1:] != part[:-1]))
     return (ns[line], np.minimum.reduceat(xy[:, 0], starts),
