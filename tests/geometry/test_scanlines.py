@@ -9,10 +9,18 @@ import shapely
 from tpslice.geometry import scanlines
 from tpslice.geometry.scanlines import chords_on_lines, geos_chords
 
+#: The GEOS whose segment intersection the numbers were matched with bit for bit (an older
+#: one may round some crossings apart in the last bits: then they are compared to 1e-12).
+MATCHED_GEOS = (3, 14, 0)
+
 
 def _same(ours, reference) -> bool:
-    return all(np.array_equal(a, b) for a, b in zip(ours, reference, strict=True)) and \
-        ours[0].dtype.kind == "i"
+    if ours[0].dtype.kind != "i" or not np.array_equal(ours[0], reference[0]):
+        return False
+    if shapely.geos_version >= MATCHED_GEOS:
+        return all(np.array_equal(a, b) for a, b in zip(ours[1:], reference[1:], strict=True))
+    return all(len(a) == len(b) and (not len(a) or np.max(np.abs(a - b)) <= 1e-12 * np.max(
+        np.abs(b) + 1)) for a, b in zip(ours[1:], reference[1:], strict=True))
 
 
 def _regions(rng: np.random.Generator, count: int) -> list:
