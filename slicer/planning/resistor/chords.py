@@ -174,6 +174,8 @@ def level_sampler(space: ConduitSpace, geometry: TraceGeometry,
         # Every level is asked for: all are scanned and sampled at once (the same numbers
         # as one by one, in far fewer numpy calls).
         levels = sorted(regions)
+        if not levels:
+            return
         scans = chords_on_lines([regions[j] for j in levels], angle_deg, pitch)
         counts = [np.maximum(2, np.ceil((high - low) / 0.1).astype(int) + 1)
                   for _, low, high in scans]

@@ -84,10 +84,10 @@ class RegionParts:
     forbidding
         ``forbidding(j)``: the (solid, z, grow) sections (`Slices.section`) of the solids
         near the conduit that level ``j`` keeps clear of.
-    inset
-        ``inset(j)``: the (solid, z, grow) sections ``inner(j)`` is made of.
     allowed
         ``allowed(inner, j)``: the region from level ``j``'s ``inner`` and those sections.
+    inset
+        ``inset(j)``: the (solid, z, grow) sections ``inner(j)`` is made of.
     """
 
     inner: Callable[[int], BaseGeometry]
