@@ -13,7 +13,8 @@ import gc
 import multiprocessing
 import os
 import signal
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from typing import Generic, TypeVar
 
 Item = TypeVar("Item")
@@ -58,7 +59,7 @@ def parallel_map(function: Callable[[Item], Result], items: Sequence[Item],
         attributes, so a `tpslice.errors.TpsliceError` keeps its problems).
     """
     jobs = min(available_jobs() if jobs is None else jobs, len(items))
-    if jobs <= 1 or _in_worker or "fork" not in multiprocessing.get_all_start_methods():
+    if not _forks(jobs):
         return [function(item) for item in items]
     global _work
     _work = (function, items)
@@ -67,13 +68,8 @@ def parallel_map(function: Callable[[Item], Result], items: Sequence[Item],
     # to, every object: time, and pages no longer shared).
     gc.freeze()
     try:
-        # A Ctrl-C that lands in fork's own bookkeeping (the at-fork hooks) is swallowed there
-        # and lost: hold it back until the workers exist, then it arrives here.
-        held = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
-        try:
+        with _interrupts_held():
             pool = multiprocessing.get_context("fork").Pool(jobs, initializer=_start_worker)
-        finally:
-            signal.pthread_sigmask(signal.SIG_SETMASK, held)
         # Many small items go out and come back in batches (one message each costs about as
         # much as a small item's work); sixteen batches a worker keep them evenly loaded.
         results = list(pool.imap(_run, range(len(items)),
@@ -102,18 +98,16 @@ class Background(Generic[Result]):
         self._function: Callable[[], Result] | None = function
         self._outcome: tuple[bool, object] | None = None
         self._process = None
-        if available_jobs() <= 1 or _in_worker or \
-                "fork" not in multiprocessing.get_all_start_methods():
+        if not _forks(available_jobs()):
             return
         context = multiprocessing.get_context("fork")
         self._receiver, sender = context.Pipe(duplex=False)
-        held = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
         try:
-            self._process = context.Process(target=_send_result, args=(function, sender),
-                                            daemon=True)
-            self._process.start()
+            with _interrupts_held():
+                self._process = context.Process(target=_send_result, args=(function, sender),
+                                                daemon=True)
+                self._process.start()
         finally:
-            signal.pthread_sigmask(signal.SIG_SETMASK, held)
             sender.close()
 
     def result(self) -> Result:
@@ -173,6 +167,23 @@ def _send_result(function: Callable[[], object], sender) -> None:
         outcome = (False, error)
     sender.send(outcome)
     sender.close()
+
+
+def _forks(jobs: int) -> bool:
+    """Whether work for ``jobs`` CPUs goes to forked processes (not in a worker, not with
+    one CPU, not where fork is unavailable)."""
+    return jobs > 1 and not _in_worker and "fork" in multiprocessing.get_all_start_methods()
+
+
+@contextmanager
+def _interrupts_held() -> Iterator[None]:
+    """SIGINT held back while processes are forked: a Ctrl-C that lands in fork's own
+    bookkeeping (the at-fork hooks) is swallowed there and lost; held, it arrives after."""
+    held = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, held)
 
 
 def _start_worker() -> None:
