@@ -8,7 +8,11 @@ is kept in the repository:
   (single) or the two wires (double) on the front face;
 - ``figure``: a smoothed figure standing on a plinth, a union of spheres and capsules (body,
   head, arms, legs), about 150 × 100 × 185 mm and ≥ 60 000 triangles; six touchpoints on
-  its surface (head, chest, belly, both hands, back) and the wire on the plinth's side.
+  its surface (head, chest, belly, both hands, back) and the wire on the plinth's side;
+- ``remote``: a 50 × 140 × 18 mm slab with six round buttons in two columns, listed as a
+  user reads them (top row first) and the wire on the bottom end: in that order the
+  conduits do not fit (each lengthened conduit takes the room the next one needs), so the
+  benchmarks let routing choose the order (``"order": "auto"``).
 """
 
 from __future__ import annotations
@@ -129,13 +133,43 @@ def figure(folder: Path) -> tuple[Path, Path]:
     return model, points
 
 
+REMOTE_SLAB_MM = (50.0, 140.0, 18.0)
+REMOTE_BUTTONS_MM = ((-12.0, 40.0), (12.0, 40.0), (-12.0, 10.0), (12.0, 10.0), (-12.0, -20.0),
+                     (12.0, -20.0))
+
+
+def remote(folder: Path, order: str = "given") -> tuple[Path, Path]:
+    """The remote's model and its points (single wire, buttons in reading order unless
+    ``order`` is ``"auto"``), paths in ``folder``."""
+    _, length, height = REMOTE_SLAB_MM
+    slab = trimesh.creation.box(REMOTE_SLAB_MM)
+    slab.apply_translation([0, 0, height / 2])
+    buttons = []
+    for x, y in REMOTE_BUTTONS_MM:
+        button = trimesh.creation.cylinder(radius=5.0, height=1.0, sections=48)
+        button.apply_translation([x, y, height + 0.5])
+        buttons.append(button)
+    model = folder / "remote.stl"
+    _union([slab, *buttons]).export(model)
+    touch = [{"name": f"b{k}", "position": [x, y, height + 1.0]}
+             for k, (x, y) in enumerate(REMOTE_BUTTONS_MM, start=1)]
+    points = folder / f"remote-{order}.json"
+    points.write_text(json.dumps({"version": 1, "wiring": "single", "order": order,
+                                  "connections": [{"name": "wire",
+                                                   "position": [0.0, -length / 2, height / 2],
+                                                   "normal": [0.0, -1.0, 0.0]}],
+                                  "touchpoints": touch}, indent=1))
+    return model, points
+
+
 def generated_cases(folder: Path) -> list[tuple[str, Path, Path, str | None]]:
     """(label, model, points, wiring) of every generated input, written to ``folder``."""
     pad = pad16(folder)
     model, points = figure(folder)
     return [("pad16 single", *pad["single"], "single"),
             ("pad16 double", *pad["double"], "double"),
-            ("figure", model, points, None)]
+            ("figure", model, points, None),
+            ("remote auto", *remote(folder, "auto"), None)]
 
 
 class TemplateTimer:

@@ -55,7 +55,7 @@ from tpslice.planning.resistor.space import conduit_key
 from tpslice.planning.resistor.trace import ResistorTrace
 from tpslice.planning.slices import Slices, slice_model
 from tpslice.profiles import Profile
-from tpslice.routing.template import CircuitTemplate, build_template
+from tpslice.routing.template import CircuitTemplate, build_template, order_that_routes
 
 Step = Callable[[str], AbstractContextManager[None]]
 
@@ -130,15 +130,31 @@ def _prepare(model_path: Path, points_path: Path, printer: Profile, trace: Profi
         rate = (MEASURED_SHARE * BEND_FACTOR
                 * rate_ohm_per_mm(45.0, diameter, geometry, rho_xy, rho_z))
         min_length = margin * needed / rate if rate > 0 else 0.0 * margin
+        gap = trace["trace.insulation_gap_mm"]
         try:
-            template = build_template(model, points, printer, min_length,
-                                      trace["trace.insulation_gap_mm"], seed, earlier)
+            template = build_template(model, points, printer, min_length, gap, seed, earlier)
         except InputError:
             if not np.isscalar(margin):
                 raise
-            template = build_template(model, points, printer, min_length * MEASURED_SHARE,
-                                      trace["trace.insulation_gap_mm"], seed)
+            template = _route_shorter(model, points, printer, min_length * MEASURED_SHARE,
+                                      gap, seed)
     return _Prepared(model, points, template, geometry, params, needed)
+
+
+def _route_shorter(model: Model, points: Points, printer: Profile, min_length_mm: float,
+                   gap_mm: float, seed: int) -> CircuitTemplate:
+    """`build_template` at the shorter length; where the points' own order does not route,
+    the error says which order does, if one ``"order": "auto"`` tries routes."""
+    try:
+        return build_template(model, points, printer, min_length_mm, gap_mm, seed)
+    except InputError as failure:
+        order = (order_that_routes(model, points, printer, min_length_mm, gap_mm, seed)
+                 if points.order == "given" else None)
+        if order is None:
+            raise
+        raise InputError(f"{failure}; they do route in the order {', '.join(order)}: list "
+                         "the touchpoints in that order, or set \"order\": \"auto\" in "
+                         "the points file") from failure
 
 
 def _request(prepared: _Prepared, printer: Profile, trace: Profile,

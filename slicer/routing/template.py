@@ -209,6 +209,19 @@ def build_template(model: Model, points: Points, printer: Profile,
     raise InputError(f"{points.source}: {failures[0]}{tried}")
 
 
+def order_that_routes(model: Model, points: Points, printer: Profile,
+                      resistor_min_length_mm: float | Sequence[float] = 0.0,
+                      insulation_gap_mm: float = 0.4, seed: int = 0) -> tuple[str, ...] | None:
+    """The touchpoint names in the series order ``"order": "auto"`` would route, for points
+    whose own order does not route; None when no order tried routes either."""
+    try:
+        template = build_template(model, replace(points, order="auto"), printer,
+                                  resistor_min_length_mm, insulation_gap_mm, seed)
+    except InputError:
+        return None
+    return tuple(t.name for t in template.touchpoints)
+
+
 #: Routing graphs by voxel grid, kept while the grid lives (routing again reuses them).
 _GRAPHS: weakref.WeakKeyDictionary[VoxelGrid, dict[tuple[float, float], RoutingGraph]] = \
     weakref.WeakKeyDictionary()
