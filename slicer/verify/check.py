@@ -22,13 +22,13 @@ from scipy.spatial import cKDTree
 from tpslice.deposit.beads import (
     Contacts,
     Elements,
-    contacts,
     elements_of,
     layer_groups,
     near_pairs,
     stacked,
     volume_resistivities,
 )
+from tpslice.deposit.contacts import contacts
 from tpslice.deposit.network import nets, terminal_resistances
 from tpslice.electrical.uncertainty import conduit_delays_us
 from tpslice.errors import InputError

@@ -17,13 +17,8 @@ from typing import Any
 import numpy as np
 import shapely
 
-from tpslice.deposit.beads import (
-    Elements,
-    contacts,
-    elements_of,
-    segment_distance_mm,
-    volume_resistivities,
-)
+from tpslice.deposit.beads import Elements, elements_of, segment_distance_mm, volume_resistivities
+from tpslice.deposit.contacts import contacts
 from tpslice.deposit.network import nets
 from tpslice.gcode.reader import Extrusions, ParsedGcode, Switch
 from tpslice.model.toolpath import CONDUCTIVE_TOOL

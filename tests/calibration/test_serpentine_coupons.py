@@ -13,7 +13,8 @@ import pytest
 
 from tests.conftest import run_cli
 from tpslice.calibration.simulate import serpentine_field_ohms, simulated_readings
-from tpslice.deposit.beads import bead_elements, contacts, volume_resistivities
+from tpslice.deposit.beads import bead_elements, volume_resistivities
+from tpslice.deposit.contacts import contacts
 from tpslice.deposit.network import terminal_resistances
 from tpslice.gcode.reader import ParsedGcode
 from tpslice.profiles import load_profile

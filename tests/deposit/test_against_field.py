@@ -10,7 +10,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tpslice.deposit.beads import bead_elements, contacts
+from tpslice.deposit.beads import bead_elements
+from tpslice.deposit.contacts import contacts
 from tpslice.deposit.network import terminal_resistances
 from tpslice.verify.field import rasterise, resistance
 

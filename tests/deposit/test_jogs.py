@@ -8,7 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from tpslice.deposit.beads import bead_elements, contacts
+from tpslice.deposit.beads import bead_elements
+from tpslice.deposit.contacts import contacts
 from tpslice.deposit.corners import (
     JOG_KEPT,
     bend_takes_mm,

@@ -14,12 +14,12 @@ from tests.parse import parse_gcode
 from tests.shipped import board, printer, trace
 from tpslice.deposit.beads import (
     ELEMENT_MM,
-    contacts,
     elements_of,
     segment_distance_mm,
     via_ohm_per_mm,
     volume_resistivities,
 )
+from tpslice.deposit.contacts import contacts
 from tpslice.deposit.corners import corner_saving_mm
 from tpslice.deposit.network import terminal_resistances
 from tpslice.verify.check import _min_gap, verify
@@ -187,7 +187,8 @@ def test_verify_rejects_unusable_input_in_one_line(tmp_path: Path,
 def test_repeated_beads_overlap_by_their_own_footprint_and_others_by_intersection() -> None:
     from shapely import area, intersection
 
-    from tpslice.deposit.beads import _overlap_area, bead_elements
+    from tpslice.deposit.beads import bead_elements
+    from tpslice.deposit.contacts import _overlap_area
 
     rng = np.random.default_rng(4)
     ends = rng.uniform(0, 5, size=(40, 2, 2))

@@ -4,15 +4,16 @@ The formula ρ_xy·L + ρ_z·H counts a bead's centreline; printed beads also co
 short-chord stretch of the serpentine folds back within a bead width (current takes the short
 way across), and a via joins its two levels through one more layer interface than its height
 counts. The planner therefore measures each planned conductor with the same deposit model that
-``tpslice verify`` applies to the G-code (`tpslice.deposit.beads`), between the touchpoint
-solids at its ends, and cuts the serpentine until that network hits the target.
+``tpslice verify`` applies to the G-code (`tpslice.deposit.beads` and `.contacts`), between
+the touchpoint solids at its ends, and cuts the serpentine until that network hits the target.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from tpslice.deposit.beads import bead_elements, contacts
+from tpslice.deposit.beads import bead_elements
+from tpslice.deposit.contacts import contacts
 from tpslice.deposit.network import terminal_resistances
 from tpslice.planning.conductive import SweptSolid
 from tpslice.planning.resistor.conductor import TraceError
