@@ -15,7 +15,7 @@ import numpy as np
 
 from tpslice.electrical.circuit import Constants, Wiring
 from tpslice.electrical.search import SearchLimits
-from tpslice.errors import TpsliceError
+from tpslice.errors import InputError, TpsliceError
 from tpslice.profiles import Profile
 
 ConduitKind = Literal["conductor", "resistor"]
@@ -114,7 +114,15 @@ class DesignParams:
 
     @classmethod
     def from_board(cls, board: Profile) -> DesignParams:
-        """Read the parameters from a board profile."""
+        """Read the parameters from a board profile.
+
+        Raises
+        ------
+        InputError
+            When its settings contradict each other (an empty r_1 range, a threshold the
+            send pin never reaches).
+        """
+        _check_board(board)
         constants = Constants(board["electrical.supply_v"], board["electrical.threshold_v"],
                               board["electrical.input_resistance_ohm"],
                               board["design.finger_capacitance_pf"] * 1e-12)
@@ -123,6 +131,26 @@ class DesignParams:
                               board["design.r1_min_ohm"], board["design.r1_max_ohm"],
                               board["design.r1_step_ohm"], board["design.r_step_ohm"])
         return cls(constants, limits, board["timing.clock_hz"])
+
+
+def _check_board(board: Profile) -> None:
+    """Settings of a board profile that each pass their own range but not together."""
+    problems = []
+
+    def setting(key: str) -> str:
+        source = board.sources.get(key, "default")
+        return f"{key} {board[key]:g} ({'default' if source == 'default' else source})"
+
+    if board["design.r1_min_ohm"] > board["design.r1_max_ohm"]:
+        problems.append(f"board profile {board.name!r}: {setting('design.r1_min_ohm')} is "
+                        f"above {setting('design.r1_max_ohm')}: no external resistor is "
+                        "between them; make the minimum the smaller")
+    if board["electrical.threshold_v"] >= board["electrical.supply_v"]:
+        problems.append(f"board profile {board.name!r}: {setting('electrical.threshold_v')} "
+                        f"is not below {setting('electrical.supply_v')}: the pin never "
+                        "reads high; set the threshold below the supply")
+    if problems:
+        raise InputError(*problems)
 
 
 @dataclass(frozen=True)

@@ -189,12 +189,15 @@ def _vector(where: str, field: str, value: Any, problems: list[str],
     if isinstance(value, list) and len(value) == 3 and all(_finite(v) for v in value):
         vector = tuple(float(v) for v in value)
         if unit:
-            length = math.sqrt(sum(v * v for v in vector))
-            if length < 1e-9:
+            # Scaled to its largest component first, so that neither 1e200 nor 1e-200 loses
+            # its direction to overflow or underflow.
+            largest = max(abs(v) for v in vector)
+            if largest == 0:
                 problems.append(f"{where}.{field}: {value} has no direction; give a non-zero "
                                 "[nx, ny, nz] or leave it out")
                 return None
-            vector = tuple(v / length for v in vector)
+            scaled = tuple(v / largest for v in vector)
+            vector = tuple(v / math.hypot(*scaled) for v in scaled)
         return vector  # type: ignore[return-value]
     what = "[nx, ny, nz]" if unit else "[x, y, z] in mm"
     problems.append(f"{where}.{field}: {json.dumps(value)} must be 3 finite numbers {what}")

@@ -97,6 +97,8 @@ _TYPE_WORDS = {float: "a number", int: "a whole number", bool: "true or false", 
 
 def _range_text(key: Key) -> str:
     unit = f" {key.unit}" if key.unit else ""
+    if key.minimum is not None and key.minimum == key.maximum:
+        return f"only {key.minimum:g}{unit}"
     if key.minimum is not None and key.maximum is not None:
         return f"{key.minimum:g} to {key.maximum:g}{unit}"
     if key.minimum is not None:
@@ -132,7 +134,8 @@ PRINTER_KEYS: tuple[Key, ...] = (
     Key("bed.min_y_mm", float, 0.0, "Lowest printable Y.", -1000, 1000),
     Key("bed.max_y_mm", float, 200.0, "Highest printable Y.", -1000, 1000),
     Key("bed.max_z_mm", float, 200.0, "Highest printable Z.", 1, 1000),
-    Key("extruder.count", int, 2, "Number of tools (T0 body, T1 conductive).", 1, 2),
+    Key("extruder.count", int, 2, "Number of tools: two, T0 for the body and T1 for the "
+        "conductive PLA (a print needs both).", 2, 2),
     Key("extruder.nozzle_diameter_mm", float, 0.4, "Nozzle bore of every tool.", 0.1, 1.5),
     Key("extruder.filament_diameter_mm", float, 1.75, "Filament diameter, for E.", 1.0, 3.0),
     Key("temperature.standby_c", float, 150.0,

@@ -7,16 +7,18 @@ import dataclasses
 import numpy as np
 import pytest
 
-from tests.shipped import params
+from tests.shipped import board, params
 from tpslice.electrical.choose import design_circuit
 from tpslice.electrical.circuit import touch_response
 from tpslice.electrical.design import (
     CircuitRequest,
     ConduitRequest,
     DesignError,
+    DesignParams,
 )
 from tpslice.electrical.e24 import E24_MANTISSAS
 from tpslice.electrical.search import minimum_gap_s, single_wire_grid
+from tpslice.errors import InputError
 
 
 def _request(wiring: str, maxima: list[float], lead_ohm: float = 2e3) -> CircuitRequest:
@@ -172,3 +174,23 @@ def test_a_double_wire_gap_no_resistance_gives_is_named() -> None:
     with pytest.raises(DesignError, match=r"no conduit resistance gives 4 double-wire "
                                           r"touchpoints a 40000 µs gap.*fewer touchpoints"):
         design_circuit(_request("double", [1e9, 1e9, 1e9]), strict)
+
+
+@pytest.mark.parametrize(("settings", "message"), [
+    ({"design.r1_min_ohm": 1e9}, "design.r1_min_ohm 1e+09 (--set) is above design.r1_max_ohm "
+                                 "1e+07 (default): no external resistor is between them"),
+    ({"design.r1_max_ohm": 1e3}, "design.r1_min_ohm 200000 (default) is above "
+                                 "design.r1_max_ohm 1000 (--set)"),
+    ({"electrical.threshold_v": 5.0}, "electrical.threshold_v 5 (--set) is not below "
+                                      "electrical.supply_v 5 (default): the pin never reads"),
+])
+def test_board_settings_that_contradict_each_other_are_named(settings: dict[str, float],
+                                                             message: str) -> None:
+    shipped = board()
+    changed = dataclasses.replace(
+        shipped, values={**shipped.values, **settings},
+        sources={**{key: "default" for key in shipped.values}, **dict.fromkeys(settings,
+                                                                                 "--set")})
+    with pytest.raises(InputError) as failure:
+        DesignParams.from_board(changed)
+    assert str(failure.value).startswith(f"board profile 'arduino-uno-r4': {message}")

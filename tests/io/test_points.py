@@ -50,6 +50,17 @@ def test_a_good_file_is_read_with_normals_filled_in(tmp_path: Path, model_path: 
     assert points.touchpoints[1].position_mm == (5.0, 10.0, 10.0)  # the file's coordinates
 
 
+@pytest.mark.parametrize("scale", [1e-200, 1e-5, 3.0, 1e200, 1e308])
+def test_a_normal_keeps_its_direction_at_any_scale(tmp_path: Path, model_path: Path,
+                                                   scale: float) -> None:
+    # Squared, 1e200 overflows and 1e-200 underflows: the direction must survive both.
+    model = load_model(model_path, printer())
+    document = _good()
+    document["connections"][0]["normal"] = [-scale, scale, 0.0]
+    wire = read_points(_write(tmp_path, document), model, printer()).connections[0]
+    assert wire.normal == pytest.approx((-np.sqrt(0.5), np.sqrt(0.5), 0.0), abs=1e-12)
+
+
 def _bad(tmp_path: Path, model_path: Path, document: object, message: str,
          capsys: pytest.CaptureFixture[str], *extra: str) -> list[str]:
     points = _write(tmp_path, document)

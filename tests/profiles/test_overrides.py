@@ -93,3 +93,10 @@ def test_profile_set_refuses_the_same_text_with_the_same_reason(
     reason = "retraction.length_mm must be a number, not 'lots'"
     assert by_override.value.problems[0].endswith(": " + reason)
     assert by_store.value.problems == (f"{DEFAULT_PRINTER}: {reason}",)
+
+
+def test_a_print_needs_both_tools(run_profiles: tuple[Profile, ...]) -> None:
+    with pytest.raises(InputError) as failure:
+        apply_overrides(["printer.extruder.count=1"], *run_profiles)
+    assert str(failure.value) == ("--set 'printer.extruder.count=1': extruder.count 1 is out "
+                                  "of range: allowed only 2")
