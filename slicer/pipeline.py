@@ -55,7 +55,12 @@ from tpslice.planning.resistor.space import conduit_key
 from tpslice.planning.resistor.trace import ResistorTrace
 from tpslice.planning.slices import Slices, slice_model
 from tpslice.profiles import Profile
-from tpslice.routing.template import CircuitTemplate, build_template, order_that_routes
+from tpslice.routing.template import (
+    CircuitTemplate,
+    build_template,
+    order_advice,
+    order_that_routes,
+)
 
 Step = Callable[[str], AbstractContextManager[None]]
 
@@ -136,25 +141,24 @@ def _prepare(model_path: Path, points_path: Path, printer: Profile, trace: Profi
         except InputError:
             if not np.isscalar(margin):
                 raise
-            template = _route_shorter(model, points, printer, min_length * MEASURED_SHARE,
-                                      gap, seed)
+            template = _route_shorter(model, points, printer,
+                                      (min_length, min_length * MEASURED_SHARE), gap, seed)
     return _Prepared(model, points, template, geometry, params, needed)
 
 
-def _route_shorter(model: Model, points: Points, printer: Profile, min_length_mm: float,
-                   gap_mm: float, seed: int) -> CircuitTemplate:
-    """`build_template` at the shorter length; where the points' own order does not route,
-    the error says which order does, if one ``"order": "auto"`` tries routes."""
+def _route_shorter(model: Model, points: Points, printer: Profile,
+                   lengths_mm: tuple[float, float], gap_mm: float, seed: int) -> CircuitTemplate:
+    """`build_template` at the shorter of ``lengths_mm`` (the aimed length failed); where the
+    points' own order does not route, the error names the order ``"order": "auto"`` routes
+    (at the aimed length if it can, as it would), if there is one."""
     try:
-        return build_template(model, points, printer, min_length_mm, gap_mm, seed)
+        return build_template(model, points, printer, lengths_mm[1], gap_mm, seed)
     except InputError as failure:
-        order = (order_that_routes(model, points, printer, min_length_mm, gap_mm, seed)
+        order = (order_that_routes(model, points, printer, lengths_mm, gap_mm, seed)
                  if points.order == "given" else None)
         if order is None:
             raise
-        raise InputError(f"{failure}; they do route in the order {', '.join(order)}: list "
-                         "the touchpoints in that order, or set \"order\": \"auto\" in "
-                         "the points file") from failure
+        raise InputError(f"{failure}; {order_advice(points, order)}") from failure
 
 
 def _request(prepared: _Prepared, printer: Profile, trace: Profile,

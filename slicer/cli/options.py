@@ -147,9 +147,13 @@ def load_run_profiles(args: argparse.Namespace) -> tuple[Any, Any, Any]:
 
 
 def load_run_profiles_with_overrides(args: argparse.Namespace) -> tuple[Any, Any, Any, Any]:
-    """Printer, body and trace material and board, with the run's ``--set`` applied."""
+    """Printer, body and trace material and board, with the run's ``--set`` applied (and the
+    board's settings checked against each other)."""
+    from tpslice.electrical.design import check_board
     from tpslice.profiles.overrides import apply_overrides
 
     printer, body, trace = load_run_profiles(args)
     board = load_board(args.board)
-    return apply_overrides(args.set, printer, body, trace, board)
+    profiles = apply_overrides(args.set, printer, body, trace, board)
+    check_board(profiles[3])
+    return profiles

@@ -122,7 +122,7 @@ class DesignParams:
             When its settings contradict each other (an empty r_1 range, a threshold the
             send pin never reaches).
         """
-        _check_board(board)
+        check_board(board)
         constants = Constants(board["electrical.supply_v"], board["electrical.threshold_v"],
                               board["electrical.input_resistance_ohm"],
                               board["design.finger_capacitance_pf"] * 1e-12)
@@ -133,13 +133,19 @@ class DesignParams:
         return cls(constants, limits, board["timing.clock_hz"])
 
 
-def _check_board(board: Profile) -> None:
-    """Settings of a board profile that each pass their own range but not together."""
+def check_board(board: Profile) -> None:
+    """Refuse a board profile whose settings each pass their own range but not together.
+
+    Raises
+    ------
+    InputError
+        One line per contradiction (an empty r_1 range, a threshold not below the supply),
+        naming both settings and where each was set.
+    """
     problems = []
 
     def setting(key: str) -> str:
-        source = board.sources.get(key, "default")
-        return f"{key} {board[key]:g} ({'default' if source == 'default' else source})"
+        return f"{key} {board[key]:g} ({board.sources.get(key, 'default')})"
 
     if board["design.r1_min_ohm"] > board["design.r1_max_ohm"]:
         problems.append(f"board profile {board.name!r}: {setting('design.r1_min_ohm')} is "

@@ -83,6 +83,8 @@ class Points:
         The file they came from.
     notes
         Things worth telling the user (e.g. a selection group that was set aside).
+    selection
+        Whether they came from a selection file (touchpoint ``tpK`` is its group K).
     """
 
     wiring: Wiring
@@ -91,6 +93,7 @@ class Points:
     order: Literal["given", "auto"]
     source: Path
     notes: tuple[str, ...] = ()
+    selection: bool = False
 
 
 def read_points(path: Path, model: Model, printer: Profile,
@@ -189,15 +192,14 @@ def _vector(where: str, field: str, value: Any, problems: list[str],
     if isinstance(value, list) and len(value) == 3 and all(_finite(v) for v in value):
         vector = tuple(float(v) for v in value)
         if unit:
-            # Scaled to its largest component first, so that neither 1e200 nor 1e-200 loses
-            # its direction to overflow or underflow.
-            largest = max(abs(v) for v in vector)
-            if largest == 0:
+            # hypot scales as it goes: neither 1e200 nor 1e-200 loses its direction to
+            # overflow or underflow, as squaring them would.
+            length = math.hypot(*vector)
+            if length == 0:
                 problems.append(f"{where}.{field}: {value} has no direction; give a non-zero "
                                 "[nx, ny, nz] or leave it out")
                 return None
-            scaled = tuple(v / largest for v in vector)
-            vector = tuple(v / math.hypot(*scaled) for v in scaled)
+            vector = tuple(v / length for v in vector)
         return vector  # type: ignore[return-value]
     what = "[nx, ny, nz]" if unit else "[x, y, z] in mm"
     problems.append(f"{where}.{field}: {json.dumps(value)} must be 3 finite numbers {what}")
@@ -331,7 +333,8 @@ def _from_selection(path: Path, groups: list, model: Model, wiring: Wiring,
                          "of a double-wire selection and not used with --wiring single")
     touchpoints = [replace(group_point(g, f"tp{k}"), normal=None)
                    for k, g in enumerate(touch_groups, 1)]
-    return Points(wiring, tuple(connections), tuple(touchpoints), "given", path, tuple(notes))
+    return Points(wiring, tuple(connections), tuple(touchpoints), "given", path, tuple(notes),
+                  selection=True)
 
 
 def check_on_model(points: Points, model: Model, printer: Profile) -> Points:

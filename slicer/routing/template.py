@@ -210,16 +210,46 @@ def build_template(model: Model, points: Points, printer: Profile,
 
 
 def order_that_routes(model: Model, points: Points, printer: Profile,
-                      resistor_min_length_mm: float | Sequence[float] = 0.0,
-                      insulation_gap_mm: float = 0.4, seed: int = 0) -> tuple[str, ...] | None:
-    """The touchpoint names in the series order ``"order": "auto"`` would route, for points
-    whose own order does not route; None when no order tried routes either."""
-    try:
-        template = build_template(model, replace(points, order="auto"), printer,
-                                  resistor_min_length_mm, insulation_gap_mm, seed)
-    except InputError:
-        return None
-    return tuple(t.name for t in template.touchpoints)
+                      resistor_min_lengths_mm: Sequence[float], insulation_gap_mm: float = 0.4,
+                      seed: int = 0) -> tuple[str, ...] | None:
+    """The series order ``"order": "auto"`` routes the points in, for points whose own order
+    does not route.
+
+    Parameters
+    ----------
+    model, points, printer, insulation_gap_mm, seed
+        As for `build_template`.
+    resistor_min_lengths_mm
+        The lengths every resistor conduit is asked to reach, mm, tried in turn (as the
+        pipeline does: the length it aims for, then the least it accepts).
+
+    Returns
+    -------
+    tuple of str or None
+        The touchpoints' names in the order of the first length that routes; None when none
+        does in any order tried.
+    """
+    for length in resistor_min_lengths_mm:
+        try:
+            template = build_template(model, replace(points, order="auto"), printer, length,
+                                      insulation_gap_mm, seed)
+        except InputError:
+            continue
+        return tuple(t.name for t in template.touchpoints)
+    return None
+
+
+def order_advice(points: Points, order: tuple[str, ...]) -> str:
+    """How to give ``points`` the touchpoint ``order`` (`order_that_routes`), in the terms of
+    their file: names and ``"order"`` for a points file, group numbers for a selection."""
+    file = points.source.name
+    if points.selection:
+        # A selection's touchpoint tpK is its group K (group 0 is the wiring point).
+        groups = ", ".join(name.removeprefix("tp") for name in order)
+        return (f"with the touchpoint groups in the order {groups} they do route: put the "
+                f"groups of {file} in that order")
+    return (f"in the order {', '.join(order)} they do route: list the touchpoints of {file} "
+            "in that order, or set \"order\": \"auto\" in it")
 
 
 #: Routing graphs by voxel grid, kept while the grid lives (routing again reuses them).

@@ -50,11 +50,13 @@ def _pick(args: argparse.Namespace, progress: Progress) -> int:
         raise InputError(f"--port {args.port} must be 0 (any free port) to 65535")
     check_scale(args.scale)
     check_outputs({"-o": args.output}, {"the model": args.model})
+    from tpslice.electrical.design import check_board
     from tpslice.io.mesh import load_model
     from tpslice.pick.server import PickSession, serve
 
     printer, _body, trace = load_run_profiles(args)
     board = load_board(args.board)
+    check_board(board)
     with progress.step("reading the model"):
         model = load_model(args.model, printer, args.scale)
     session = PickSession(model, args.model, args.output, args.wiring or "single", printer,
