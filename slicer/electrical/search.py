@@ -65,13 +65,16 @@ class GridResult:
 def minimum_gap_s(delays_s: np.ndarray) -> np.ndarray:
     """(...) smallest difference between any two of the last axis' delays.
 
-    With a single touchpoint, its delay itself (its gap to "no touch").
+    With a single touchpoint, its delay itself (its gap to "no touch"). Two touchpoints that
+    never reach the threshold (infinite delays) cannot be told apart: their gap is 0.
     """
     delays = np.asarray(delays_s, dtype=float)
     if delays.shape[-1] == 1:
         return delays[..., 0]
     ranked = np.sort(delays, axis=-1)
-    return np.min(np.diff(ranked, axis=-1), axis=-1)
+    with np.errstate(invalid="ignore"):  # inf − inf
+        gaps = np.diff(ranked, axis=-1)
+    return np.min(np.where(np.isnan(gaps), 0.0, gaps), axis=-1)
 
 
 def equal_chain(r1_ohm: np.ndarray, r_ohm: np.ndarray, n: int) -> np.ndarray:

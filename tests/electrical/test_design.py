@@ -194,3 +194,12 @@ def test_board_settings_that_contradict_each_other_are_named(settings: dict[str,
     with pytest.raises(InputError) as failure:
         DesignParams.from_board(changed)
     assert str(failure.value).startswith(f"board profile 'arduino-uno-r4': {message}")
+
+
+def test_touchpoints_that_never_trigger_have_no_gap_between_them() -> None:
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # inf − inf must not warn on the user's terminal
+        gaps = minimum_gap_s(np.array([[np.inf, np.inf, 1e-5], [2e-5, 1e-5, 4e-5]]))
+    assert gaps.tolist() == [0.0, 1e-5]
