@@ -13,6 +13,7 @@ import gc
 import multiprocessing
 import os
 import signal
+import threading
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from typing import Generic, TypeVar
@@ -78,7 +79,12 @@ def parallel_map(function: Callable[[Item], Result], items: Sequence[Item],
         return results
     except BaseException:
         if pool is not None:
-            pool.terminate()  # Ctrl-C or a failure: stop the workers now
+            # Ctrl-C or a failure: stop the workers now. A second Ctrl-C must not cut this
+            # short (an interrupted terminate leaves workers that join then waits for).
+            with _interrupts_ignored():
+                pool.terminate()
+                pool.join()
+            pool = None
         raise
     finally:
         if pool is not None:
@@ -129,10 +135,11 @@ class Background(Generic[Result]):
                 except BaseException:
                     # Ctrl-C (or another signal's exception) while waiting: stop it now.
                     self._outcome = (False, RuntimeError("interrupted"))
-                    self._process.terminate()
+                    with _interrupts_ignored():
+                        self._process.terminate()
+                        self._stop()
                     raise
-                finally:
-                    self._stop()
+                self._stop()
         done, value = self._outcome
         if not done:
             raise value  # type: ignore[misc]
@@ -184,6 +191,20 @@ def _interrupts_held() -> Iterator[None]:
         yield
     finally:
         signal.pthread_sigmask(signal.SIG_SETMASK, held)
+
+
+@contextmanager
+def _interrupts_ignored() -> Iterator[None]:
+    """SIGINT ignored while workers are stopped and joined (main thread only: elsewhere
+    Python delivers no KeyboardInterrupt anyway)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def _start_worker() -> None:

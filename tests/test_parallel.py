@@ -149,6 +149,33 @@ def test_background_work_with_one_job_runs_here_when_asked_for(
     assert calls == [os.getpid()]
 
 
+def test_a_second_ctrl_c_while_workers_are_stopped_does_not_cut_the_stop_short() -> None:
+    # Ctrl-C twice in a row (GNU timeout sends SIGINT to the process and to its group): the
+    # second, landing inside pool.terminate(), left "Pool is still running" or a join that
+    # waited for ever. Here a worker's failure starts the stop and a Ctrl-C lands in it.
+    code = textwrap.dedent("""
+        import os, signal
+        from multiprocessing.pool import Pool
+        from tpslice.parallel import parallel_map
+        terminate = Pool.terminate
+        def interrupted(pool):
+            os.kill(os.getpid(), signal.SIGINT)
+            terminate(pool)
+        Pool.terminate = interrupted
+        def work(item):
+            if item == 3:
+                raise RuntimeError("boom")
+            return item
+        try:
+            parallel_map(work, list(range(8)), jobs=2)
+        except BaseException as error:
+            print(type(error).__name__, error, flush=True)
+    """)
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=60)
+    assert run.stdout == "RuntimeError boom\n", run.stdout + run.stderr[-2000:]
+
+
 def test_an_interrupt_while_waiting_for_background_work_stops_it_at_once(
         monkeypatch: pytest.MonkeyPatch) -> None:
     # A signal whose handler raises (as Ctrl-C raises KeyboardInterrupt) lands while this
