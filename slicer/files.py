@@ -20,6 +20,20 @@ from typing import Any
 from tpslice.errors import InputError, OutputError
 
 
+def beside(label: str, path: Path, suffix: str) -> Path:
+    """The file ``path`` with ``suffix`` instead of its own (what a command reads or writes
+    beside it).
+
+    Raises
+    ------
+    InputError
+        When ``path`` (given as ``label``) names no file, as ``.``, ``..`` or ``""`` do.
+    """
+    if path.name in ("", ".", ".."):
+        raise InputError(f"{label} {str(path)!r} names no file; give the name of a file")
+    return path.with_suffix(suffix)
+
+
 def check_outputs(outputs: Mapping[str, Path | None],
                   inputs: Mapping[str, Path | None] | None = None) -> None:
     """Refuse output paths that could not be written, before any work is done.

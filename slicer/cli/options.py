@@ -61,6 +61,10 @@ def add_json_option(parser: Any, help_text: str = "print the result as JSON") ->
     parser.add_argument("--json", action="store_true", help=help_text)
 
 
+#: Longest length `lengths` takes, mm (a coupon longer than this fits no printer).
+MAX_LENGTH_MM = 1000.0
+
+
 def lengths(text: str) -> tuple[float, ...]:
     """Comma-separated positive lengths, mm; '' or 'none' for none."""
     if text.strip().lower() in ("", "none"):
@@ -74,8 +78,22 @@ def lengths(text: str) -> tuple[float, ...]:
                 f"{part.strip()!r} is not a length in mm; write e.g. 40,80,120") from None
         if not math.isfinite(value) or value <= 0:
             raise argparse.ArgumentTypeError(f"{part.strip()} mm must be a positive length")
+        if value > MAX_LENGTH_MM:
+            raise argparse.ArgumentTypeError(f"{part.strip()} mm is longer than any bed; give "
+                                             f"at most {MAX_LENGTH_MM:g} mm")
         values.append(value)
     return tuple(values)
+
+
+def seed(text: str) -> int:
+    """A seed: a whole number, 0 or more."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{value} must be 0 or more")
+    return value
 
 
 def float_list(text: str) -> tuple[float, ...]:

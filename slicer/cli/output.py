@@ -50,7 +50,7 @@ def emit_table(args: argparse.Namespace, data: Any, rows: list[dict[str, Any]],
         writer.writeheader()
         writer.writerows(rows)
     else:
-        widths = {c: max(len(c), *(len(_cell(r.get(c))) for r in rows)) for c in columns}
+        widths = {c: max([len(c), *(len(_cell(r.get(c))) for r in rows)]) for c in columns}
         print("  ".join(c.rjust(widths[c]) for c in columns))
         for row in rows:
             print("  ".join(_cell(row.get(c)).rjust(widths[c]) for c in columns))

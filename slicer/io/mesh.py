@@ -129,7 +129,7 @@ def load_model(path: Path, printer: Profile, scale: float = 1.0,
         mesh = join_bodies(path, list(bodies), allow_loose)
         _check_closed(path, mesh)
     _check_size(path, mesh, printer, scale)
-    transform = _placement(path, mesh, printer, keep_position)
+    transform = _placement(path, mesh, printer, keep_position, scale)
     mesh.apply_transform(transform)
     grid = voxelize(mesh, printer["template.voxel_fraction"] * float(mesh.extents.max()))
     overlap = grid.self_overlap_mm()
@@ -202,10 +202,17 @@ def _check_closed(path: Path, mesh: trimesh.Trimesh) -> None:
 
 def _check_size(path: Path, mesh: trimesh.Trimesh, printer: Profile, scale: float) -> None:
     extents = mesh.extents
+    if extents is None or len(mesh.faces) == 0 or not float(extents.max()) > 1e-6:
+        # trimesh merges vertices closer than 1e-8: a model that small has nothing left.
+        raise InputError(f"{path}: at --scale {scale:g} the model is under 0.000001 mm, "
+                         "nothing to print; check the file's units and --scale")
     largest = float(extents.max())
     volume = _printable(printer)
     size = " × ".join(f"{e:.3g}" for e in extents)
     if largest < 1.0:
+        if largest * 1000 < 15.0:
+            raise InputError(f"{path}: the model is only {size} mm; give --scale to make it "
+                             "printer millimetres (the model's own units times --scale)")
         raise InputError(f"{path}: the model is only {size} mm; it looks like it is in metres: "
                          f"add --scale {1000 * scale:g}")
     if largest < 15.0 and _fits(extents * 25.4, volume):
@@ -223,7 +230,7 @@ def _fits(extents: np.ndarray, volume: np.ndarray) -> bool:
 
 
 def _placement(path: Path, mesh: trimesh.Trimesh, printer: Profile,
-               keep_position: bool) -> np.ndarray:
+               keep_position: bool, scale: float = 1.0) -> np.ndarray:
     volume = _printable(printer)
     extents = mesh.extents
     size = " × ".join(f"{e:.1f}" for e in extents)
@@ -244,10 +251,14 @@ def _placement(path: Path, mesh: trimesh.Trimesh, printer: Profile,
     elif np.all(extents[[1, 0, 2]] <= volume):
         rotation = trimesh.transformations.rotation_matrix(np.pi / 2, [0, 0, 1])
     else:
-        shrink = float(np.min(np.maximum(volume / extents, volume[[1, 0, 2]] / extents)))
+        # The largest factor that fits in one of the two turns, on top of --scale, rounded
+        # down to two significant digits (so that it still fits).
+        shrink = scale * max(float(np.min(volume / extents)),
+                             float(np.min(volume[[1, 0, 2]] / extents)))
+        digits = 10.0 ** (np.floor(np.log10(shrink)) - 1)
         raise InputError(f"{path}: the model is {size} mm and the printer takes {limit} mm in "
                          f"none of its four 90° turns; scale it down (--scale "
-                         f"{np.floor(shrink * 100) / 100:g} fits)")
+                         f"{np.floor(shrink / digits * (1 + 1e-12)) * digits:.2g} fits)")
     rotated = trimesh.transform_points(mesh.vertices, rotation)
     low, high = rotated.min(axis=0), rotated.max(axis=0)
     centre = np.array([(printer["bed.min_x_mm"] + printer["bed.max_x_mm"]) / 2,

@@ -206,6 +206,9 @@ def _read_toml(path: Path) -> dict[str, Any]:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise ProfileError(f"{path}: broken TOML: {err}; fix the syntax there") from None
+    except RecursionError:
+        raise ProfileError(f"{path}: its arrays or tables nest too deeply to read; a profile "
+                           "holds settings, not nested data") from None
 
 
 def _kind_of(path: Path, document: dict[str, Any]) -> ProfileKind:

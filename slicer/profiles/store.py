@@ -8,6 +8,7 @@ and the file is replaced atomically.
 from __future__ import annotations
 
 import shlex
+import shutil
 import subprocess
 from pathlib import Path
 from typing import Any
@@ -89,7 +90,11 @@ def edit(name: str, editor: str) -> Path:
         raise ProfileError(f"{draft}: cannot be written ({err.strerror}); check the "
                            "permissions of your config directory") from None
     try:
-        command = [*shlex.split(editor), str(draft)]
+        try:
+            command = [*shlex.split(editor), str(draft)]
+        except ValueError as err:
+            raise ProfileError(f"the editor command {editor!r} cannot be read ({err}); set "
+                               "$EDITOR to an editor on your PATH") from None
         try:
             result = subprocess.run(command, check=False)
         except OSError as err:
@@ -98,7 +103,12 @@ def edit(name: str, editor: str) -> Path:
         if result.returncode != 0:
             raise ProfileError(f"the editor {editor!r} exited with status {result.returncode}; "
                                f"{path} was left unchanged")
-        edited = draft.read_text(encoding="utf-8")
+        try:
+            edited = draft.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as err:
+            what = err.strerror if isinstance(err, OSError) else "not UTF-8 text"
+            raise ProfileError(f"the edited file {draft} cannot be read ({what}); {path} was "
+                               "left unchanged") from None
         try:
             check_document(path, read_document(draft), kind)
         except ProfileError as err:
@@ -111,6 +121,14 @@ def edit(name: str, editor: str) -> Path:
         write_file_atomically(path, edited)
         return path
     finally:
+        _remove(draft)
+
+
+def _remove(draft: Path) -> None:
+    """Remove the editor's draft, whatever the editor left there (a file, a folder)."""
+    if draft.is_dir() and not draft.is_symlink():
+        shutil.rmtree(draft, ignore_errors=True)
+    else:
         draft.unlink(missing_ok=True)
 
 

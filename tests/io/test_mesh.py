@@ -129,6 +129,30 @@ def test_a_model_that_fits_in_no_turn_is_refused(
              "in none of its four 90° turns; scale it down (--scale 0.93 fits)", capsys)
 
 
+@pytest.mark.parametrize(("size", "scale", "fits"), [
+    ((250, 320, 40), "1", "0.8"),         # fits turned, at 0.8, not at 0.93 unturned
+    ((3e6, 2e6, 1e6), "1", "0.0001"),     # two significant digits, not "0"
+    ((320, 150, 40), "10", "9.3"),        # on top of the --scale given: 10 × 0.93
+])
+def test_the_scale_that_fits_is_the_largest_of_either_turn(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str], size: tuple[float, ...],
+        scale: str, fits: str) -> None:
+    box = trimesh.creation.box(size)
+    if scale != "1":
+        box.apply_scale(1 / float(scale))
+    _refused(_save(box, tmp_path / "m.stl"), f"scale it down (--scale {fits} fits)", capsys,
+             "--scale", scale)
+
+
+def test_a_model_too_small_for_any_unit_says_so(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = _save(trimesh.creation.box((40, 30, 20)), tmp_path / "m.stl")
+    _refused(path, "at --scale 1e-10 the model is under 0.000001 mm, nothing to print", capsys,
+             "--scale", "1e-10")
+    _refused(_save(trimesh.creation.box((0.004, 0.003, 0.002)), tmp_path / "micro.stl"),
+             "the model is only 0.004 × 0.003 × 0.002 mm; give --scale", capsys)
+
+
 def test_keep_position_outside_the_bed_is_refused(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     _refused(_save(trimesh.creation.box((40, 30, 20)), tmp_path / "m.stl"),

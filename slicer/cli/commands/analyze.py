@@ -15,6 +15,7 @@ from tpslice.cli.options import (
     load_board,
     ohm_list,
     ohm_value,
+    seed,
 )
 from tpslice.cli.output import emit_table, usage
 from tpslice.errors import InputError
@@ -70,7 +71,7 @@ def add_parser(commands: Any, common: argparse.ArgumentParser) -> None:
                             help="spreads of the shift to simulate, pF (default 0,1,2,3,4,5)")
     robustness.add_argument("--trials", type=int, default=100,
                             help="touches per touchpoint per sigma (default 100)")
-    robustness.add_argument("--seed", type=int, default=0, help="simulation seed")
+    robustness.add_argument("--seed", type=seed, default=0, help="simulation seed")
     _output_options(robustness)
     robustness.set_defaults(handler=_analyze_robustness)
 
@@ -106,7 +107,9 @@ def _analyze_scalability(args: argparse.Namespace, progress: Progress) -> int:
     if not 2 <= args.max_n <= 200:
         raise InputError(f"--max-n {args.max_n} is out of range; use 2 to 200")
     check_positive("--min-gap-us", args.min_gap_us)
-    check_positive("--conduit-diameter", args.conduit_diameter)
+    if not 1 <= args.conduit_diameter <= 50:  # the range of template.conduit_diameter_mm
+        raise InputError(f"--conduit-diameter {args.conduit_diameter:g} mm is out of range; "
+                         "use 1 to 50 mm")
     if args.safety is not None and not 0 < args.safety <= 1:
         raise InputError(f"--safety {args.safety:g} must be in (0, 1]; the design uses 0.9")
     params = _board_params(args)
@@ -157,6 +160,10 @@ def _analyze_robustness(args: argparse.Namespace, progress: Progress) -> int:
     return 0
 
 
+#: Largest --max-r of ``analyze optimize``, ohm (the grid's memory grows with it).
+MAX_GRID_R_OHM = 1e8
+
+
 def _analyze_optimise(args: argparse.Namespace, progress: Progress) -> int:
     from tpslice.electrical.analyses import optimise_single_wire
     from tpslice.electrical.plots import optimise_png
@@ -165,6 +172,11 @@ def _analyze_optimise(args: argparse.Namespace, progress: Progress) -> int:
     if not 1 <= args.n <= 200:
         raise InputError(f"--n {args.n} is out of range; use 1 to 200")
     params = _board_params(args)
+    step = params.limits.r_step_ohm
+    if not step <= args.max_r <= MAX_GRID_R_OHM:
+        raise InputError(f"--max-r {args.max_r:g} ohm is out of range: the grid steps by "
+                         f"{step:g} ohm (the board's design.r_step_ohm); use {step:g} to "
+                         f"{MAX_GRID_R_OHM:g}")
     result = optimise_single_wire(args.n, args.max_r, params)
     rows = [{"p": p + 1, "delay_us": d, "initial_v": v}
             for p, (d, v) in enumerate(zip(result["delays_us"], result["initial_v"],

@@ -49,9 +49,9 @@ def add_parser(commands: Any, common: argparse.ArgumentParser) -> None:
 
 
 def _coupon(args: argparse.Namespace, progress: Progress) -> int:
-    from tpslice.files import check_outputs
+    from tpslice.files import beside, check_outputs
 
-    csv_path = args.csv or args.output.with_suffix(".csv")
+    csv_path = args.csv or beside("-o", args.output, ".csv")
     check_outputs({"-o": args.output,
                    "--csv" if args.csv else "the CSV (default: -o with .csv)": csv_path})
     from tpslice.calibration.coupon_files import write_coupon_files

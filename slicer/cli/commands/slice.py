@@ -14,6 +14,7 @@ from tpslice.cli.options import (
     add_set_option,
     check_scale,
     load_run_profiles_with_overrides,
+    seed,
 )
 from tpslice.cli.output import duration
 from tpslice.errors import InputError
@@ -35,7 +36,7 @@ def add_parser(commands: Any, common: argparse.ArgumentParser) -> None:
                         help="also draw the conduits and points: in three views (.png), or "
                              "as a 3D page with the planned traces (.html)")
     add_board_option(slice_, "board profile with the design parameters")
-    slice_.add_argument("--seed", type=int, default=0, help="seed of the optimisation")
+    slice_.add_argument("--seed", type=seed, default=0, help="seed of the optimisation")
     slice_.add_argument("--wiring", choices=("single", "double"),
                         help="one wire or two (default: the points file's, else single)")
     slice_.add_argument("--scale", type=float, default=1.0,
@@ -65,12 +66,12 @@ def add_parser(commands: Any, common: argparse.ArgumentParser) -> None:
 
 def _slice(args: argparse.Namespace, progress: Progress) -> int:
     """Design (and unless --design-only, print) the model; write the files; summarise."""
-    from tpslice.files import check_outputs, write_files_atomically
+    from tpslice.files import beside, check_outputs, write_files_atomically
 
     check_scale(args.scale)
     if args.output is None and not args.design_only:
         raise InputError("give -o OUT.gcode, or --design-only --report design.json")
-    report_path = args.report or (args.output.with_suffix(".json") if args.output else None)
+    report_path = args.report or (beside("-o", args.output, ".json") if args.output else None)
     if args.design_only and report_path is None:
         raise InputError("--design-only needs --report design.json (where to write the design)")
     if args.design_only and args.field:

@@ -48,6 +48,7 @@ def add_parser(commands: Any, common: argparse.ArgumentParser) -> None:
 
 
 def _verify(args: argparse.Namespace, progress: Progress) -> int:
+    from tpslice.files import beside
     from tpslice.gcode.reader import read_gcode
     from tpslice.verify.check import verify
     from tpslice.verify.report import read_report
@@ -58,8 +59,8 @@ def _verify(args: argparse.Namespace, progress: Progress) -> int:
     printer, _body, trace, board = load_run_profiles_with_overrides(args)
     report_path = args.report
     if report_path is None and not args.no_report:
-        beside = args.gcode.with_suffix(".json")
-        report_path = beside if beside.is_file() else None
+        next_to = beside("the G-code file", args.gcode, ".json")
+        report_path = next_to if next_to.is_file() else None
     with progress.step("reading the G-code"):
         try:
             text = args.gcode.read_text(encoding="utf-8")
