@@ -349,7 +349,7 @@ def check_on_model(points: Points, model: Model, printer: Profile) -> Points:
     mesh = model.mesh
     everything = (*points.connections, *points.touchpoints)
     positions = model.to_printer(np.array([p.position_mm for p in everything]))
-    _, distance, faces = trimesh.proximity.closest_point(mesh, positions)
+    on_surface, distance, faces = trimesh.proximity.closest_point(mesh, positions)
     tolerance = printer["template.surface_tolerance_mm"]
     problems = []
     for point, gap in zip(everything, distance, strict=True):
@@ -366,7 +366,8 @@ def check_on_model(points: Points, model: Model, printer: Profile) -> Points:
     connections = tuple(filled[:len(points.connections)])
     touchpoints = tuple(filled[len(points.connections):])
     problems += _overlaps(points.source, connections, touchpoints, printer)
-    problems += _thin_spots(points.source, model, touchpoints, printer)
+    problems += _thin_spots(points.source, model, touchpoints,
+                            on_surface[len(connections):], printer)
     if problems:
         raise InputError(*problems)
     return replace(points, connections=connections, touchpoints=touchpoints)
@@ -405,12 +406,13 @@ def _overlaps(source: Path, connections: tuple[Point, ...], touchpoints: tuple[P
 
 
 def _thin_spots(source: Path, model: Model, touchpoints: tuple[Point, ...],
-                printer: Profile) -> list[str]:
+                on_surface_mm: np.ndarray, printer: Profile) -> list[str]:
     """Touchpoints where the solid is too thin for a conduit centreline to stay the keep-out
-    inside both faces."""
+    inside both faces, measured from the surface point nearest each ((k, 3) printer mm: a
+    point given a little off the surface is measured from the surface)."""
     needed = 2 * printer["template.keep_out_mm"]
     mesh = model.mesh
-    origins = model.to_printer(np.array([p.position_mm for p in touchpoints]))
+    origins = np.asarray(on_surface_mm, float)
     inward = -model.directions_to_printer(np.array([p.normal for p in touchpoints]))
     # Start a little inside, past the facets that meet at the point on a curved surface.
     starts = origins + inward * 0.05

@@ -50,6 +50,18 @@ def test_a_good_file_is_read_with_normals_filled_in(tmp_path: Path, model_path: 
     assert points.touchpoints[1].position_mm == (5.0, 10.0, 10.0)  # the file's coordinates
 
 
+@pytest.mark.parametrize("off_mm", [-0.8, 0.1, 0.5, 0.8])
+def test_a_touchpoint_a_little_off_the_surface_is_measured_from_the_surface(
+        tmp_path: Path, model_path: Path, off_mm: float) -> None:
+    # Within the surface tolerance either side: the 20 mm block is thick enough under it
+    # (measured from the point itself, 0.1 mm above the top read as 0.1 mm thick).
+    model = load_model(model_path, printer())
+    document = _good()
+    document["touchpoints"][0]["position"] = [-20, 0, 10 + off_mm]
+    points = read_points(_write(tmp_path, document), model, printer())
+    assert points.touchpoints[0].position_mm == (-20.0, 0.0, 10 + off_mm)
+
+
 @pytest.mark.parametrize("scale", [1e-200, 1e-5, 3.0, 1e200, 1e308])
 def test_a_normal_keeps_its_direction_at_any_scale(tmp_path: Path, model_path: Path,
                                                    scale: float) -> None:
