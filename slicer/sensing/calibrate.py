@@ -137,6 +137,10 @@ class Calibration:
         return result
 
 
+#: Longest delay or spread a calibration can hold, µs: a reading times out long before.
+_LONGEST_US = 1e6
+
+
 def _check_values(path: Path, calibration: Calibration) -> None:
     names = [c.name for c in calibration.classes]
     twice = sorted({n for n in names if names.count(n) > 1})
@@ -144,11 +148,11 @@ def _check_values(path: Path, calibration: Calibration) -> None:
         raise InputError(f"{path}: class {twice[0]!r} is in the calibration twice; "
                          "calibrate again")
     for c in calibration.classes:
-        if not (math.isfinite(c.mean_us) and math.isfinite(c.std_us) and c.std_us > 0
+        if not (0 <= c.mean_us <= _LONGEST_US and 0 < c.std_us <= _LONGEST_US
                 and c.count >= 2):
             raise InputError(f"{path}: class {c.name!r} has mean_us {c.mean_us:g}, std_us "
-                             f"{c.std_us:g} and count {c.count} (finite, std above 0, two "
-                             "readings at least); calibrate again")
+                             f"{c.std_us:g} and count {c.count} (0 to {_LONGEST_US:g} µs, std "
+                             "above 0, two readings at least); calibrate again")
         if not 1 <= c.touches <= c.count // 2:
             raise InputError(f"{path}: class {c.name!r} has touches {c.touches} for count "
                              f"{c.count} (one touch at least, of two readings each at "

@@ -35,7 +35,11 @@ def _class(name: str, mean_us: float, std_us: float = 0.2, count: int = 50) -> d
     ([_class("none", 1.0), _class("a", 6.0), _class("a", 12.0)],
      "class 'a' is in the calibration twice"),
     ([_class("none", 1.0), _class("a", 6.0, std_us=0.0)],
-     "class 'a' has mean_us 6, std_us 0 and count 50 (finite, std above 0"),
+     "class 'a' has mean_us 6, std_us 0 and count 50 (0 to 1e+06 µs, std above 0"),
+    # Past any reading's timeout (it crashed the recogniser): a corrupt file.
+    ([_class("none", 1.0), _class("a", 1e308)], "class 'a' has mean_us 1e+308"),
+    ([_class("none", 1.0), _class("a", 6.0, std_us=1e308)], "class 'a' has mean_us 6, std_us "
+                                                             "1e+308"),
     ([_class("none", 1.0, std_us=-0.1), _class("a", 6.0)], "class 'none' has mean_us 1, std_us"),
     ([_class("none", float("nan")), _class("a", 6.0)], "class 'none' has mean_us nan"),
     ([_class("none", 1.0), _class("a", 6.0, count=1)],
