@@ -9,6 +9,7 @@ values; what a key means is said here.
 
 from __future__ import annotations
 
+import re
 import string
 from dataclasses import dataclass
 from typing import Any, Literal
@@ -42,6 +43,8 @@ class Key:
         For G-code templates: the ``{names}`` that ``str.format_map`` fills in.
     conductive_only
         Only meaningful for conductive materials (hidden for the others).
+    command
+        One G-code command written as it is (a G, M or T code and its parameters).
     """
 
     name: str
@@ -53,6 +56,7 @@ class Key:
     choices: tuple[str, ...] | None = None
     placeholders: tuple[str, ...] | None = None
     conductive_only: bool = False
+    command: bool = False
 
     @property
     def unit(self) -> str:
@@ -83,7 +87,14 @@ class Key:
             found.append(f"{value!r} is not one of {', '.join(self.choices)}")
         if self.placeholders is not None:
             found.extend(_template_problems(value, self.placeholders))
+        if self.command and not _COMMAND.fullmatch(value):
+            found.append(f"{value!r} is not one G-code command (a G, M or T code and its "
+                         f"parameters on one line, e.g. {self.default})")
         return found
+
+
+#: One G-code command: its code, then parameters (letters and numbers), no comment.
+_COMMAND = re.compile(r"[GMT]\d+(\.\d+)?( +[A-Z][-+]?[0-9.]*)*")
 
 
 _UNIT_SUFFIXES = (
@@ -239,7 +250,7 @@ PRINTER_KEYS: tuple[Key, ...] = (
         "M205 V: the J1 firmware's corner velocity, its jerk (OrcaSlicer J1: 10).", 0.1, 20),
     Key("toolchange.park_command", str, "M2000 S200 V250 A6000",
         "Sent after T<n> to park the idle head (J1S: works in prints started from the "
-        "touchscreen, not when streamed over USB)."),
+        "touchscreen, not when streamed over USB).", command=True),
     Key("toolchange.duration_s", float, 5.0,
         "Time a tool change takes besides the heat wait (lift, park, settle), for the "
         "print-time estimate.", 0, 600),

@@ -100,3 +100,15 @@ def test_a_print_needs_both_tools(run_profiles: tuple[Profile, ...]) -> None:
         apply_overrides(["printer.extruder.count=1"], *run_profiles)
     assert str(failure.value) == ("--set 'printer.extruder.count=1': extruder.count 1 is out "
                                   "of range: allowed only 2")
+
+
+@pytest.mark.parametrize("command", ["{", "M2000 ; park", "", "park"])
+def test_a_park_command_must_be_one_gcode_command(run_profiles: tuple[Profile, ...],
+                                                  command: str) -> None:
+    # '{' was written as it was: 133 lines the printer ignores, and no head parked.
+    with pytest.raises(InputError) as failure:
+        apply_overrides([f"printer.toolchange.park_command={command}"], *run_profiles)
+    assert f"toolchange.park_command {command!r} is not one G-code command" in str(
+        failure.value)
+    changed = apply_overrides(["printer.toolchange.park_command=M2000 S200"], *run_profiles)
+    assert changed[0]["toolchange.park_command"] == "M2000 S200"
