@@ -46,6 +46,7 @@ from tpslice.model.toolpath import BODY_TOOL, CONDUCTIVE_TOOL
 from tpslice.model.trace_geometry import TraceGeometry
 from tpslice.parallel import parallel_map
 from tpslice.planning.body.overhangs import Overhang, overhang_areas, overhang_groups
+from tpslice.planning.body.prime_tower import check_tower_room
 from tpslice.planning.conductive import SweptSolid
 from tpslice.planning.print_plan import plan_print
 from tpslice.planning.resistor.conductor import TraceError
@@ -330,6 +331,8 @@ def _design_on_planned(prepared: _Prepared, model_path: Path, points_path: Path,
         try:
             with step("slicing the model"):
                 slices = slice_model(prepared.template, printer, sections)
+                if sections is None:  # no room for the towers: say so before the planning
+                    check_tower_room(slices.sections, printer)
                 sections = slices.sections
             with step("threading the serpentines"):
                 full = plan_traces(slices, prepared.geometry, threaded)

@@ -17,10 +17,11 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 from shapely.geometry import box
+from shapely.geometry.base import BaseGeometry
 
 from tpslice.errors import InputError
 from tpslice.geometry.fill import join_zigzag, perimeter_loops, rectilinear_lines, solid_fill
-from tpslice.model.toolpath import Feature, Toolpath
+from tpslice.model.toolpath import BODY_TOOL, CONDUCTIVE_TOOL, Feature, Toolpath
 from tpslice.profiles import Profile
 
 #: A tower stands this far from the model's bounding box, mm.
@@ -122,6 +123,23 @@ def place_towers(bounds_xy_mm: tuple[float, float, float, float], printer: Profi
                 "model down with --scale or set a smaller prime_tower.size_mm")
         towers[tool] = PrimeTower((round(cx, 3), round(cy, 3)), size, brim, side)
     return towers
+
+
+def check_tower_room(sections: tuple[BaseGeometry, ...] | list[BaseGeometry],
+                     printer: Profile) -> None:
+    """Refuse a model that leaves no room beside it for both tools' towers, as soon as it is
+    sliced (`place_towers` would at the end of the planning, on the same bounds).
+
+    Raises
+    ------
+    InputError
+        As `place_towers`.
+    """
+    boxes = np.array([s.bounds for s in sections if not s.is_empty])
+    if len(boxes):
+        place_towers((float(boxes[:, 0].min()), float(boxes[:, 1].min()),
+                      float(boxes[:, 2].max()), float(boxes[:, 3].max())), printer,
+                     (BODY_TOOL, CONDUCTIVE_TOOL))
 
 
 def tower_toolpaths(tower: PrimeTower, layer_index: int, z_mm: float, height_mm: float,
