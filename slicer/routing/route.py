@@ -217,8 +217,13 @@ def _route_one(graph: RoutingGraph, grid: VoxelGrid, endpoints: list[Endpoint],
 
 def _candidates(graph: RoutingGraph, endpoint: Endpoint, blocked: np.ndarray) -> np.ndarray:
     """Nodes a conduit may end at for this point: within its reach, not blocked."""
-    near = graph.near(endpoint.target_mm, endpoint.reach_mm)
-    near = near[~blocked[near]]
+    within = graph.near(endpoint.target_mm, endpoint.reach_mm)
+    near = within[~blocked[within]]
+    if len(near) == 0 and len(within):
+        raise RoutingError(f"no conduit can reach {endpoint.name!r}: within "
+                           f"{endpoint.reach_mm:g} mm of it, the model's room for a conduit "
+                           "lies in what other points' solids keep clear; move the points "
+                           "apart")
     if len(near) == 0:
         distance = graph.tree.query(endpoint.target_mm)[0]
         raise RoutingError(f"no conduit can reach {endpoint.name!r}: the nearest point deep "

@@ -1,5 +1,7 @@
-"""Touchpoints listed in an order whose conduits do not fit: the error says which order does,
-and that order really routes (benchmarks/inputs.py's remote, buttons in reading order)."""
+"""What routing tells the user when conduits do not fit: touchpoints listed in an order
+whose conduits do not fit are told which order does, and that order really routes
+(benchmarks/inputs.py's remote, buttons in reading order); a point whose room other solids
+keep clear is told so, not that the model is too thin."""
 
 from __future__ import annotations
 
@@ -73,3 +75,28 @@ def test_the_cli_gives_that_as_one_line_and_writes_nothing(
     assert len(error.strip().splitlines()) == 1
     assert "they do route: list the touchpoints" in error
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_point_whose_room_other_solids_keep_clear_is_told_so(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # Deep enough nodes lie within reach of 'a', but the 50 mm wiring cylinder's clearance
+    # takes them: "the nearest point deep enough is 3.7 mm away (at most 7.25 mm)" was
+    # the contradiction this said before.
+    import trimesh
+
+    model = tmp_path / "box.stl"
+    trimesh.creation.box((60, 60, 20)).export(model)
+    points = tmp_path / "points.json"
+    points.write_text(json.dumps({
+        "version": 1, "wiring": "single",
+        "connections": [{"name": "wire", "position": [0, -30, 0], "normal": [0, -1, 0]}],
+        "touchpoints": [{"name": "a", "position": [-15, -10, 10]},
+                        {"name": "b", "position": [-15, 15, 10]},
+                        {"name": "c", "position": [15, 15, 10]}]}))
+    assert run_cli("-q", str(model), str(points), "--design-only", "--report",
+                   str(tmp_path / "r.json"), "--set",
+                   "printer.template.wiring_diameter_mm=50") == 2
+    error = capsys.readouterr().err.strip()
+    assert error == (f"tpslice: error: {points}: no conduit can reach 'a': within 7.25 mm of "
+                     "it, the model's room for a conduit lies in what other points' solids "
+                     "keep clear; move the points apart")
