@@ -361,6 +361,15 @@ def check_on_model(points: Points, model: Model, printer: Profile) -> Points:
         raise InputError(*problems)
     # Normals go back to file coordinates (the placement is a rotation and a shift).
     normals = mesh.face_normals[faces] @ model.transform[:3, :3]
+    for point, surface in zip(everything, normals, strict=True):
+        if point.normal is not None and float(np.dot(point.normal, surface)) < _LEAST_COS:
+            angle = math.degrees(math.acos(float(np.clip(np.dot(point.normal, surface), -1, 1))))
+            problems.append(f"{points.source}: point {point.name!r} has normal "
+                            f"{_fmt(point.normal)}, {angle:.0f}° from the surface's outward "
+                            f"normal {_fmt(tuple(surface))} there; give one pointing out of "
+                            "the model or leave it out")
+    if problems:
+        raise InputError(*problems)
     filled = [replace(p, normal=p.normal or tuple(map(float, n)))
               for p, n in zip(everything, normals, strict=True)]
     connections = tuple(filled[:len(points.connections)])
@@ -371,6 +380,10 @@ def check_on_model(points: Points, model: Model, printer: Profile) -> Points:
     if problems:
         raise InputError(*problems)
     return replace(points, connections=connections, touchpoints=touchpoints)
+
+
+#: A given normal further than 80° from the surface's points along or into it.
+_LEAST_COS = math.cos(math.radians(80.0))
 
 
 def _radius(point: Point, printer: Profile) -> float:

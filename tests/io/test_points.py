@@ -215,3 +215,15 @@ def test_a_selection_for_another_model_is_refused(tmp_path: Path, model_path: Pa
                                                   capsys: pytest.CaptureFixture[str]) -> None:
     _bad(tmp_path, model_path, [[0, 1, 2], [999, 1000]], "group 1 names triangle 333, but",
          capsys)
+
+
+@pytest.mark.parametrize(("normal", "angle"), [([0, 1, 0], 90), ([1, 0, 0], 180)])
+def test_a_wiring_normal_along_or_into_the_surface_is_refused(
+        tmp_path: Path, model_path: Path, normal: list[int], angle: int,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    # It set the wire's direction (and was blamed on the model's thickness).
+    document = _good()
+    document["connections"][0]["normal"] = normal
+    _bad(tmp_path, model_path, document,
+         f"point 'wire' has normal [{normal[0]:.2f}, {normal[1]:.2f}, {normal[2]:.2f}], "
+         f"{angle}° from the surface's outward normal [-1.00, 0.00, 0.00] there", capsys)
