@@ -221,6 +221,12 @@ def _check_size(path: Path, mesh: trimesh.Trimesh, printer: Profile, scale: floa
 
 
 def _printable(printer: Profile) -> np.ndarray:
+    for axis in ("x", "y"):
+        low, high = printer[f"bed.min_{axis}_mm"], printer[f"bed.max_{axis}_mm"]
+        if not low < high:
+            raise InputError(f"printer profile {printer.name!r}: bed.min_{axis}_mm {low:g} is "
+                             f"not below bed.max_{axis}_mm {high:g}; the bed has no width "
+                             f"in {axis.upper()}: make the minimum the smaller")
     return np.array([printer["bed.max_x_mm"] - printer["bed.min_x_mm"],
                      printer["bed.max_y_mm"] - printer["bed.min_y_mm"], printer["bed.max_z_mm"]])
 

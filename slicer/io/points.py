@@ -243,7 +243,8 @@ def _from_v1(path: Path, document: Any, wiring: Wiring | None) -> Points:
     for key in ("version", "connections", "touchpoints"):
         if key not in document:
             problems.append(f"{path}: missing {key!r}")
-    if "version" in document and document["version"] != 1:
+    version = document.get("version", 1)
+    if "version" in document and (version != 1 or isinstance(version, bool)):
         problems.append(f"{path}: version {json.dumps(document['version'])} is not supported; "
                         "this tpslice reads version 1")
     mode = document.get("wiring", wiring or "single")

@@ -226,3 +226,10 @@ def test_a_scale_that_overflows_is_named(tmp_path: Path) -> None:
     assert "12 triangle(s) have coordinates that are not numbers or beyond 1e+09 mm after " \
            "--scale 1e+307" in caught.value.problems[0]
     assert caught.value.problems[0].endswith("; export the model again or check --scale")
+
+
+def test_a_bed_with_no_width_is_named(tmp_path: Path,
+                                      capsys: pytest.CaptureFixture[str]) -> None:
+    _refused(_save(trimesh.creation.box((40, 30, 20)), tmp_path / "m.stl"),
+             "printer profile 'snapmaker-j1s': bed.min_x_mm 1000 is not below bed.max_x_mm 312",
+             capsys, "--set", "printer.bed.min_x_mm=1000")
