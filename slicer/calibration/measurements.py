@@ -21,6 +21,8 @@ from tpslice.errors import CalibrationError
 
 KINDS = ("horizontal", "vertical", "serpentine")
 _REQUIRED = ("kind", "length_mm", "ohms")
+#: Largest resistance a measurement may be, Ω (a coupon reading more is open).
+MAX_OHMS = 1e10
 #: What a serpentine row needs besides the required columns (``tpslice coupon`` writes them).
 TERM_COLUMNS = ("xy_mm", "z_mm", "corner_mm")
 _OHMS = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([kKmM]?)\s*"
@@ -141,6 +143,10 @@ def read_measurements(path: Path) -> MeasurementFile:
         elif ohms <= 0:
             row_problems.append(f"{where}: ohms {record['ohms']} must be positive; "
                                 "re-measure that coupon")
+        elif ohms > MAX_OHMS:
+            row_problems.append(f"{where}: ohms {record['ohms']} is past any multimeter's "
+                                f"range ({MAX_OHMS:g} Ω); an open coupon is left out, not "
+                                "written down: re-measure it or delete its row")
         terms = _serpentine_terms(record, where, row_problems) if kind == "serpentine" else None
         problems += row_problems
         if not row_problems:

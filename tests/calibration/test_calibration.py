@@ -147,6 +147,8 @@ def _csv(tmp_path: Path, body: str) -> Path:
     ("kind,length_mm,sample,ohms\nhorizontal,forty,1,10\n",
      "line 2: length_mm 'forty' is not a number"),
     ("kind,length_mm,sample,ohms\nhorizontal,40,1,-10\n", "line 2: ohms -10 must be positive"),
+    ("kind,length_mm,sample,ohms\nhorizontal,40,1,1e308\n",
+     "line 2: ohms 1e308 is past any multimeter's range"),
     ("kind,length_mm,sample,ohms\nhorizontal,40,1,10,7\n", "line 2: has 5 fields"),
     ("kind,length,ohms\nhorizontal,40,10\n", "line 1: the header lacks column 'length_mm'"),
     ("kind,length_mm,sample,ohms\nhorizontal,40,1,10\nhorizontal,40,2,11\nhorizontal,40,3,12\n",
