@@ -187,6 +187,10 @@ def _finite(value: Any) -> bool:
         return False
 
 
+#: Farthest a point's coordinate may be from the origin, mm (the model is checked after).
+_FARTHEST_MM = 1e6
+
+
 def _vector(where: str, field: str, value: Any, problems: list[str],
             unit: bool = False) -> tuple[float, float, float] | None:
     if isinstance(value, list) and len(value) == 3 and all(_finite(v) for v in value):
@@ -200,6 +204,11 @@ def _vector(where: str, field: str, value: Any, problems: list[str],
                                 "[nx, ny, nz] or leave it out")
                 return None
             vector = tuple(v / length for v in vector)
+        elif max(abs(v) for v in vector) > _FARTHEST_MM:
+            shown = ", ".join(f"{v:g}" for v in vector)
+            problems.append(f"{where}.{field}: [{shown}] is past any printer (more than "
+                            f"{_FARTHEST_MM:g} mm out); give the point in the model's units")
+            return None
         return vector  # type: ignore[return-value]
     what = "[nx, ny, nz]" if unit else "[x, y, z] in mm"
     problems.append(f"{where}.{field}: {json.dumps(value)} must be 3 finite numbers {what}")

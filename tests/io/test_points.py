@@ -96,6 +96,8 @@ def _edit(change) -> dict:
     (lambda d: d.update(touchpoint=[]), "unknown field 'touchpoint'; did you mean 'touchpoints'?"),
     (lambda d: d.update(version=2), "version 2 is not supported; this tpslice reads version 1"),
     (lambda d: d.update(version=True), "version true is not supported"),
+    (lambda d: d["touchpoints"][0].update(position=[1e308, 0, 10]),
+     "touchpoints[0] ('left').position: [1e+308, 0, 10] is past any printer"),
     (lambda d: d.update(wiring="triple"), 'wiring "triple" must be "single" or "double"'),
     (lambda d: d.update(order="random"), 'order "random" must be "given" or "auto"'),
     (lambda d: d["touchpoints"][1].update(position=[5, 10]),
