@@ -133,20 +133,7 @@ def read_measurements(path: Path) -> MeasurementFile:
                                 "write the trace length in mm")
         elif length <= 0:
             row_problems.append(f"{where}: length_mm {record['length_mm']} must be positive")
-        ohms = _ohms(record["ohms"])
-        if record["ohms"] == "":
-            row_problems.append(f"{where}: ohms is empty; fill in the measured resistance "
-                                "or delete the row")
-        elif ohms is None:
-            row_problems.append(f"{where}: ohms {record['ohms']!r} is not a resistance; write "
-                                "a number of ohms such as 11200 or 11.2k")
-        elif ohms <= 0:
-            row_problems.append(f"{where}: ohms {record['ohms']} must be positive; "
-                                "re-measure that coupon")
-        elif ohms > MAX_OHMS:
-            row_problems.append(f"{where}: ohms {record['ohms']} is past any multimeter's "
-                                f"range ({MAX_OHMS:g} Ω); an open coupon is left out, not "
-                                "written down: re-measure it or delete its row")
+        ohms = _measured_ohms(where, record["ohms"], row_problems)
         terms = _serpentine_terms(record, where, row_problems) if kind == "serpentine" else None
         problems += row_problems
         if not row_problems:
@@ -193,6 +180,26 @@ def _number(text: str) -> float | None:
     except ValueError:
         return None
     return value if math.isfinite(value) else None
+
+
+def _measured_ohms(where: str, text: str, problems: list[str]) -> float | None:
+    """The ohms column of one row, or None with the problem added to ``problems``."""
+    ohms = _ohms(text)
+    if text == "":
+        problems.append(f"{where}: ohms is empty; fill in the measured resistance or delete "
+                        "the row")
+    elif ohms is None:
+        problems.append(f"{where}: ohms {text!r} is not a resistance; write a number of ohms "
+                        "such as 11200 or 11.2k")
+    elif ohms <= 0:
+        problems.append(f"{where}: ohms {text} must be positive; re-measure that coupon")
+    elif ohms > MAX_OHMS:
+        problems.append(f"{where}: ohms {text} is past any multimeter's range ({MAX_OHMS:g} "
+                        "Ω); an open coupon is left out, not written down: re-measure it or "
+                        "delete its row")
+    else:
+        return ohms
+    return None
 
 
 def parse_ohms(text: str) -> float | None:
