@@ -94,7 +94,7 @@ class Key:
 
 
 #: One G-code command: its code, then parameters (letters and numbers), no comment.
-_COMMAND = re.compile(r"[GMT]\d+(\.\d+)?( +[A-Z][-+]?[0-9.]*)*")
+_COMMAND = re.compile(r" *[GMT]\d+(\.\d+)?( +[A-Z][-+]?[0-9.]*)* *")
 
 
 _UNIT_SUFFIXES = (
