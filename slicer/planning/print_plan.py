@@ -26,7 +26,7 @@ from tpslice.planning.body.bridges import BridgeSettings, solid_below
 from tpslice.planning.body.gap_fill import MAX_GAP_LINE_MM, channel_fill, gap_midlines
 from tpslice.planning.body.layers import assemble_layers, first_tool, purge_lines
 from tpslice.planning.body.overhangs import overhang_areas
-from tpslice.planning.body.prime_tower import PRIME_SPEED_MM_S, place_towers
+from tpslice.planning.body.prime_tower import PRIME_SPEED_MM_S, place_towers, sections_bounds
 from tpslice.planning.body.region import body_paths, interiors
 from tpslice.planning.body.supports import (
     SupportSettings,
@@ -254,7 +254,7 @@ def _assemble(slices: Slices, layer_paths: list[list[Toolpath]], printer: Profil
     every = (layer_paths if in_order is None
              else [[*a, *b] for a, b in zip(layer_paths, in_order, strict=True)])
     used = sorted({p.extruder for paths in every for p in paths})
-    bounds = shapely.union_all([s for s in slices.sections if not s.is_empty]).bounds
+    bounds = sections_bounds(slices.sections)
     towers = place_towers(bounds, printer, tuple(used)) if len(used) > 1 else {}
     layers = assemble_layers(layer_paths, [(i + 1) * h for i in range(count)], [h] * count,
                              towers, materials, PRIME_SPEED_MM_S,

@@ -21,6 +21,7 @@ from tpslice.cli.output import emit_table, usage
 from tpslice.errors import InputError
 from tpslice.files import check_outputs
 from tpslice.profiles.defaults import DEFAULT_PRINTER, DEFAULT_TRACE_MATERIAL
+from tpslice.profiles.schema import SCHEMAS
 from tpslice.progress import Progress
 
 
@@ -107,9 +108,10 @@ def _analyze_scalability(args: argparse.Namespace, progress: Progress) -> int:
     if not 2 <= args.max_n <= 200:
         raise InputError(f"--max-n {args.max_n} is out of range; use 2 to 200")
     check_positive("--min-gap-us", args.min_gap_us)
-    if not 1 <= args.conduit_diameter <= 50:  # the range of template.conduit_diameter_mm
+    diameter = SCHEMAS["printer"]["template.conduit_diameter_mm"]
+    if not diameter.minimum <= args.conduit_diameter <= diameter.maximum:
         raise InputError(f"--conduit-diameter {args.conduit_diameter:g} mm is out of range; "
-                         "use 1 to 50 mm")
+                         f"use {diameter.minimum:g} to {diameter.maximum:g} mm")
     if args.safety is not None and not 0 < args.safety <= 1:
         raise InputError(f"--safety {args.safety:g} must be in (0, 1]; the design uses 0.9")
     params = _board_params(args)

@@ -135,11 +135,20 @@ def check_tower_room(sections: tuple[BaseGeometry, ...] | list[BaseGeometry],
     InputError
         As `place_towers`.
     """
+    bounds = sections_bounds(sections)
+    if bounds is not None:
+        place_towers(bounds, printer, (BODY_TOOL, CONDUCTIVE_TOOL))
+
+
+def sections_bounds(sections: tuple[BaseGeometry, ...] | list[BaseGeometry]
+                    ) -> tuple[float, float, float, float] | None:
+    """(xmin, ymin, xmax, ymax) of the model's sections, mm (what the towers stand beside);
+    None when every section is empty."""
     boxes = np.array([s.bounds for s in sections if not s.is_empty])
-    if len(boxes):
-        place_towers((float(boxes[:, 0].min()), float(boxes[:, 1].min()),
-                      float(boxes[:, 2].max()), float(boxes[:, 3].max())), printer,
-                     (BODY_TOOL, CONDUCTIVE_TOOL))
+    if not len(boxes):
+        return None
+    return (float(boxes[:, 0].min()), float(boxes[:, 1].min()), float(boxes[:, 2].max()),
+            float(boxes[:, 3].max()))
 
 
 def tower_toolpaths(tower: PrimeTower, layer_index: int, z_mm: float, height_mm: float,
